@@ -1,0 +1,1 @@
+"""The arena side: pheromone field, screen rendering, physics, sensing, referee, node."""

@@ -1,0 +1,221 @@
+"""The world configuration (YAML): arena, pheromones, goals, robots, trial, controller.
+
+Defaults are the paper's values where it gives them and the calibrated choices of
+docs/parameters.md elsewhere; :func:`load` rejects unknown keys and bad values with a
+message naming the key, the value and what was expected.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from colcos_interfaces_py.errors import ConfigError
+from colcos_interfaces_py.settings import check_record, from_mapping, replace_path, setting
+from colcos_robot.controller import ControllerParams
+
+# Paper IV-C: goal grids 2x1 ... 4x3 for N = 2 ... 12 (columns along x, rows along y).
+PAPER_GRIDS = {2: (2, 1), 4: (2, 2), 6: (3, 2), 8: (4, 2), 10: (5, 2), 12: (4, 3)}
+
+
+class Timing(enum.Enum):
+    """How the arena paces the control loop."""
+
+    LOCKSTEP = "lockstep"
+    REALTIME = "realtime"
+
+
+class Sensing(enum.Enum):
+    """What the simulated colour sensors read."""
+
+    SCREEN = "screen"  # the rendered 8-bit screen, saturating, at the sensor's pixel (rig)
+    ANALYTIC = "analytic"  # the raw field at the sensor's point (paper's simulation)
+
+
+class Mode(enum.Enum):
+    """Where poses and readings come from."""
+
+    SIM = "sim"
+
+
+@dataclass(frozen=True, kw_only=True)
+class ArenaConfig:
+    width_m: float = setting(1.43, "arena length along x", lo=0.05, hi=1000.0,
+                             source="paper III-A")
+    height_m: float = setting(0.80, "arena width along y", lo=0.05, hi=1000.0,
+                              source="paper III-A")
+    pixels_x: int = setting(1920, "screen columns (along x)", lo=4, hi=16384,
+                            source="digest: 65-inch 16:9 panel")
+    pixels_y: int = setting(1080, "screen rows (along y)", lo=4, hi=16384,
+                            source="digest: 65-inch 16:9 panel")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PheromoneConfig:
+    sigma_x_m: float = setting(0.06, "sigma_x of eq. 1", lo=0.001, hi=10.0,
+                               source="paper IV-C")
+    sigma_y_m: float = setting(0.06, "sigma_y of eq. 1", lo=0.001, hi=10.0,
+                               source="paper IV-C")
+    rho: float = setting(0.0, "correlation rho of eq. 1 (0: no wind)", lo=-0.99, hi=0.99,
+                         source="paper II-A")
+    peak: float = setting(1.0, "a lone source's centre value as a fraction of full screen "
+                          "level 255; sets K = peak * 2 pi sigma_x sigma_y sqrt(1 - rho^2)",
+                          lo=0.0, hi=100.0, lo_open=True, source="chosen (CALIBRATION.md)")
+    enabled: bool = setting(True, "whether this pheromone is used (false: the ablation)",
+                            source="paper IV-B")
+
+    @property
+    def k(self) -> float:
+        """K of eq. 1, in full-scale units times m^2."""
+        return self.peak * 2.0 * math.pi * self.sigma_x_m * self.sigma_y_m * math.sqrt(
+            1.0 - self.rho ** 2)
+
+
+def _repellent_default() -> PheromoneConfig:
+    return PheromoneConfig(sigma_x_m=0.075, sigma_y_m=0.075, peak=1.3)
+
+
+@dataclass(frozen=True, kw_only=True)
+class GoalConfig:
+    grid: tuple[int, int] | None = setting(None, "goal grid (columns along x, rows along y); "
+                                           "null: the paper's grid for the robot count",
+                                           lo=1, hi=1000, source="paper IV-C")
+    spacing_m: tuple[float, float] = setting((0.22, 0.22), "grid spacing in x and y, "
+                                             "centred in the arena", lo=0.0, hi=1000.0,
+                                             lo_open=True, source="chosen (CALIBRATION.md)")
+    positions: tuple[tuple[float, float], ...] | None = setting(
+        None, "explicit goal positions [[x, y], ...] instead of a grid", lo=0.0, hi=1000.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlacementConfig:
+    wall_clearance_m: float = setting(0.03, "robot edge to wall at the start", lo=0.0, hi=10.0,
+                                      source="chosen (CALIBRATION.md)")
+    gap_m: float = setting(0.02, "edge-to-edge gap between robots at the start", lo=0.0,
+                           hi=10.0, source="chosen (CALIBRATION.md)")
+    goal_clearance_m: float = setting(0.12, "robot centre to every goal at the start",
+                                      lo=0.0, hi=10.0, source="chosen (CALIBRATION.md)")
+    max_attempts: int = setting(100000, "rejection-sampling attempts before giving up",
+                                lo=1, hi=10 ** 8)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotsConfig:
+    count: int = setting(6, "number of robots N", lo=1, hi=1000, source="paper IV-A")
+    placement: PlacementConfig = PlacementConfig()
+    poses: tuple[tuple[float, float, float], ...] | None = setting(
+        None, "explicit start poses [[x, y, heading], ...] instead of seeded placement")
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrialConfig:
+    seed: int = setting(1, "trial seed: placement and every robot's stream derive from it",
+                        lo=0, hi=2 ** 63 - 1)
+    t_out_s: float = setting(900.0, "time-out T_out (sim time)", lo=0.0, hi=1e7, lo_open=True,
+                             source="chosen (CALIBRATION.md)")
+    control_rate_hz: float = setting(5.0, "control steps per second", lo=0.1, hi=1000.0,
+                                     source="chosen (CALIBRATION.md)")
+    mode: Mode = setting(Mode.SIM, "sim: simulated physics and sensors")
+    timing: Timing = setting(Timing.LOCKSTEP, "lockstep (deterministic) or realtime")
+    sensing: Sensing = setting(Sensing.SCREEN, "screen (rig mirror) or analytic field")
+    success_tolerance_m: float = setting(0.11, "robot centre to goal for 'on the goal'",
+                                         lo=0.0, hi=10.0, lo_open=True,
+                                         source="chosen (CALIBRATION.md)")
+    response_timeout_s: float = setting(2.0, "wall time a robot may take to answer a "
+                                        "reading before it is marked unresponsive",
+                                        lo=0.01, hi=3600.0)
+    startup_timeout_s: float = setting(60.0, "wall time to wait for all robots to appear",
+                                       lo=0.1, hi=3600.0)
+    status_period_s: float = setting(1.0, "sim time between status messages and progress "
+                                     "lines", lo=0.0, hi=3600.0, lo_open=True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class WorldConfig:
+    arena: ArenaConfig = ArenaConfig()
+    attractive: PheromoneConfig = PheromoneConfig()
+    repellent: PheromoneConfig = _repellent_default()
+    goals: GoalConfig = GoalConfig()
+    robots: RobotsConfig = RobotsConfig()
+    trial: TrialConfig = TrialConfig()
+    controller: ControllerParams = ControllerParams()
+
+    def __post_init__(self) -> None:
+        dt_ns = 1e9 / self.trial.control_rate_hz
+        if abs(dt_ns - round(dt_ns)) > 1e-6:
+            raise ConfigError(f"trial.control_rate_hz = {self.trial.control_rate_hz!r}: "
+                              "expected a rate whose period is a whole number of ns")
+        if not self.attractive.enabled:
+            raise ConfigError("attractive.enabled = false: the attractive pheromone marks the "
+                              "goals and cannot be disabled")
+        if self.controller.release != self.repellent.enabled:
+            raise ConfigError(f"controller.release = {self.controller.release!r} but "
+                              f"repellent.enabled = {self.repellent.enabled!r}: expected both "
+                              "the same (use with_repellent() to switch both)")
+        if self.robots.poses is not None and len(self.robots.poses) != self.robots.count:
+            raise ConfigError(f"robots.poses has {len(self.robots.poses)} poses, expected "
+                              f"robots.count = {self.robots.count}")
+
+    @property
+    def dt_ns(self) -> int:
+        """Control period in integer nanoseconds (lockstep stamps are k * dt_ns)."""
+        return round(1e9 / self.trial.control_rate_hz)
+
+    @property
+    def dt(self) -> float:
+        return self.dt_ns / 1e9
+
+
+def with_repellent(config: WorldConfig, enabled: bool) -> WorldConfig:
+    """The config with the repellent pheromone (and the robots' releasing) on or off."""
+    if not isinstance(enabled, bool):
+        raise ConfigError(f"repellent.enabled = {enabled!r}: expected true or false")
+    return dataclasses.replace(
+        config, repellent=dataclasses.replace(config.repellent, enabled=enabled),
+        controller=dataclasses.replace(config.controller, release=enabled))
+
+
+def with_overrides(config: WorldConfig, overrides: dict[str, Any]) -> WorldConfig:
+    """Apply ``{"trial.seed": 3, ...}``; ``repellent.enabled`` also switches releasing."""
+    for key, value in overrides.items():
+        if key in ("repellent.enabled", "controller.release"):
+            config = with_repellent(config, value)
+        else:
+            config = replace_path(config, key, value, "world")
+    return config
+
+
+def _follow_repellent(data: dict[str, Any]) -> dict[str, Any]:
+    """A YAML that only says ``repellent: {enabled: false}`` also stops robots releasing."""
+    repellent = data.get("repellent")
+    controller = data.get("controller") or {}
+    if isinstance(repellent, dict) and "enabled" in repellent and isinstance(
+            controller, dict) and "release" not in controller:
+        data = {**data, "controller": {**controller, "release": repellent["enabled"]}}
+    return data
+
+
+def load(path: str | Path | None, overrides: dict[str, Any] | None = None) -> WorldConfig:
+    """Read a world YAML (``None``: the defaults) and apply overrides."""
+    data: Any = {}
+    if path is not None:
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except OSError as err:
+            raise ConfigError(f"config file {str(path)!r} cannot be read: {err}") from err
+        try:
+            data = yaml.safe_load(text) or {}
+        except yaml.YAMLError as err:
+            raise ConfigError(f"config file {str(path)!r} is not valid YAML: {err}") from err
+    if isinstance(data, dict):
+        data = _follow_repellent(data)
+    config = from_mapping(WorldConfig, data, "world")
+    config = with_overrides(config, overrides or {})
+    check_record(config, "world")
+    return config

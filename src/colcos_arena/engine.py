@@ -1,0 +1,91 @@
+"""The batch engine: many trials of one world at once, with the robots' own controller.
+
+It calls exactly the functions the ROS nodes call (``Simulation`` for the arena side,
+``controller.step`` for each robot), with the robots' random streams drawn from
+``robot_rng(seed, index)`` four uniforms a step, as the robot node draws them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from colcos_arena.config import WorldConfig
+from colcos_arena.sensors import counts_to_levels
+from colcos_arena.sim import Simulation
+from colcos_interfaces_py.seeding import robot_rng
+from colcos_interfaces_py.spec import DEFAULT_SPEC, RobotSpec
+from colcos_robot import controller
+
+_BLOCK = 512  # steps of uniforms drawn at once per robot (same stream as one step at a time)
+
+
+class RobotStreams:
+    """Every robot's uniforms, ``[B, N, 4]`` per step, from ``robot_rng(seed, index)``."""
+
+    def __init__(self, seeds: Sequence[int], robots: int) -> None:
+        self._rngs = [[robot_rng(s, i + 1) for i in range(robots)] for s in seeds]
+        self._block = np.zeros((len(seeds), robots, 0, controller.UNIFORMS_PER_STEP))
+        self._next = 0
+
+    def draw(self) -> np.ndarray:
+        if self._next >= self._block.shape[2]:
+            self._block = np.array([[rng.random((_BLOCK, controller.UNIFORMS_PER_STEP))
+                                     for rng in row] for row in self._rngs])
+            self._next = 0
+        u = self._block[:, :, self._next]
+        self._next += 1
+        return u
+
+
+@dataclass
+class BatchRun:
+    """Finished batch: the simulation (final state) and optional per-step trajectories."""
+
+    sim: Simulation
+    trajectory: np.ndarray | None  # [steps + 1, B, N, 3] poses, when recorded
+
+
+def run(config: WorldConfig, seeds: Sequence[int], spec: RobotSpec = DEFAULT_SPEC,
+        record: bool = False, progress: Callable[[Simulation], None] | None = None) -> BatchRun:
+    """Run ``len(seeds)`` trials of ``config`` to their end (success, all done or T_out)."""
+    sim = Simulation(config, seeds, spec)
+    n = config.robots.count
+    streams = RobotStreams(sim.seeds, n)
+    state = controller.ControllerState.initial((len(sim.seeds), n))
+    beams = np.broadcast_to(np.asarray(spec.proximity_angles_rad), (len(sim.seeds), n,
+                                                                    len(spec.proximity_angles_rad)))
+    trajectory = [sim.poses.copy()] if record else None
+    while True:
+        raw, ranges = sim.readings()
+        u = streams.draw()
+        new_state, wheels, release = controller.step(
+            state, counts_to_levels(raw, spec), beams, ranges, u, config.dt,
+            config.controller, spec)
+        # A refused release leaves the robot in its old state, as the robot node does.
+        for b, i in zip(*np.nonzero(release & ~sim.finished[:, None])):
+            ok, _ = sim.release(int(b), int(i))
+            if not ok:
+                keep = np.zeros_like(release)
+                keep[b, i] = True
+                new_state = _keep(new_state, state, keep)
+        state = new_state
+        sim.apply(np.where(sim.finished[:, None, None], 0.0, wheels))
+        sim.judge()
+        if progress is not None:
+            progress(sim)
+        if sim.finished.all():
+            break
+        sim.advance()
+        if trajectory is not None:
+            trajectory.append(sim.poses.copy())
+    return BatchRun(sim, np.array(trajectory) if trajectory is not None else None)
+
+
+def _keep(new: controller.ControllerState, old: controller.ControllerState,
+          mask: np.ndarray) -> controller.ControllerState:
+    return controller.ControllerState(np.where(mask, old.mode, new.mode),
+                                      np.where(mask, old.turn_left_rad, new.turn_left_rad),
+                                      np.where(mask, old.timer_s, new.timer_s))

@@ -1,0 +1,16 @@
+"""Errors of the arena package."""
+
+from __future__ import annotations
+
+from colcos_interfaces_py.errors import ConfigError, InterfaceError
+
+
+class ArenaError(InterfaceError):
+    """Base class of errors raised by the arena package."""
+
+
+class PlacementError(ArenaError):
+    """The seeded placement rules cannot be met in the arena."""
+
+
+__all__ = ["ArenaError", "ConfigError", "PlacementError"]

@@ -1,0 +1,64 @@
+"""The pheromone field: eq. 1 (bivariate normal scaled by K), eq. 2, and the sum of eq. 3.
+
+Field values are in full-scale units: 1.0 is screen level 255 (the 0-255 normalisation of
+eq. 8 is ``level = 255 * field``). Arrays carry any leading batch shape.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from colcos_arena.config import PheromoneConfig
+
+
+def gaussian(dx: np.ndarray, dy: np.ndarray, spec: PheromoneConfig) -> np.ndarray:
+    """Eq. 1 at offsets (dx, dy) from a source; with rho = 0 and sigma_x = sigma_y, eq. 2.
+
+    With rho = 0 the two factors are evaluated separately, so that a grid of pixels can pass
+    ``dx[1, W]`` and ``dy[H, 1]`` and get exactly the values of a point-wise call.
+    """
+    sx, sy, rho = spec.sigma_x_m, spec.sigma_y_m, spec.rho
+    norm = spec.k / (2.0 * math.pi * sx * sy * math.sqrt(1.0 - rho * rho))
+    if rho == 0.0:
+        return norm * np.exp(-(dx * dx) / (2.0 * sx * sx)) * np.exp(-(dy * dy) / (2.0 * sy * sy))
+    q = (dx * dx) / (sx * sx) + (dy * dy) / (sy * sy) - 2.0 * rho * dx * dy / (sx * sy)
+    return norm * np.exp(-q / (2.0 * (1.0 - rho * rho)))
+
+
+def field(points: np.ndarray, sources: np.ndarray, active: np.ndarray,
+          spec: PheromoneConfig) -> np.ndarray:
+    """Eq. 3: the sum over active sources of one type at each point.
+
+    Args:
+        points: ``[..., P, 2]`` positions (m).
+        sources: ``[..., S, 2]`` source positions (m), same leading shape.
+        active: ``[..., S]`` which sources exist (inactive ones add exactly 0).
+
+    Returns:
+        ``[..., P]`` field values. Sources are added one by one in index order, so the
+        result does not depend on the batch size or on the order releases arrived in.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    sources = np.asarray(sources, dtype=np.float64)
+    if points.shape[-1] != 2 or sources.shape[-1] != 2:
+        raise ValueError(f"points {points.shape} and sources {sources.shape} must end in 2")
+    if active.shape != sources.shape[:-1]:
+        raise ValueError(f"active {active.shape} must match sources {sources.shape[:-1]}")
+    total = np.zeros(np.broadcast_shapes(points.shape[:-1], sources.shape[:-2] + (1,)))
+    for s in range(sources.shape[-2]):
+        dx = points[..., 0] - sources[..., s, None, 0]
+        dy = points[..., 1] - sources[..., s, None, 1]
+        total = total + np.where(active[..., s, None], gaussian(dx, dy, spec), 0.0)
+    return total
+
+
+def levels(field_values: np.ndarray) -> np.ndarray:
+    """Eq. 8's 0-255 normalisation, before the screen's saturation and quantisation."""
+    return 255.0 * field_values
+
+
+def screen_value(level: np.ndarray) -> np.ndarray:
+    """What one 8-bit screen channel shows for a level: saturated at 255, floored."""
+    return np.floor(np.clip(level, 0.0, 255.0)).astype(np.uint8)

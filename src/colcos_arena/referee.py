@@ -1,0 +1,75 @@
+"""The referee: which goal each finished robot holds, and whether the deployment succeeded.
+
+Success (paper III): every goal ends with exactly one robot stopped on it (centre within the
+tolerance) that has released repellent (in the single-pheromone ablation: that has stopped),
+before T_out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from colcos_interfaces_py.names import robot_name
+
+
+def assign_goals(xy: np.ndarray, done: np.ndarray, goals: np.ndarray,
+                 tolerance: float) -> np.ndarray:
+    """Index of the goal each done robot stands on (nearest, within tolerance), else -1.
+
+    Args:
+        xy: ``[B, N, 2]`` robot positions. done: ``[B, N]``. goals: ``[B, G, 2]``.
+    """
+    d = np.linalg.norm(xy[..., :, None, :] - goals[..., None, :, :], axis=-1)  # [B, N, G]
+    nearest = np.argmin(d, axis=-1)
+    close = np.take_along_axis(d, nearest[..., None], axis=-1)[..., 0] <= tolerance
+    return np.where(done & close, nearest, -1)
+
+
+def occupancy(assigned: np.ndarray, goal_count: int) -> np.ndarray:
+    """``[B, G]`` number of done robots on each goal."""
+    hits = assigned[..., None] == np.arange(goal_count)
+    return hits.sum(axis=-2)
+
+
+def deployed(assigned: np.ndarray, goal_count: int) -> np.ndarray:
+    """``[B]`` True where every goal holds exactly one done robot."""
+    return (occupancy(assigned, goal_count) == 1).all(axis=-1)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The referee's account of one trial."""
+
+    success: bool
+    reason: str
+    occupants: tuple[tuple[int, ...], ...]  # per goal, 0-based robot indices
+
+
+def verdict(assigned: np.ndarray, done: np.ndarray, responsive: np.ndarray, goal_count: int,
+            timed_out: bool, done_word: str) -> Verdict:
+    """Success and a one-line reason for one trial (``assigned``, ``done``: ``[N]``)."""
+    occupants = tuple(tuple(int(i) for i in np.flatnonzero(assigned == g))
+                      for g in range(goal_count))
+    crowded = [g for g, occ in enumerate(occupants) if len(occ) > 1]
+    empty = [g for g, occ in enumerate(occupants) if not occ]
+    if not crowded and not empty and not timed_out:
+        return Verdict(True, f"every goal holds exactly one {done_word} robot", occupants)
+    parts = []
+    lost = np.flatnonzero(~responsive)
+    if lost.size:
+        parts.append("unresponsive: " + ", ".join(robot_name(i + 1) for i in lost))
+    for g in crowded:
+        who = ", ".join(robot_name(i + 1) for i in occupants[g])
+        parts.append(f"goal {g} holds {len(occupants[g])} robots ({who})")
+    if empty:
+        parts.append("no robot on goal " + ", ".join(str(g) for g in empty))
+    off = np.flatnonzero(done & (assigned < 0))
+    if off.size:
+        parts.append(f"{done_word} off every goal: " + ", ".join(robot_name(i + 1) for i in off))
+    if timed_out:
+        pending = np.flatnonzero(~done & responsive)
+        parts.insert(0, "time-out" + (" with " + ", ".join(robot_name(i + 1) for i in pending)
+                                      + f" not {done_word}" if pending.size else ""))
+    return Verdict(False, "; ".join(parts), occupants)

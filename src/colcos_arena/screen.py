@@ -1,0 +1,62 @@
+"""The screen: pixel geometry of the arena and the rendered pheromone image (eq. 8).
+
+Image row 0 is the arena's far edge (y = height): the image reads like a top view with y up.
+Channels follow the paper's text (erratum 1): red = repellent, green free, blue = attractive.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from colcos_arena.config import ArenaConfig, PheromoneConfig
+from colcos_arena.field import gaussian, levels, screen_value
+
+
+def pixel_of(points: np.ndarray, arena: ArenaConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(row, column) of the pixel under each point ``[..., 2]``, clipped to the screen."""
+    px = arena.width_m / arena.pixels_x
+    py = arena.height_m / arena.pixels_y
+    col = np.clip(np.floor(points[..., 0] / px), 0, arena.pixels_x - 1).astype(np.int64)
+    row = np.clip(np.floor((arena.height_m - points[..., 1]) / py), 0,
+                  arena.pixels_y - 1).astype(np.int64)
+    return row, col
+
+
+def pixel_centre(row: np.ndarray, col: np.ndarray, arena: ArenaConfig) -> np.ndarray:
+    """Arena position ``[..., 2]`` of pixel centres."""
+    px = arena.width_m / arena.pixels_x
+    py = arena.height_m / arena.pixels_y
+    return np.stack([(col + 0.5) * px, arena.height_m - (row + 0.5) * py], axis=-1)
+
+
+def snap_to_pixels(points: np.ndarray, arena: ArenaConfig) -> np.ndarray:
+    """The centre of the pixel under each point: where a sensor on the screen reads."""
+    row, col = pixel_of(points, arena)
+    return pixel_centre(row, col, arena)
+
+
+def _channel_levels(sources: np.ndarray, active: np.ndarray, spec: PheromoneConfig,
+                    arena: ArenaConfig) -> np.ndarray:
+    """Levels of one pheromone type at every pixel centre, ``[H, W]``."""
+    cols = np.arange(arena.pixels_x)
+    rows = np.arange(arena.pixels_y)
+    centres_x = pixel_centre(np.zeros(1, dtype=np.int64), cols, arena)[..., 0][None, :]
+    centres_y = pixel_centre(rows, np.zeros(1, dtype=np.int64), arena)[..., 1][:, None]
+    total = np.zeros((arena.pixels_y, arena.pixels_x))
+    for s in range(sources.shape[0]):
+        if active[s]:
+            total = total + gaussian(centres_x - sources[s, 0], centres_y - sources[s, 1], spec)
+    return levels(total)
+
+
+def render(attractive: np.ndarray, repellent: np.ndarray, repellent_active: np.ndarray,
+           attractive_spec: PheromoneConfig, repellent_spec: PheromoneConfig,
+           arena: ArenaConfig) -> np.ndarray:
+    """The screen image ``[H, W, 3]`` uint8 of one trial (eq. 8 with the text's colours)."""
+    image = np.zeros((arena.pixels_y, arena.pixels_x, 3), dtype=np.uint8)
+    image[..., 2] = screen_value(_channel_levels(
+        attractive, np.ones(attractive.shape[0], dtype=bool), attractive_spec, arena))
+    if repellent_spec.enabled and repellent_active.any():
+        image[..., 0] = screen_value(_channel_levels(repellent, repellent_active,
+                                                     repellent_spec, arena))
+    return image

@@ -1,0 +1,170 @@
+"""A batch of simulated trials of one world: physics, sensing, releases and the referee.
+
+The arena node runs a batch of one; the batch engine runs many. Both drive it the same way,
+once per control step k (time t_k = k * dt):
+
+    counts, ranges = sim.readings()        # what the robots sense at t_k
+    ok, why = sim.release(b, i)            # a stopped robot's release request (any order)
+    sim.apply(wheels)                      # the robots' commands answering t_k
+    sim.judge()                            # referee at t_k; finished trials stop here
+    sim.advance()                          # integrate to t_k+1 (unfinished trials)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from colcos_arena import collisions, kinematics, referee, sensors, world
+from colcos_arena.config import WorldConfig
+from colcos_arena.screen import render
+from colcos_interfaces_py.settings import replace_path
+from colcos_interfaces_py.spec import RobotSpec
+
+ALREADY_RELEASED = "already released"
+MOVING = "moving: the last applied command was not zero"
+UNKNOWN = "unknown robot"
+UNRESPONSIVE = "marked unresponsive"
+FINISHED = "trial already finished"
+DISABLED = "repellent disabled in this world"
+
+
+class Simulation:
+    """State of ``len(seeds)`` trials of ``config``, advanced in lockstep."""
+
+    def __init__(self, config: WorldConfig, seeds: Sequence[int], spec: RobotSpec) -> None:
+        self.config = config
+        self.spec = spec
+        self.seeds = tuple(int(s) for s in seeds)
+        b = len(self.seeds)
+        n = config.robots.count
+        self.goals = np.broadcast_to(world.goal_positions(config), (b,) + (
+            len(world.goal_positions(config)), 2)).copy()
+        self.poses = np.stack([
+            world.initial_poses(replace_path(config, "trial.seed", s, "world"), spec)
+            for s in self.seeds])
+        if self.poses.shape != (b, n, 3):
+            raise ValueError(f"initial poses {self.poses.shape}, expected {(b, n, 3)}")
+        self.wheels = np.zeros((b, n, 2))
+        self.released = np.zeros((b, n), dtype=bool)
+        self.release_xy = np.zeros((b, n, 2))
+        self.stop_step = np.full((b, n), -1, dtype=np.int64)
+        self.release_step = np.full((b, n), -1, dtype=np.int64)
+        self.responsive = np.ones((b, n), dtype=bool)
+        self.lost_step = np.full((b, n), -1, dtype=np.int64)
+        self.finished = np.zeros(b, dtype=bool)
+        self.success = np.zeros(b, dtype=bool)
+        self.finish_step = np.full(b, -1, dtype=np.int64)
+        self.step = 0
+        self.field_version = 0  # bumped whenever the screen image changes
+
+    @property
+    def time_s(self) -> float:
+        return self.step * self.config.dt
+
+    @property
+    def zero(self) -> np.ndarray:
+        """``[B, N]`` whether the last applied command was zero (the robot stands still)."""
+        return ~np.any(self.wheels != 0.0, axis=-1)
+
+    @property
+    def done(self) -> np.ndarray:
+        """``[B, N]`` finished robots: released (or, in the ablation, stopped)."""
+        if self.config.repellent.enabled:
+            return self.released
+        return self.zero & (self.stop_step >= 0)
+
+    def readings(self) -> tuple[np.ndarray, np.ndarray]:
+        """(counts ``[B, N, 4, 4]`` uint16, proximity ranges ``[B, N, K]``) at t_k."""
+        cfg = self.config
+        points = sensors.sensor_points(self.poses, self.spec)
+        colour = sensors.colour_levels(points, self.goals, self.release_xy, self.released,
+                                       cfg.attractive, cfg.repellent, cfg.arena,
+                                       cfg.trial.sensing, self.spec)
+        return sensors.counts(colour, self.spec), sensors.proximity(self.poses, self.spec,
+                                                                    cfg.arena)
+
+    def release(self, trial: int, robot: int) -> tuple[bool, str]:
+        """Write repellent at robot ``robot`` (0-based)'s tracked pose, if it may release."""
+        if not (0 <= trial < len(self.seeds) and 0 <= robot < self.config.robots.count):
+            return False, UNKNOWN
+        if not self.config.repellent.enabled:
+            return False, DISABLED
+        if self.finished[trial]:
+            return False, FINISHED
+        if not self.responsive[trial, robot]:
+            return False, UNRESPONSIVE
+        if self.released[trial, robot]:
+            return False, ALREADY_RELEASED
+        if not self.zero[trial, robot]:
+            return False, MOVING
+        self.released[trial, robot] = True
+        self.release_xy[trial, robot] = self.poses[trial, robot, :2]
+        self.release_step[trial, robot] = self.step
+        self.field_version += 1
+        return True, "released"
+
+    def apply(self, wheels: np.ndarray) -> None:
+        """Take the commands ``[B, N, 2]`` (rad/s) that answer t_k; lost robots stand still."""
+        if wheels.shape != self.wheels.shape:
+            raise ValueError(f"wheel commands {wheels.shape}, expected {self.wheels.shape}")
+        limit = self.spec.max_wheel_speed_rad_s
+        wheels = np.where(self.responsive[..., None], np.clip(wheels, -limit, limit), 0.0)
+        active = ~self.finished[:, None]
+        self.wheels = np.where(active[..., None], wheels, self.wheels)
+        zero = self.zero
+        # stop_step: the step at which the robot's current run of zero commands began.
+        self.stop_step = np.where(active & zero & (self.stop_step < 0), self.step,
+                                  self.stop_step)
+        self.stop_step = np.where(active & ~zero, -1, self.stop_step)
+
+    def mark_unresponsive(self, trial: int, robot: int) -> None:
+        """Treat a robot that stopped answering as stopped with zero speed."""
+        if self.responsive[trial, robot]:
+            self.responsive[trial, robot] = False
+            self.lost_step[trial, robot] = self.step
+            self.wheels[trial, robot] = 0.0
+
+    def assigned(self) -> np.ndarray:
+        """``[B, N]`` goal index held by each done robot, or -1."""
+        return referee.assign_goals(self.poses[..., :2], self.done, self.goals,
+                                    self.config.trial.success_tolerance_m)
+
+    def judge(self) -> None:
+        """Referee at t_k: success, everyone finished, or time-out ends a trial."""
+        live = ~self.finished
+        ok = referee.deployed(self.assigned(), self.goals.shape[1])
+        settled = (self.done | ~self.responsive).all(axis=-1)
+        timed_out = self.time_s >= self.config.trial.t_out_s
+        ending = live & (ok | settled | timed_out)
+        self.success = np.where(ending, ok, self.success)
+        self.finish_step = np.where(ending, self.step, self.finish_step)
+        self.finished = self.finished | ending
+
+    def advance(self) -> None:
+        """Integrate the unfinished trials over one control step, with contacts."""
+        speed, rate = kinematics.body_velocity(self.wheels, self.spec)
+        moved = kinematics.integrate(self.poses, speed, rate, self.config.dt)
+        arena = self.config.arena
+        xy = collisions.resolve(self.poses[..., :2], moved[..., :2], self.spec.radius_m,
+                                arena.width_m, arena.height_m)
+        new = np.concatenate([xy, moved[..., 2:]], axis=-1)
+        self.poses = np.where(self.finished[:, None, None], self.poses, new)
+        self.step += 1
+
+    def image(self, trial: int = 0) -> np.ndarray:
+        """The screen image ``[H, W, 3]`` uint8 of one trial."""
+        cfg = self.config
+        return render(self.goals[trial], self.release_xy[trial], self.released[trial],
+                      cfg.attractive, cfg.repellent, cfg.arena)
+
+    def verdict(self, trial: int = 0) -> referee.Verdict:
+        """The referee's account of one trial."""
+        done_word = "released" if self.config.repellent.enabled else "stopped"
+        timed_out = bool(self.finished[trial] and not self.success[trial]
+                         and self.time_s >= self.config.trial.t_out_s
+                         and not (self.done[trial] | ~self.responsive[trial]).all())
+        return referee.verdict(self.assigned()[trial], self.done[trial],
+                               self.responsive[trial], self.goals.shape[1], timed_out,
+                               done_word)

@@ -1,0 +1,81 @@
+"""Goal layout and the seeded initial placement: pure functions of the config and seed."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from colcos_arena.config import PAPER_GRIDS, WorldConfig
+from colcos_arena.errors import ConfigError, PlacementError
+from colcos_interfaces_py.seeding import placement_rng
+from colcos_interfaces_py.spec import RobotSpec
+
+
+def goal_grid(config: WorldConfig) -> tuple[int, int]:
+    """(columns, rows) of the goal grid: the config's, or the paper's for the robot count."""
+    if config.goals.grid is not None:
+        return config.goals.grid
+    count = config.robots.count
+    if count not in PAPER_GRIDS:
+        raise ConfigError(f"robots.count = {count}: the paper has no goal grid for it "
+                          f"(it has {sorted(PAPER_GRIDS)}); set goals.grid or goals.positions")
+    return PAPER_GRIDS[count]
+
+
+def goal_positions(config: WorldConfig) -> np.ndarray:
+    """Goal centres ``[G, 2]`` (m): a grid centred in the arena, or the explicit list."""
+    arena = config.arena
+    if config.goals.positions is not None:
+        goals = np.array(config.goals.positions, dtype=np.float64).reshape(-1, 2)
+    else:
+        cols, rows = goal_grid(config)
+        sx, sy = config.goals.spacing_m
+        xs = arena.width_m / 2 + (np.arange(cols) - (cols - 1) / 2) * sx
+        ys = arena.height_m / 2 + (np.arange(rows) - (rows - 1) / 2) * sy
+        goals = np.array([(x, y) for y in ys for x in xs], dtype=np.float64)
+    outside = (goals[:, 0] <= 0) | (goals[:, 0] >= arena.width_m) | (goals[:, 1] <= 0) | (
+        goals[:, 1] >= arena.height_m)
+    if outside.any():
+        raise ConfigError(f"goal {goals[outside][0].tolist()} lies outside the "
+                          f"{arena.width_m} x {arena.height_m} m arena")
+    return goals
+
+
+def initial_poses(config: WorldConfig, spec: RobotSpec) -> np.ndarray:
+    """Start poses ``[N, 3]`` (x, y, heading): explicit, or drawn from the trial's seed.
+
+    Rejection sampling, robot by robot: uniform in the arena at least ``wall_clearance``
+    from the walls (robot edge), ``gap`` from every placed robot (edge to edge) and
+    ``goal_clearance`` from every goal (centre to centre); heading uniform in [-pi, pi).
+    """
+    if config.robots.poses is not None:
+        return np.array(config.robots.poses, dtype=np.float64).reshape(-1, 3)
+    rules = config.robots.placement
+    arena = config.arena
+    goals = goal_positions(config)
+    rng = placement_rng(config.trial.seed)
+    margin = spec.radius_m + rules.wall_clearance_m
+    lo = np.array([margin, margin])
+    hi = np.array([arena.width_m - margin, arena.height_m - margin])
+    if (hi <= lo).any():
+        raise PlacementError(f"wall_clearance_m {rules.wall_clearance_m!r} leaves no room in "
+                             f"the {arena.width_m} x {arena.height_m} m arena")
+    poses = np.zeros((config.robots.count, 3))
+    attempts = 0
+    for i in range(config.robots.count):
+        while True:
+            attempts += 1
+            if attempts > rules.max_attempts:
+                raise PlacementError(
+                    f"placed {i} of {config.robots.count} robots in {rules.max_attempts} "
+                    "attempts: the placement rules (gap_m, goal_clearance_m, "
+                    "wall_clearance_m) leave too little room")
+            xy = lo + rng.random(2) * (hi - lo)
+            heading = rng.uniform(-np.pi, np.pi)
+            if np.any(np.hypot(*(goals - xy).T) < rules.goal_clearance_m):
+                continue
+            if i and np.any(np.hypot(*(poses[:i, :2] - xy).T)
+                            < 2 * spec.radius_m + rules.gap_m):
+                continue
+            poses[i] = (xy[0], xy[1], heading)
+            break
+    return poses

@@ -1,0 +1,51 @@
+"""Topic, service, frame and joint names of the colcos graph (one place for every name)."""
+
+from __future__ import annotations
+
+import re
+
+CLOCK = "/clock"
+PHEROMONE_IMAGE = "/arena/pheromone_image"
+ARENA_STATUS = "/arena/status"
+
+# Relative names, resolved inside a robot's namespace (/robot_3/colour_sensors ...).
+TRACKED_POSE = "tracked_pose"
+COLOUR_SENSORS = "colour_sensors"
+PROXIMITY = "proximity"
+WHEEL_CMD = "wheel_cmd"
+RELEASE_PHEROMONE = "release_pheromone"
+
+ARENA_FRAME = "arena"
+LEFT_WHEEL = "left_wheel"
+RIGHT_WHEEL = "right_wheel"
+WHEEL_JOINTS = (LEFT_WHEEL, RIGHT_WHEEL)
+
+ARENA_NODE = "arena"
+ROBOT_NODE = "robot"
+
+_ROBOT_RE = re.compile(r"^robot_([1-9][0-9]*)$")
+
+
+def robot_name(index: int) -> str:
+    """Name of robot ``index`` (1-based): ``robot_1`` ... ``robot_N``."""
+    if index < 1:
+        raise ValueError(f"robot index {index!r} must be >= 1")
+    return f"robot_{index}"
+
+
+def robot_index(name: str) -> int:
+    """Inverse of :func:`robot_name`; accepts ``robot_3`` or ``/robot_3``."""
+    match = _ROBOT_RE.match(name.strip("/"))
+    if match is None:
+        raise ValueError(f"robot name {name!r} is not of the form robot_<n> with n >= 1")
+    return int(match.group(1))
+
+
+def robot_topic(robot: str, relative: str) -> str:
+    """Absolute name of a robot's topic or service, e.g. ``/robot_3/wheel_cmd``."""
+    return f"/{robot.strip('/')}/{relative}"
+
+
+def base_link(robot: str) -> str:
+    """Frame of a robot's body, used as the frame of its sensor readings."""
+    return f"{robot.strip('/')}/base_link"

@@ -1,0 +1,232 @@
+"""The paper's robot controller: the FSM of Fig. 3, eq. 4-7 (with atan2) and eq. 9-10.
+
+Every function works on arrays with any leading batch shape ``[..., ]`` (trials, robots):
+one robot in the ROS node is a batch of one, the batch engine passes ``[trials, robots]``.
+The controller sees only its sensors: screen levels under its four colour sensors and the
+front proximity ranges. Randomness comes in as uniforms ``u[..., 4]`` drawn by the caller
+from the robot's own stream, four per step whatever the state, so that any caller that
+draws from the same stream reproduces the same run.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from colcos_interfaces_py.settings import setting
+from colcos_interfaces_py.spec import BLUE, RED, RobotSpec
+
+UNIFORMS_PER_STEP = 4
+_WANDER_DRAW, _WANDER_ANGLE, _AVOID_ANGLE, _AVOID_SIDE = range(UNIFORMS_PER_STEP)
+
+
+class Mode(enum.IntEnum):
+    """States of the FSM (paper Fig. 3); avoidance has a turn and a straight phase."""
+
+    START = 0
+    WANDER = 1
+    GUIDED = 2
+    AVOID_TURN = 3
+    AVOID_STRAIGHT = 4
+    STOPPING = 5  # stop condition met, standing still; releases at the next reading
+    STOPPED = 6
+
+
+class Channel(enum.Enum):
+    """Screen colour channel that carries a pheromone type."""
+
+    RED = "red"
+    GREEN = "green"
+    BLUE = "blue"
+
+    @property
+    def index(self) -> int:
+        return {"red": RED, "green": 1, "blue": BLUE}[self.value]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ControllerParams:
+    """The robot's behaviour parameters (docs/parameters.md gives each source)."""
+
+    base_speed_m_s: float = setting(0.04, "v_b, forward speed (eq. 9-10) and V0 (wandering)",
+                                    lo=0.0, hi=0.1, lo_open=True,
+                                    source="paper III-A: 4 cm/s")
+    turn_gain_m_s_rad: float = setting(0.06, "G_t of eq. 9-10: wheel speed difference / 2 "
+                                       "per rad of heading error (4 rad/s per rad)",
+                                       lo=0.0, hi=1.0, lo_open=True,
+                                       source="chosen (CALIBRATION.md)")
+    max_turn_rate_rad_s: float = setting(3.0, "cap on the turn rate", lo=0.0, hi=20.0,
+                                         lo_open=True, source="chosen (CALIBRATION.md)")
+    guide_threshold: float = setting(40.0, "attractive mean (0-255 levels) that enters "
+                                     "pheromone-guided motion", lo=0.0, hi=255.0,
+                                     source="chosen (CALIBRATION.md)")
+    stop_threshold: float = setting(235.0, "attractive mean (0-255 levels) that stops the "
+                                    "robot", lo=0.0, hi=255.0,
+                                    source="chosen (CALIBRATION.md)")
+    wander_turn_max_rad: float = setting(math.pi / 3, "wander turn theta_w ~ U(-max, max)",
+                                         lo=0.0, hi=math.pi, source="chosen (CALIBRATION.md)")
+    wander_interval_s: float = setting(3.0, "mean of the exponential time between wander "
+                                       "turns", lo=0.0, hi=1e6, lo_open=True,
+                                       source="chosen (CALIBRATION.md)")
+    avoid_range_m: float = setting(0.03, "proximity range (surface to surface) that "
+                                   "triggers avoidance", lo=0.0, hi=1.0,
+                                   source="chosen (CALIBRATION.md)")
+    avoid_turn_min_rad: float = setting(math.pi / 2, "avoidance turn ~ U(min, max) away "
+                                        "from the obstacle", lo=0.0, hi=2 * math.pi,
+                                        source="chosen (CALIBRATION.md)")
+    avoid_turn_max_rad: float = setting(math.pi, "see avoid_turn_min_rad", lo=0.0,
+                                        hi=2 * math.pi, source="chosen (CALIBRATION.md)")
+    avoid_straight_s: float = setting(0.5, "straight run after the avoidance turn, "
+                                      "ignoring pheromones", lo=0.0, hi=60.0,
+                                      source="chosen (CALIBRATION.md)")
+    release: bool = setting(True, "release repellent when stopped (false: the paper's "
+                            "single-pheromone ablation)", source="paper IV-B")
+    attractive_channel: Channel = setting(Channel.BLUE, "screen channel of the attractive "
+                                          "pheromone", source="paper III-B text (erratum 1)")
+    repellent_channel: Channel = setting(Channel.RED, "screen channel of the repellent "
+                                         "pheromone", source="paper III-B text (erratum 1)")
+
+    def __post_init__(self) -> None:
+        if self.avoid_turn_min_rad > self.avoid_turn_max_rad:
+            raise ValueError(f"avoid_turn_min_rad {self.avoid_turn_min_rad!r} must be <= "
+                             f"avoid_turn_max_rad {self.avoid_turn_max_rad!r}")
+        if self.guide_threshold > self.stop_threshold:
+            raise ValueError(f"guide_threshold {self.guide_threshold!r} must be <= "
+                             f"stop_threshold {self.stop_threshold!r}")
+
+
+@dataclass(frozen=True)
+class ControllerState:
+    """Per-robot controller memory, arrays of one batch shape."""
+
+    mode: np.ndarray  # int8, Mode values
+    turn_left_rad: np.ndarray  # remaining wander or avoidance turn (+ = left)
+    timer_s: np.ndarray  # remaining straight run after an avoidance turn
+
+    @classmethod
+    def initial(cls, shape: tuple[int, ...]) -> ControllerState:
+        return cls(np.full(shape, Mode.START, dtype=np.int8), np.zeros(shape), np.zeros(shape))
+
+
+def uphill_angle(values: np.ndarray) -> np.ndarray:
+    """Uphill direction in the robot frame from four sensor values (erratum 2 and 3).
+
+    ``values[..., j]`` is sensor j at Y+, X+, Y-, X-; the gradient's x component is
+    ``P1 - P3`` and its y component ``P0 - P2``: eq. 6 with atan2 and the sign fixed.
+    """
+    return np.arctan2(values[..., 0] - values[..., 2], values[..., 1] - values[..., 3])
+
+
+def _unit_gradient(values: np.ndarray) -> np.ndarray:
+    """Unit vector (x, y) up the gradient; zero where the four values are level."""
+    g = np.stack([values[..., 1] - values[..., 3], values[..., 0] - values[..., 2]], axis=-1)
+    norm = np.hypot(g[..., 0], g[..., 1])[..., None]
+    return np.divide(g, norm, out=np.zeros_like(g), where=norm > 0)
+
+
+def fused_heading(attractive: np.ndarray, repellent: np.ndarray) -> np.ndarray:
+    """Desired heading in the robot frame (eq. 4-5): direction of M_a + M_r.
+
+    M_a has the attractive mean as length and points uphill; M_r has the repellent mean as
+    length and points downhill (theta_r + pi). Both are fused on the 0-255 screen-level
+    scale (erratum 4). Where M is zero the robot keeps straight on (0 rad).
+    """
+    m = (attractive.mean(axis=-1)[..., None] * _unit_gradient(attractive)
+         - repellent.mean(axis=-1)[..., None] * _unit_gradient(repellent))
+    return np.arctan2(m[..., 1], m[..., 0])
+
+
+def steer(heading_error: np.ndarray, speed: np.ndarray | float, params: ControllerParams,
+          spec: RobotSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Wheel rim speeds (m/s) of eq. 9-10, ``R = v_b -+ G_t * theta``, turn rate capped.
+
+    Returns ``(wheels[..., 2] (left, right) in m/s, turn rate in rad/s)``.
+    """
+    cap = params.max_turn_rate_rad_s * spec.wheel_base_m / 2.0
+    diff = np.clip(params.turn_gain_m_s_rad * heading_error, -cap, cap)
+    speed = np.broadcast_to(speed, np.shape(diff))
+    wheels = np.stack([speed - diff, speed + diff], axis=-1)
+    return wheels, 2.0 * diff / spec.wheel_base_m
+
+
+def step(state: ControllerState, levels: np.ndarray, beam_angles: np.ndarray,
+         ranges: np.ndarray, u: np.ndarray, dt: float, params: ControllerParams,
+         spec: RobotSpec) -> tuple[ControllerState, np.ndarray, np.ndarray]:
+    """One control step for every robot of the batch.
+
+    Args:
+        state: memory from the previous step.
+        levels: ``[..., 4, 3]`` screen levels (0-255 scale) of R, G, B under each sensor.
+        beam_angles: ``[..., K]`` proximity beam directions in the robot frame (rad).
+        ranges: ``[..., K]`` proximity ranges, surface to surface (m), +inf = nothing.
+        u: ``[..., 4]`` uniforms in [0, 1) from the robot's own stream.
+        dt: control period (s).
+
+    Returns:
+        ``(new state, wheel speeds [..., 2] (left, right) in rad/s, release request [...])``.
+    """
+    mode = state.mode
+    attractive = levels[..., params.attractive_channel.index]
+    repellent = levels[..., params.repellent_channel.index]
+    a_mean = attractive.mean(axis=-1)
+    turn_left = state.turn_left_rad.copy()
+    timer = state.timer_s.copy()
+    new_mode = mode.copy()
+    v_b = params.base_speed_m_s
+
+    moving = np.isin(mode, (Mode.START, Mode.WANDER, Mode.GUIDED, Mode.AVOID_STRAIGHT))
+    seeking = np.isin(mode, (Mode.START, Mode.WANDER, Mode.GUIDED))
+    stop_now = seeking & (a_mean >= params.stop_threshold)
+    nearest = np.argmin(ranges, axis=-1)
+    near = moving & ~stop_now & (np.min(ranges, axis=-1) <= params.avoid_range_m)
+    side = np.sign(np.take_along_axis(beam_angles, nearest[..., None], axis=-1)[..., 0])
+    side = np.where(side == 0, np.where(u[..., _AVOID_SIDE] < 0.5, 1.0, -1.0), side)
+    avoid_angle = params.avoid_turn_min_rad + u[..., _AVOID_ANGLE] * (
+        params.avoid_turn_max_rad - params.avoid_turn_min_rad)
+    straight = (mode == Mode.AVOID_STRAIGHT) & ~near
+    guided = seeking & ~stop_now & ~near & (a_mean >= params.guide_threshold)
+    wander = seeking & ~stop_now & ~near & ~guided
+
+    # Stop: stand still now, release at the next reading (or never, in the ablation).
+    new_mode = np.where(stop_now, Mode.STOPPING if params.release else Mode.STOPPED, new_mode)
+    release = mode == Mode.STOPPING
+    new_mode = np.where(release, Mode.STOPPED, new_mode)
+
+    # Avoidance: a sharp turn away from the obstacle, on the spot, then a straight run.
+    turn_left = np.where(near, -side * avoid_angle, turn_left)
+    new_mode = np.where(near, Mode.AVOID_TURN, new_mode)
+    turning = (mode == Mode.AVOID_TURN) | near
+    rate = np.sign(turn_left) * np.minimum(params.max_turn_rate_rad_s, np.abs(turn_left) / dt)
+    half = rate * spec.wheel_base_m / 2.0
+    turn_wheels = np.stack([-half, half], axis=-1)
+    turn_done = turning & (np.abs(turn_left - rate * dt) <= 1e-9)
+    new_mode = np.where(turn_done, Mode.AVOID_STRAIGHT, new_mode)
+    timer = np.where(turn_done, params.avoid_straight_s, timer)
+
+    timer = np.where(straight, timer - dt, timer)
+    new_mode = np.where(straight & (timer <= 1e-9), Mode.WANDER, new_mode)
+
+    # Wandering: a random turn theta_w at exponential intervals, steered like eq. 9-10.
+    p_turn = -math.expm1(-dt / params.wander_interval_s)
+    draw = wander & (u[..., _WANDER_DRAW] < p_turn)
+    turn_left = np.where(wander & (mode == Mode.GUIDED), 0.0, turn_left)
+    turn_left = np.where(draw, (2.0 * u[..., _WANDER_ANGLE] - 1.0) * params.wander_turn_max_rad,
+                         turn_left)
+    # Pheromone-guided motion: steer to the fused heading of eq. 4-5.
+    error = np.where(guided, fused_heading(attractive, repellent), turn_left)
+    error = np.where(straight, 0.0, error)
+    steer_wheels, steer_rate = steer(error, v_b, params, spec)
+    new_mode = np.where(guided, Mode.GUIDED, new_mode)
+    new_mode = np.where(wander, Mode.WANDER, new_mode)
+
+    turn_left = np.where(turning, turn_left - rate * dt, turn_left)
+    turn_left = np.where(wander, turn_left - steer_rate * dt, turn_left)
+
+    wheels = np.where((turning | near)[..., None], turn_wheels, steer_wheels)
+    still = ~(moving | (mode == Mode.AVOID_TURN)) | stop_now
+    wheels = np.where(still[..., None], 0.0, wheels)
+    new_state = ControllerState(new_mode.astype(np.int8), turn_left, timer)
+    return new_state, wheels / spec.wheel_radius_m, release
