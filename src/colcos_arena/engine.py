@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from colcos_arena.config import WorldConfig
-from colcos_arena.sensors import counts_to_levels
 from colcos_arena.sim import Simulation
+from colcos_interfaces_py import codec
 from colcos_interfaces_py.seeding import robot_rng
 from colcos_interfaces_py.spec import DEFAULT_SPEC, RobotSpec
 from colcos_robot import controller
@@ -62,7 +62,7 @@ def run(config: WorldConfig, seeds: Sequence[int], spec: RobotSpec = DEFAULT_SPE
         raw, ranges = sim.readings()
         u = streams.draw()
         new_state, wheels, release = controller.step(
-            state, counts_to_levels(raw, spec), beams, ranges, u, config.dt,
+            state, codec.counts_to_levels(raw, spec), beams, ranges, u, config.dt,
             config.controller, spec)
         # A refused release leaves the robot in its old state, as the robot node does.
         for b, i in zip(*np.nonzero(release & ~sim.finished[:, None])):

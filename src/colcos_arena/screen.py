@@ -26,7 +26,8 @@ def pixel_centre(row: np.ndarray, col: np.ndarray, arena: ArenaConfig) -> np.nda
     """Arena position ``[..., 2]`` of pixel centres."""
     px = arena.width_m / arena.pixels_x
     py = arena.height_m / arena.pixels_y
-    return np.stack([(col + 0.5) * px, arena.height_m - (row + 0.5) * py], axis=-1)
+    x, y = np.broadcast_arrays((col + 0.5) * px, arena.height_m - (row + 0.5) * py)
+    return np.stack([x, y], axis=-1)
 
 
 def snap_to_pixels(points: np.ndarray, arena: ArenaConfig) -> np.ndarray:

@@ -52,11 +52,6 @@ def counts(colour: np.ndarray, spec: RobotSpec) -> np.ndarray:
     return np.concatenate([rgb, clear[..., None]], axis=-1).astype(np.uint16)
 
 
-def counts_to_levels(raw: np.ndarray, spec: RobotSpec) -> np.ndarray:
-    """Screen levels ``[..., 4, 3]`` the robot infers from its R, G, B counts."""
-    return raw[..., :3].astype(np.float64) / spec.counts_per_level
-
-
 def proximity(poses: np.ndarray, spec: RobotSpec, arena: ArenaConfig) -> np.ndarray:
     """Ranges ``[B, N, K]`` (surface to surface, m; +inf beyond range) of each front beam.
 

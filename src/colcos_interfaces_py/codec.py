@@ -63,6 +63,11 @@ def decode_colour_sensors(msg: Image) -> np.ndarray:
     return np.frombuffer(bytes(msg.data), dtype=dtype).reshape(SENSOR_COUNT, 4).astype(np.uint16)
 
 
+def counts_to_levels(raw: np.ndarray, spec: RobotSpec) -> np.ndarray:
+    """Screen levels ``[..., 4, 3]`` (0-255 scale) a robot infers from its R, G, B counts."""
+    return raw[..., :3].astype(np.float64) / spec.counts_per_level
+
+
 def encode_proximity(ranges: np.ndarray, stamp: int, robot: str, spec: RobotSpec) -> LaserScan:
     """LaserScan of the front proximity beams (surface-to-surface metres, +inf = nothing)."""
     angles = spec.proximity_angles_rad
@@ -163,6 +168,7 @@ def decode_rgb_image(msg: Image) -> np.ndarray:
 
 __all__ = [
     "ADC_MAX",
+    "counts_to_levels",
     "decode_colour_sensors",
     "decode_pose",
     "decode_proximity",

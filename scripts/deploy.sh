@@ -1,0 +1,112 @@
+#!/usr/bin/env bash
+# Run one deployment: the arena and N robot processes, then print the referee's summary.
+set -uo pipefail
+
+usage() {
+    cat <<'USAGE'
+usage: scripts/deploy.sh [options]
+
+Starts one arena process and N robot processes (one OS process each), waits for the
+arena to finish the trial, prints the summary and exits with the arena's exit status
+(0 whether the deployment succeeded or not; non-zero for a crash or bad configuration).
+
+options:
+  --robots N          number of robots (default: the config's, 6 for the paper's world)
+  --seed S            trial seed (default 1)
+  --out DIR           run directory (default runs/<date>-<time>-seed<S>); logs in DIR/logs/
+  --mode M            lockstep (default, deterministic) or realtime
+  --no-repellent      single-pheromone ablation: no repellent, robots never release
+  --sigma-a M         sigma of the attractive pheromone in metres (paper: 0.06)
+  --sigma-r M         sigma of the repellent pheromone in metres (paper: 0.075)
+  --config FILE       world YAML (see config/paper.yaml and docs/parameters.md)
+  --grace S           seconds between SIGTERM and SIGKILL when stopping (default 3)
+  -h, --help          show this help and exit
+
+environment: ROS_DOMAIN_ID (default 0), ROS_AUTOMATIC_DISCOVERY_RANGE (default LOCALHOST).
+USAGE
+}
+
+robots="" seed=1 out="" mode=lockstep repellent=true sigma_a="" sigma_r="" config="" grace=3
+need() { [ $# -ge 2 ] || { echo "deploy.sh: $1 needs a value" >&2; exit 2; }; }
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --robots) need "$@"; robots="$2"; shift 2 ;;
+        --seed) need "$@"; seed="$2"; shift 2 ;;
+        --out) need "$@"; out="$2"; shift 2 ;;
+        --mode) need "$@"; mode="$2"; shift 2 ;;
+        --no-repellent) repellent=false; shift ;;
+        --sigma-a) need "$@"; sigma_a="$2"; shift 2 ;;
+        --sigma-r) need "$@"; sigma_r="$2"; shift 2 ;;
+        --config) need "$@"; config="$2"; shift 2 ;;
+        --grace) need "$@"; grace="$2"; shift 2 ;;
+        -h|--help) usage; exit 0 ;;
+        *) echo "deploy.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
+    esac
+done
+case "$mode" in lockstep|realtime) ;; *)
+    echo "deploy.sh: --mode '$mode': expected lockstep or realtime" >&2; exit 2 ;; esac
+[[ "$seed" =~ ^[0-9]+$ ]] || { echo "deploy.sh: --seed '$seed': expected an integer >= 0" >&2; exit 2; }
+if [ -n "$robots" ] && ! [[ "$robots" =~ ^[1-9][0-9]*$ ]]; then
+    echo "deploy.sh: --robots '$robots': expected an integer >= 1" >&2; exit 2
+fi
+[[ "$grace" =~ ^[0-9]+([.][0-9]+)?$ ]] || { echo "deploy.sh: --grace '$grace': expected seconds" >&2; exit 2; }
+
+source "$(dirname "$0")/env.sh" || exit 1
+
+arena_args=(--out "${out:=runs/$(date +%Y%m%d-%H%M%S)-seed${seed}}")
+robot_args=()
+sets=(--set "trial.seed=${seed}" --set "trial.timing=${mode}")
+if [ -n "$config" ]; then arena_args+=(--config "$config"); robot_args+=(--config "$config"); fi
+[ -n "$robots" ] && sets+=(--set "robots.count=${robots}")
+[ -n "$sigma_a" ] && sets+=(--set "attractive.sigma_x_m=${sigma_a}" --set "attractive.sigma_y_m=${sigma_a}")
+[ -n "$sigma_r" ] && sets+=(--set "repellent.sigma_x_m=${sigma_r}" --set "repellent.sigma_y_m=${sigma_r}")
+if [ "$repellent" = false ]; then sets+=(--set "repellent.enabled=false"); robot_args+=(--no-repellent); fi
+arena_args+=("${sets[@]}")
+
+# Validate everything before starting anything; learn N and the control period.
+check="$(colcos-arena "${arena_args[@]}" --check)" || exit 2
+n="$(awk '$1 == "robots" {print $2}' <<<"$check")"
+period="$(awk '$1 == "control_period_s" {print $2}' <<<"$check")"
+
+mkdir -p "$out/logs" || exit 1
+pids=()
+stop_all() {
+    local pid alive t
+    for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null; done
+    for t in $(seq 1 $(awk "BEGIN {print int($grace * 10) + 1}")); do
+        alive=0
+        for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
+        [ "$alive" = 0 ] && break
+        sleep 0.1
+    done
+    for pid in "${pids[@]}"; do kill -KILL "$pid" 2>/dev/null; done
+    wait 2>/dev/null
+}
+on_signal() {
+    echo "deploy.sh: interrupted; stopping the arena and ${n} robots" >&2
+    stop_all
+    [ -f "$out/result.json" ] && colcos-summary "$out"
+    exit "$1"
+}
+trap 'on_signal 130' INT
+trap 'on_signal 143' TERM
+
+echo "deploy: arena + ${n} robots, seed ${seed}, ${mode}; run directory ${out}"
+colcos-arena "${arena_args[@]}" > >(tee "$out/logs/arena.log") 2>&1 &
+arena=$!
+pids+=("$arena")
+for i in $(seq 1 "$n"); do
+    colcos-robot "${robot_args[@]}" --ros-args -r "__ns:=/robot_${i}" -p "seed:=${seed}" \
+        -p "control_period_s:=${period}" > "$out/logs/robot_${i}.log" 2>&1 &
+    pids+=("$!")
+done
+
+# Wait for the arena; a robot dying first is reported (the arena marks it unresponsive).
+wait "$arena"
+rc=$?
+stop_all
+if [ "$rc" -ne 0 ]; then
+    echo "deploy.sh: the arena exited with status $rc (see $out/logs/arena.log)" >&2
+fi
+[ -f "$out/result.json" ] && colcos-summary "$out"
+exit "$rc"

@@ -1,0 +1,347 @@
+"""``colcos-arena``: the screen and the PC of the rig, simulated (ROS adapter of ``sim``).
+
+Publishes /clock, the pheromone image, every robot's readings and tracked pose, serves the
+robots' release requests, referees the trial and writes result.json. See docs/interfaces.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.task import Future
+from rclpy.utilities import remove_ros_args
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Image, JointState, LaserScan
+from geometry_msgs.msg import PoseStamped
+from std_srvs.srv import Trigger
+
+from colcos_arena import config as world_config
+from colcos_arena import result
+from colcos_arena.config import Timing, WorldConfig
+from colcos_arena.sim import Simulation
+from colcos_interfaces_py import codec, names, qos
+from colcos_interfaces_py.errors import ConfigError, InterfaceError, MessageFormatError
+from colcos_interfaces_py.ros_params import Knob, declare_knobs, reject_changes
+from colcos_interfaces_py.spec import DEFAULT_SPEC
+
+KNOBS = [
+    Knob("seed", ("trial.seed",)),
+    Knob("robots", ("robots.count",)),
+    Knob("sigma_a", ("attractive.sigma_x_m", "attractive.sigma_y_m"),
+         "sigma of the attractive pheromone (m), both axes"),
+    Knob("sigma_r", ("repellent.sigma_x_m", "repellent.sigma_y_m"),
+         "sigma of the repellent pheromone (m), both axes"),
+    Knob("repellent", ("repellent.enabled",)),
+    Knob("timing", ("trial.timing",)),
+    Knob("sensing", ("trial.sensing",)),
+    Knob("t_out_s", ("trial.t_out_s",)),
+    Knob("control_rate_hz", ("trial.control_rate_hz",)),
+    Knob("response_timeout_s", ("trial.response_timeout_s",)),
+    Knob("startup_timeout_s", ("trial.startup_timeout_s",)),
+]
+_WATCHDOG_S = 0.02
+
+
+class ArenaNode(Node):
+    """The arena of one trial, lockstep or real-time."""
+
+    def __init__(self, config: WorldConfig, out_dir: Path) -> None:
+        super().__init__(names.ARENA_NODE)
+        self.config = world_config.with_overrides(config, declare_knobs(self, config, KNOBS))
+        self.out_dir = Path(self.declare_parameter("out_dir", str(out_dir)).value)
+        self.spec = DEFAULT_SPEC
+        self.sim = Simulation(self.config, [self.config.trial.seed], self.spec)
+        self.finished: Future = Future()
+        n = self.config.robots.count
+        self.robots = [names.robot_name(i + 1) for i in range(n)]
+        self.clock_pub = self.create_publisher(Clock, names.CLOCK, qos.CLOCK_QOS)
+        self.image_pub = self.create_publisher(Image, names.PHEROMONE_IMAGE,
+                                               qos.PHEROMONE_IMAGE_QOS)
+        self.status_pub = self.create_publisher(DiagnosticArray, names.ARENA_STATUS,
+                                                qos.STATUS_QOS)
+        self.colour_pubs = [self.create_publisher(
+            Image, names.robot_topic(r, names.COLOUR_SENSORS), qos.SENSOR_QOS)
+            for r in self.robots]
+        self.prox_pubs = [self.create_publisher(
+            LaserScan, names.robot_topic(r, names.PROXIMITY), qos.SENSOR_QOS)
+            for r in self.robots]
+        self.pose_pubs = [self.create_publisher(
+            PoseStamped, names.robot_topic(r, names.TRACKED_POSE), qos.POSE_QOS)
+            for r in self.robots]
+        self.cmd_subs = [self.create_subscription(
+            JointState, names.robot_topic(r, names.WHEEL_CMD),
+            lambda msg, i=i: self._on_wheel_cmd(i, msg), qos.COMMAND_QOS)
+            for i, r in enumerate(self.robots)]
+        self.release_srvs = [self.create_service(
+            Trigger, names.robot_topic(r, names.RELEASE_PHEROMONE),
+            lambda req, resp, i=i: self._on_release(i, resp))
+            for i, r in enumerate(self.robots)]
+
+        self.commands = np.zeros((1, n, 2))
+        self.answered = np.zeros(n, dtype=bool)
+        self.stamp = 0
+        self.image_version = -1
+        self.rejected: dict[str, int] = {}
+        self.late_commands = 0
+        self.running = False
+        self.published_at = 0.0
+        self.started_at = 0.0
+        self.next_status_s = 0.0
+        self.wall_start = time.monotonic()
+        self.get_logger().info(
+            f"arena: {n} robots, seed {self.config.trial.seed}, "
+            f"{self.config.trial.timing.value}, {self.config.trial.sensing.value} sensing, "
+            f"dt {self.config.dt} s, T_out {self.config.trial.t_out_s} s; waiting for robots")
+        self.startup_timer = self.create_timer(0.05, self._check_startup)
+        self.add_on_set_parameters_callback(reject_changes)
+        self.watchdog = None
+        self.tick_timer = None
+
+    # --- start-up barrier -------------------------------------------------------------
+    def missing_robots(self) -> list[str]:
+        """Robots whose sensor subscriptions or command publisher are not matched yet."""
+        return [r for i, r in enumerate(self.robots)
+                if self.colour_pubs[i].get_subscription_count() < 1
+                or self.prox_pubs[i].get_subscription_count() < 1
+                or self.cmd_subs[i].get_publisher_count() < 1]
+
+    def _check_startup(self) -> None:
+        missing = self.missing_robots()
+        if not missing:
+            self.startup_timer.cancel()
+            self._start()
+            return
+        if time.monotonic() - self.wall_start > self.config.trial.startup_timeout_s:
+            self.startup_timer.cancel()
+            self.get_logger().error(
+                f"start-up timeout after {self.config.trial.startup_timeout_s} s: "
+                f"missing robots {', '.join(missing)} (no matching colour_sensors/proximity "
+                "subscription or wheel_cmd publisher)")
+            self.finished.set_result(1)
+
+    def _start(self) -> None:
+        self.running = True
+        self.started_at = time.monotonic()
+        self.get_logger().info("all robots present; trial starts")
+        self._publish_readings()
+        if self.config.trial.timing is Timing.LOCKSTEP:
+            self.watchdog = self.create_timer(_WATCHDOG_S, self._check_deadline)
+        else:
+            self.tick_timer = self.create_timer(self.config.dt, self._on_tick)
+
+    # --- the loop ---------------------------------------------------------------------
+    def _stamp_now(self) -> int:
+        if self.config.trial.timing is Timing.LOCKSTEP:
+            return self.sim.step * self.config.dt_ns
+        return self.get_clock().now().nanoseconds
+
+    def _publish_readings(self) -> None:
+        """/clock, the image if it changed, then every robot's readings and pose at t_k."""
+        self.stamp = self._stamp_now()
+        stamp_msg = codec.time_msg(self.stamp)
+        if self.config.trial.timing is Timing.LOCKSTEP:
+            self.clock_pub.publish(Clock(clock=stamp_msg))
+        if self.image_version != self.sim.field_version:
+            self.image_version = self.sim.field_version
+            self.image_pub.publish(codec.encode_rgb_image(self.sim.image(0), self.stamp))
+        raw, ranges = self.sim.readings()
+        self.answered[:] = ~self.sim.responsive[0]
+        for i, robot in enumerate(self.robots):
+            x, y, heading = self.sim.poses[0, i]
+            self.pose_pubs[i].publish(codec.encode_pose(x, y, heading, self.stamp))
+            if self.sim.responsive[0, i]:
+                self.colour_pubs[i].publish(codec.encode_colour_sensors(raw[0, i], self.stamp,
+                                                                        robot))
+                self.prox_pubs[i].publish(codec.encode_proximity(ranges[0, i], self.stamp,
+                                                                 robot, self.spec))
+        self.published_at = time.monotonic()
+
+    def _on_wheel_cmd(self, i: int, msg: JointState) -> None:
+        try:
+            stamp, left, right = codec.decode_wheel_cmd(msg, self.spec.max_wheel_speed_rad_s)
+        except MessageFormatError as err:
+            self._reject(f"{self.robots[i]} {err}")
+            self.commands[0, i] = 0.0  # keep the robot safe
+            return
+        if not self.running or self.finished.done():
+            return
+        if stamp != self.stamp:
+            if self.config.trial.timing is Timing.REALTIME and stamp < self.stamp:
+                self.late_commands += 1
+                self.commands[0, i] = (left, right)
+            else:
+                self._reject(f"{self.robots[i]} wheel_cmd stamp {stamp} ns, expected "
+                             f"{self.stamp} ns (the reading it answers)")
+            return
+        self.commands[0, i] = (left, right)
+        self.answered[i] = True
+        if self.config.trial.timing is Timing.LOCKSTEP and self.answered.all():
+            self._finish_step()
+
+    def _reject(self, what: str) -> None:
+        kind = what.split(":")[0]
+        if kind not in self.rejected:
+            self.get_logger().warning(f"rejected {what}")
+        self.rejected[kind] = self.rejected.get(kind, 0) + 1
+
+    def _check_deadline(self) -> None:
+        if not self.running or self.finished.done():
+            return
+        if time.monotonic() - self.published_at <= self.config.trial.response_timeout_s:
+            return
+        for i in np.flatnonzero(~self.answered):
+            self.get_logger().error(
+                f"{self.robots[i]} did not answer t = {self.stamp / 1e9:.3f} s within "
+                f"{self.config.trial.response_timeout_s} s: marked unresponsive")
+            self.sim.mark_unresponsive(0, int(i))
+            self.commands[0, i] = 0.0
+        self._finish_step()
+
+    def _on_tick(self) -> None:
+        """Real-time mode: apply each robot's latest command, whatever it answered."""
+        if self.running and not self.finished.done():
+            self._finish_step()
+
+    def _finish_step(self) -> None:
+        sim = self.sim
+        sim.apply(self.commands.copy())
+        sim.judge()
+        self._status(force=bool(sim.finished[0]))
+        if sim.finished[0]:
+            self._end(interrupted=False)
+            return
+        sim.advance()
+        self._publish_readings()
+
+    def _on_release(self, i: int, response: Trigger.Response) -> Trigger.Response:
+        ok, reason = self.sim.release(0, i)
+        response.success = ok
+        response.message = reason
+        level = self.get_logger().info if ok else self.get_logger().warning
+        level(f"{self.robots[i]} release at t = {self.sim.time_s:.1f} s: {reason}")
+        return response
+
+    # --- status and the end -----------------------------------------------------------
+    def _rtf(self) -> float:
+        wall = time.monotonic() - self.started_at if self.started_at else 0.0
+        return self.sim.time_s / wall if wall > 0 else 0.0
+
+    def _status(self, force: bool = False) -> None:
+        sim = self.sim
+        if not force and sim.time_s + 1e-9 < self.next_status_s:
+            return
+        self.next_status_s = sim.time_s + self.config.trial.status_period_s
+        n = self.config.robots.count
+        done = int(sim.done[0].sum())
+        goals = int((sim.assigned()[0] >= 0).sum())
+        state = ("finished" if sim.finished[0] else "running") if self.running else "waiting"
+        values = {
+            "state": state, "sim_time_s": f"{sim.time_s:.3f}", "step": str(sim.step),
+            "robots_done": f"{done}/{n}", "goals_occupied": f"{goals}/{sim.goals.shape[1]}",
+            "unresponsive": str(int((~sim.responsive[0]).sum())),
+            "real_time_factor": f"{self._rtf():.2f}", "late_commands": str(self.late_commands),
+            "rejected_messages": str(sum(self.rejected.values())),
+        }
+        if sim.finished[0]:
+            values["success"] = str(bool(sim.success[0])).lower()
+            values["reason"] = sim.verdict(0).reason
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.OK if not (~sim.responsive[0]).any() else DiagnosticStatus.WARN,
+            name="colcos arena", message=state, hardware_id="sim",
+            values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        array_msg = DiagnosticArray(status=[status])
+        array_msg.header.stamp = codec.time_msg(self.stamp)
+        self.status_pub.publish(array_msg)
+        word = "released" if self.config.repellent.enabled else "stopped"
+        self.get_logger().info(
+            f"t = {sim.time_s:7.1f} s  {word} {done}/{n}  goals {goals}/{sim.goals.shape[1]}  "
+            f"real-time factor {self._rtf():6.1f}x")
+
+    def _end(self, interrupted: bool) -> None:
+        if self.finished.done():
+            return
+        wall = time.monotonic() - self.started_at if self.started_at else 0.0
+        record = result.trial_record(self.sim, 0, interrupted=interrupted, extra={
+            "wall_time_s": round(wall, 3), "real_time_factor": round(self._rtf(), 3),
+            "late_commands": self.late_commands,
+            "rejected_messages": dict(sorted(self.rejected.items())),
+        })
+        path = result.write(record, self.out_dir)
+        for line in result.summary_lines(record):
+            self.get_logger().info(line)
+        self.get_logger().info(f"wrote {path}")
+        self.finished.set_result(0)
+
+    def interrupt(self) -> None:
+        """Record an interrupted trial (Ctrl-C, SIGTERM) if it had started."""
+        if self.running and not self.finished.done():
+            self._end(interrupted=True)
+
+
+def _parse(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="colcos-arena", description=__doc__.splitlines()[0])
+    parser.add_argument("--config", type=Path, help="world YAML (default: the paper's world)")
+    parser.add_argument("--out", type=Path, default=Path("."), help="run directory for "
+                        "result.json (default: current directory)")
+    parser.add_argument("--check", action="store_true", help="validate the configuration, "
+                        "print the robot count and control period, and exit")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a world key, e.g. --set trial.seed=3 (YAML value)")
+    return parser.parse_args(argv)
+
+
+def _overrides(pairs: list[str]) -> dict[str, Any]:
+    import yaml
+
+    out = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep:
+            raise ConfigError(f"--set {pair!r}: expected KEY=VALUE")
+        out[key.strip()] = yaml.safe_load(value)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv if argv is None else argv)
+    args = _parse(remove_ros_args(argv)[1:])
+    try:
+        config = world_config.load(args.config, _overrides(args.set))
+    except InterfaceError as err:
+        print(f"colcos-arena: {err}", file=sys.stderr)
+        return 2
+    if args.check:
+        print(f"robots {config.robots.count}\ncontrol_period_s {config.dt!r}")
+        return 0
+    rclpy.init(args=argv)
+    node = None
+    code = 1
+    try:
+        node = ArenaNode(config, args.out)
+        rclpy.spin_until_future_complete(node, node.finished)
+        code = node.finished.result() if node.finished.done() else 1
+    except InterfaceError as err:
+        print(f"colcos-arena: {err}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        if node is not None:
+            node.interrupt()
+        code = 130
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,110 @@
+"""result.json: the referee's record of one trial (schema in docs/interfaces.md)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from colcos_arena.sim import Simulation
+from colcos_interfaces_py.names import robot_name
+from colcos_interfaces_py.settings import to_plain
+
+# Fields that depend on the wall clock or the machine, left out of reproducibility checks.
+WALL_CLOCK_FIELDS = ("wall_time_s", "real_time_factor", "late_commands")
+
+
+def _time(step: int, dt: float) -> float | None:
+    return None if step < 0 else round(step * dt, 9)
+
+
+def trial_record(sim: Simulation, trial: int = 0, *, interrupted: bool = False,
+                 extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The result.json record of trial ``trial`` of ``sim``."""
+    cfg = sim.config
+    dt = cfg.dt
+    verdict = sim.verdict(trial)
+    success = bool(sim.success[trial]) and not interrupted
+    reason = verdict.reason if not interrupted else "interrupted before the trial ended"
+    assigned = sim.assigned()[trial]
+    robots = []
+    for i in range(cfg.robots.count):
+        if not sim.responsive[trial, i]:
+            state = "unresponsive"
+        elif sim.released[trial, i]:
+            state = "released"
+        elif sim.zero[trial, i] and sim.stop_step[trial, i] >= 0:
+            state = "stopped"
+        else:
+            state = "moving"
+        x, y, heading = (float(v) for v in sim.poses[trial, i])
+        robots.append({
+            "name": robot_name(i + 1),
+            "state": state,
+            "stop_time_s": _time(int(sim.stop_step[trial, i]), dt),
+            "release_time_s": _time(int(sim.release_step[trial, i]), dt),
+            "position": [x, y],
+            "heading": heading,
+            "goal": int(assigned[i]) if assigned[i] >= 0 else None,
+            "released": bool(sim.released[trial, i]),
+            "responsive": bool(sim.responsive[trial, i]),
+            "lost_time_s": _time(int(sim.lost_step[trial, i]), dt),
+        })
+    goals = [{"position": [float(v) for v in sim.goals[trial, g]],
+              "occupants": [robot_name(i + 1) for i in verdict.occupants[g]]}
+             for g in range(sim.goals.shape[1])]
+    record: dict[str, Any] = {
+        "success": success,
+        "reason": reason,
+        "seed": sim.seeds[trial],
+        "mode": cfg.trial.timing.value,
+        "sensing": cfg.trial.sensing.value,
+        "finishing_time_s": _time(int(sim.finish_step[trial]), dt) if success else None,
+        "sim_time_s": round(sim.time_s, 9),
+        "t_out_s": cfg.trial.t_out_s,
+        "control_period_s": dt,
+        "interrupted": interrupted,
+        "pheromones": {"attractive": to_plain(cfg.attractive),
+                       "repellent": to_plain(cfg.repellent)},
+        "robots": robots,
+        "goals": goals,
+    }
+    record.update(extra or {})
+    return record
+
+
+def write(record: dict[str, Any], out_dir: Path) -> Path:
+    """Write ``result.json`` atomically into ``out_dir``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / "result.json"
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(record, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    tmp.replace(path)
+    return path
+
+
+def reproducible_part(record: dict[str, Any]) -> dict[str, Any]:
+    """The record without its wall-clock fields (what equal seeds must reproduce)."""
+    return {k: v for k, v in record.items() if k not in WALL_CLOCK_FIELDS}
+
+
+def summary_lines(record: dict[str, Any], out_dir: str | None = None) -> list[str]:
+    """A human summary of a result record."""
+    outcome = "SUCCESS" if record["success"] else "FAILURE"
+    t_f = record["finishing_time_s"]
+    lines = [f"{outcome}: {record['reason']}",
+             f"seed {record['seed']}, {record['mode']}, {len(record['robots'])} robots, "
+             f"sim time {record['sim_time_s']:.1f} s of T_out {record['t_out_s']:.0f} s"
+             + (f", finishing time T_f = {t_f:.1f} s" if t_f is not None else "")]
+    for robot in record["robots"]:
+        goal = "no goal" if robot["goal"] is None else f"goal {robot['goal']}"
+        stop = robot["stop_time_s"]
+        when = f" at {stop:.1f} s" if stop is not None and not math.isnan(stop) else ""
+        lines.append(f"  {robot['name']:>9}: {robot['state']:<12} {goal}{when}")
+    if "wall_time_s" in record:
+        lines.append(f"wall time {record['wall_time_s']:.1f} s, real-time factor "
+                     f"{record['real_time_factor']:.1f}x")
+    if out_dir:
+        lines.append(f"run directory: {out_dir}")
+    return lines

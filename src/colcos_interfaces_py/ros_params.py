@@ -1,0 +1,95 @@
+"""ROS parameters declared from settings records: one range and doc for YAML and ROS alike."""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import typing
+from dataclasses import dataclass
+from typing import Any
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType, SetParametersResult)
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+
+from colcos_interfaces_py.errors import ConfigError
+from colcos_interfaces_py.settings import Limits
+
+
+@dataclass(frozen=True)
+class Knob:
+    """A ROS parameter that sets one or more fields (dotted paths) of a settings record."""
+
+    name: str
+    paths: tuple[str, ...]
+    doc: str = ""
+
+
+def _field(record: Any, dotted: str) -> tuple[dataclasses.Field[Any], Any, Any]:
+    *heads, last = dotted.split(".")
+    for head in heads:
+        record = getattr(record, head)
+    fields = {f.name: f for f in dataclasses.fields(record)}
+    return fields[last], typing.get_type_hints(type(record))[last], getattr(record, last)
+
+
+def _ros_value(value: Any) -> Any:
+    return value.value if isinstance(value, enum.Enum) else value
+
+
+def _descriptor(knob: Knob, field: dataclasses.Field[Any], hint: Any) -> ParameterDescriptor:
+    limits: Limits = field.metadata.get("limits", Limits())
+    doc = knob.doc or field.metadata.get("doc", "")
+    desc = ParameterDescriptor(name=knob.name, description=doc, read_only=True)
+    if hint is float:
+        desc.type = ParameterType.PARAMETER_DOUBLE
+        if limits.lo is not None and limits.hi is not None:
+            desc.floating_point_range = [FloatingPointRange(
+                from_value=float(limits.lo), to_value=float(limits.hi), step=0.0)]
+    elif hint is int:
+        desc.type = ParameterType.PARAMETER_INTEGER
+        if limits.lo is not None and limits.hi is not None and limits.hi < 2 ** 62:
+            desc.integer_range = [IntegerRange(from_value=int(limits.lo),
+                                               to_value=int(limits.hi), step=1)]
+    elif hint is bool:
+        desc.type = ParameterType.PARAMETER_BOOL
+    else:
+        desc.type = ParameterType.PARAMETER_STRING
+        if isinstance(hint, type) and issubclass(hint, enum.Enum):
+            desc.additional_constraints = "one of: " + ", ".join(m.value for m in hint)
+    return desc
+
+
+def declare_knobs(node: Node, record: Any, knobs: list[Knob]) -> dict[str, Any]:
+    """Declare each knob with the record's value as default; return what was overridden.
+
+    The result maps dotted paths to the values given by ``-p`` or ``--params-file``.
+
+    Raises:
+        ConfigError: a parameter override has the wrong type or is out of range.
+    """
+    overrides: dict[str, Any] = {}
+    for knob in knobs:
+        field, hint, default = _field(record, knob.paths[0])
+        try:
+            param = node.declare_parameter(knob.name, _ros_value(default),
+                                           _descriptor(knob, field, hint))
+        except (ParameterException, TypeError, ValueError) as err:
+            raise ConfigError(f"parameter {knob.name}: {err}") from err
+        if param.value != _ros_value(default):
+            overrides.update({path: param.value for path in knob.paths})
+    return overrides
+
+
+def reject_changes(params: list[Any]) -> SetParametersResult:
+    """Set-parameters callback of nodes whose parameters are fixed for the whole run.
+
+    Register it after the last ``declare_parameter``: it also sees declarations.
+    """
+    names = ", ".join(p.name for p in params)
+    return SetParametersResult(successful=False,
+                               reason=f"{names}: read-only while the node runs; restart it")
+
+
+__all__ = ["ConfigError", "Knob", "declare_knobs", "reject_changes"]

@@ -1,0 +1,212 @@
+"""``colcos-robot``: one robot's controller as a ROS node (one OS process per robot).
+
+Subscribes to its ``colour_sensors`` and ``proximity`` (paired by stamp) and answers every
+reading with exactly one ``wheel_cmd`` carrying that reading's stamp. It sees nothing but
+its sensors; when it has stopped on a goal it asks the arena to release repellent.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import rclpy
+import yaml
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.utilities import remove_ros_args
+from sensor_msgs.msg import Image, JointState, LaserScan
+from std_srvs.srv import Trigger
+
+from colcos_interfaces_py import codec, names, qos
+from colcos_interfaces_py.errors import ConfigError, InterfaceError, MessageFormatError
+from colcos_interfaces_py.ros_params import Knob, declare_knobs, reject_changes
+from colcos_interfaces_py.seeding import robot_rng
+from colcos_interfaces_py.settings import from_mapping, replace_path
+from colcos_interfaces_py.spec import DEFAULT_SPEC
+from colcos_robot import controller
+from colcos_robot.controller import ControllerParams, ControllerState
+
+KNOBS = [Knob(f.name, (f.name,)) for f in ControllerParams.__dataclass_fields__.values()]
+_ALREADY_RELEASED = "already released"
+_KEEP_READINGS = 8
+
+
+class RobotNode(Node):
+    """The controller of one robot, driven by its sensor readings."""
+
+    def __init__(self, params: ControllerParams, dt: float) -> None:
+        super().__init__(names.ROBOT_NODE)
+        self.params = params
+        for path, value in declare_knobs(self, params, KNOBS).items():
+            self.params = replace_path(self.params, path, value, "controller")
+        self.spec = DEFAULT_SPEC
+        self.dt = float(self.declare_parameter("control_period_s", dt).value)
+        seed = int(self.declare_parameter("seed", 1).value)
+        index = int(self.declare_parameter("index", 0).value)
+        self.name = self.get_namespace().strip("/")
+        if index == 0:
+            try:
+                index = names.robot_index(self.name)
+            except ValueError as err:
+                raise ConfigError(f"namespace {self.get_namespace()!r}: {err}; start it with "
+                                  "--ros-args -r __ns:=/robot_<n> or -p index:=<n>") from err
+        self.index = index
+        self.rng = robot_rng(seed, index)
+        self.state = ControllerState.initial(())
+        self.pending: dict[int, dict[str, Any]] = {}
+        self.last_stamp = -1
+        self.releasing = False
+        self.faults: set[str] = set()
+        self.cmd_pub = self.create_publisher(JointState, names.WHEEL_CMD, qos.COMMAND_QOS)
+        self.release_client = self.create_client(Trigger, names.RELEASE_PHEROMONE)
+        self.subs: list[Any] = []
+        # Subscribe only once the arena can hear us: a reading must never go unanswered.
+        self.ready_timer = self.create_timer(0.02, self._check_ready)
+        self.add_on_set_parameters_callback(reject_changes)
+        self.get_logger().info(f"{self.name}: index {index}, seed {seed}, release "
+                               f"{self.params.release}; waiting for the arena")
+
+    def _check_ready(self) -> None:
+        if self.cmd_pub.get_subscription_count() < 1:
+            return
+        if self.params.release and not self.release_client.service_is_ready():
+            return
+        self.ready_timer.cancel()
+        self.subs = [
+            self.create_subscription(Image, names.COLOUR_SENSORS, self._on_colour,
+                                     qos.SENSOR_QOS),
+            self.create_subscription(LaserScan, names.PROXIMITY, self._on_proximity,
+                                     qos.SENSOR_QOS),
+        ]
+        self.get_logger().info(f"{self.name}: arena found; subscribed to its sensors")
+
+    def _on_colour(self, msg: Image) -> None:
+        self._pair(codec.stamp_ns(msg.header.stamp), "colour", msg)
+
+    def _on_proximity(self, msg: LaserScan) -> None:
+        self._pair(codec.stamp_ns(msg.header.stamp), "proximity", msg)
+
+    def _pair(self, stamp: int, kind: str, msg: Any) -> None:
+        if stamp <= self.last_stamp:
+            return
+        slot = self.pending.setdefault(stamp, {})
+        slot[kind] = msg
+        if len(slot) == 2:
+            del self.pending[stamp]
+            for old in [s for s in self.pending if s < stamp]:
+                del self.pending[old]
+            self.last_stamp = stamp
+            self._on_reading(stamp, slot["colour"], slot["proximity"])
+        elif len(self.pending) > _KEEP_READINGS:
+            del self.pending[min(self.pending)]
+
+    def _fault(self, err: MessageFormatError) -> None:
+        if err.kind not in self.faults:
+            self.faults.add(err.kind)
+            self.get_logger().warning(f"{self.name}: bad reading, sending zero: {err}")
+
+    def _on_reading(self, stamp: int, colour: Image, proximity: LaserScan) -> None:
+        if self.releasing:
+            self._send(stamp, 0.0, 0.0)  # real-time mode only: a reading during a release
+            return
+        try:
+            raw = codec.decode_colour_sensors(colour)
+            angles, ranges = codec.decode_proximity(proximity)
+        except MessageFormatError as err:
+            self._fault(err)
+            self._send(stamp, 0.0, 0.0)
+            return
+        if self.faults:
+            self.get_logger().info(f"{self.name}: readings good again")
+            self.faults.clear()
+        u = self.rng.random(controller.UNIFORMS_PER_STEP)
+        new_state, wheels, release = controller.step(
+            self.state, codec.counts_to_levels(raw, self.spec), angles, ranges, u, self.dt,
+            self.params, self.spec)
+        if bool(release):
+            self.releasing = True
+            future = self.release_client.call_async(Trigger.Request())
+            future.add_done_callback(lambda f: self._on_released(f, stamp, new_state))
+            return
+        self.state = new_state
+        self._send(stamp, float(wheels[0]), float(wheels[1]))
+
+    def _on_released(self, future: Any, stamp: int, new_state: ControllerState) -> None:
+        self.releasing = False
+        answer = future.result()
+        if answer is not None and (answer.success or answer.message == _ALREADY_RELEASED):
+            self.state = new_state
+            self.get_logger().info(f"{self.name}: released repellent ({answer.message})")
+        else:
+            why = answer.message if answer is not None else "no answer"
+            self.get_logger().warning(f"{self.name}: release refused ({why}); will retry")
+        self._send(stamp, 0.0, 0.0)
+
+    def _send(self, stamp: int, left: float, right: float) -> None:
+        self.cmd_pub.publish(codec.encode_wheel_cmd(stamp, left, right))
+
+
+def load_params(path: Path | None) -> ControllerParams:
+    """The ``controller`` section of a world YAML (other sections are the arena's)."""
+    if path is None:
+        return ControllerParams()
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    except (OSError, yaml.YAMLError) as err:
+        raise ConfigError(f"config file {str(path)!r} cannot be read: {err}") from err
+    if not isinstance(data, dict):
+        raise ConfigError(f"config file {str(path)!r}: expected a mapping of sections")
+    section = dict(data.get("controller") or {})
+    repellent = data.get("repellent")
+    if isinstance(repellent, dict) and "enabled" in repellent and "release" not in section:
+        section["release"] = repellent["enabled"]
+    return from_mapping(ControllerParams, section, "world.controller")
+
+
+def _control_period(path: Path | None) -> float:
+    if path is None:
+        return 0.2
+    data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    rate = ((data.get("trial") or {}).get("control_rate_hz")) or 5.0
+    return 1.0 / float(rate)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv if argv is None else argv)
+    parser = argparse.ArgumentParser(prog="colcos-robot", description=__doc__.splitlines()[0])
+    parser.add_argument("--config", type=Path, help="world YAML; only its controller section "
+                        "(and repellent.enabled) is read")
+    parser.add_argument("--no-repellent", action="store_true",
+                        help="never release repellent (single-pheromone ablation)")
+    args = parser.parse_args(remove_ros_args(argv)[1:])
+    try:
+        params = load_params(args.config)
+        if args.no_repellent:
+            params = replace_path(params, "release", False, "controller")
+        dt = _control_period(args.config)
+    except (InterfaceError, ValueError, TypeError) as err:
+        print(f"colcos-robot: {err}", file=sys.stderr)
+        return 2
+    rclpy.init(args=argv)
+    node = None
+    code = 0
+    try:
+        node = RobotNode(params, dt)
+        rclpy.spin(node)
+    except InterfaceError as err:
+        print(f"colcos-robot: {err}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
