@@ -70,6 +70,7 @@ period="$(awk '$1 == "control_period_s" {print $2}' <<<"$check")"
 
 mkdir -p "$out/logs" || exit 1
 pids=()
+follower=""
 stop_all() {
     local pid alive t
     for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null; done
@@ -85,6 +86,8 @@ stop_all() {
 on_signal() {
     echo "deploy.sh: interrupted; stopping the arena and ${n} robots" >&2
     stop_all
+    kill "$follower" 2>/dev/null
+    wait 2>/dev/null
     [ -f "$out/result.json" ] && colcos-summary "$out"
     exit "$1"
 }
@@ -92,9 +95,12 @@ trap 'on_signal 130' INT
 trap 'on_signal 143' TERM
 
 echo "deploy: arena + ${n} robots, seed ${seed}, ${mode}; run directory ${out}"
-colcos-arena "${arena_args[@]}" > >(tee "$out/logs/arena.log") 2>&1 &
+colcos-arena "${arena_args[@]}" > "$out/logs/arena.log" 2>&1 &
 arena=$!
 pids+=("$arena")
+# Progress on the terminal: follow the arena's log until the arena exits.
+tail -n +1 -F --pid="$arena" "$out/logs/arena.log" 2>/dev/null &
+follower=$!
 for i in $(seq 1 "$n"); do
     colcos-robot "${robot_args[@]}" --ros-args -r "__ns:=/robot_${i}" -p "seed:=${seed}" \
         -p "control_period_s:=${period}" > "$out/logs/robot_${i}.log" 2>&1 &
@@ -104,6 +110,7 @@ done
 # Wait for the arena; a robot dying first is reported (the arena marks it unresponsive).
 wait "$arena"
 rc=$?
+wait "$follower" 2>/dev/null
 stop_all
 if [ "$rc" -ne 0 ]; then
     echo "deploy.sh: the arena exited with status $rc (see $out/logs/arena.log)" >&2

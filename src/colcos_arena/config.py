@@ -132,8 +132,10 @@ class TrialConfig:
                                         lo=0.01, hi=3600.0)
     startup_timeout_s: float = setting(60.0, "wall time to wait for all robots to appear",
                                        lo=0.1, hi=3600.0)
-    status_period_s: float = setting(1.0, "sim time between status messages and progress "
-                                     "lines", lo=0.0, hi=3600.0, lo_open=True)
+    status_period_s: float = setting(1.0, "sim time between /arena/status messages",
+                                     lo=0.0, hi=3600.0, lo_open=True)
+    progress_period_s: float = setting(10.0, "sim time between progress lines in the log",
+                                       lo=0.0, hi=1e7, lo_open=True)
 
 
 @dataclass(frozen=True, kw_only=True)

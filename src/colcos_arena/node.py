@@ -49,6 +49,8 @@ KNOBS = [
     Knob("startup_timeout_s", ("trial.startup_timeout_s",)),
 ]
 _WATCHDOG_S = 0.02
+_INTERRUPTED = 130
+_LINGER_S = 0.3  # after the end: let the last responses and the final status go out
 
 
 class ArenaNode(Node):
@@ -96,6 +98,7 @@ class ArenaNode(Node):
         self.published_at = 0.0
         self.started_at = 0.0
         self.next_status_s = 0.0
+        self.next_progress_s = 0.0
         self.wall_start = time.monotonic()
         self.get_logger().info(
             f"arena: {n} robots, seed {self.config.trial.seed}, "
@@ -226,8 +229,11 @@ class ArenaNode(Node):
         ok, reason = self.sim.release(0, i)
         response.success = ok
         response.message = reason
-        level = self.get_logger().info if ok else self.get_logger().warning
-        level(f"{self.robots[i]} release at t = {self.sim.time_s:.1f} s: {reason}")
+        line = f"{self.robots[i]} release at t = {self.sim.time_s:.1f} s: {reason}"
+        if ok:
+            self.get_logger().info(line)
+        else:
+            self.get_logger().warning(line)
         return response
 
     # --- status and the end -----------------------------------------------------------
@@ -261,6 +267,9 @@ class ArenaNode(Node):
         array_msg = DiagnosticArray(status=[status])
         array_msg.header.stamp = codec.time_msg(self.stamp)
         self.status_pub.publish(array_msg)
+        if not force and sim.time_s + 1e-9 < self.next_progress_s:
+            return
+        self.next_progress_s = sim.time_s + self.config.trial.progress_period_s
         word = "released" if self.config.repellent.enabled else "stopped"
         self.get_logger().info(
             f"t = {sim.time_s:7.1f} s  {word} {done}/{n}  goals {goals}/{sim.goals.shape[1]}  "
@@ -281,10 +290,17 @@ class ArenaNode(Node):
         self.get_logger().info(f"wrote {path}")
         self.finished.set_result(0)
 
+    def linger(self, seconds: float) -> None:
+        """Keep serving (late release calls are refused: the trial is over) for a moment."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            rclpy.spin_once(self, timeout_sec=0.05)
+
     def interrupt(self) -> None:
         """Record an interrupted trial (Ctrl-C, SIGTERM) if it had started."""
         if self.running and not self.finished.done():
             self._end(interrupted=True)
+        self.get_logger().warning("interrupted")
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:
@@ -328,16 +344,20 @@ def main(argv: list[str] | None = None) -> int:
     try:
         node = ArenaNode(config, args.out)
         rclpy.spin_until_future_complete(node, node.finished)
-        code = node.finished.result() if node.finished.done() else 1
+        if node.finished.done() and rclpy.ok():
+            node.linger(_LINGER_S)
     except InterfaceError as err:
         print(f"colcos-arena: {err}", file=sys.stderr)
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
-        if node is not None:
-            node.interrupt()
-        code = 130
+        pass
     finally:
         if node is not None:
+            if not node.finished.done():  # SIGINT / SIGTERM: record what happened so far
+                node.interrupt()
+                code = _INTERRUPTED
+            else:
+                code = node.finished.result()
             node.destroy_node()
         rclpy.try_shutdown()
     return code

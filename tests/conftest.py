@@ -1,0 +1,139 @@
+"""Shared fixtures: loopback-only isolation, one ROS domain per test, process clean-up."""
+
+from __future__ import annotations
+
+import fcntl
+import itertools
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+SHM = Path("/dev/shm")
+# Domain ids 1..100 (valid for Fast DDS on one host); one per test, in order.
+_DOMAINS = itertools.cycle(range(1, 101))
+
+
+def loopback_only() -> bool:
+    """True inside a network namespace whose only interface is an up loopback."""
+    # /proc/net/dev is per network namespace (/sys/class/net shows the mount's namespace).
+    lines = Path("/proc/self/net/dev").read_text().splitlines()[2:]
+    interfaces = sorted(line.split(":")[0].strip() for line in lines)
+    if interfaces != ["lo"]:
+        return False
+    link = subprocess.run(["ip", "-o", "link", "show", "lo"], capture_output=True, text=True)
+    return ",UP" in link.stdout
+
+
+def _shm_files() -> set[str]:
+    return {p.name for p in SHM.glob("*fastrtps_*")} if SHM.is_dir() else set()
+
+
+def clean_stale_shm(names: set[str]) -> None:
+    """Remove Fast DDS segments among ``names`` whose owner is gone (its _el lock is free)."""
+    for name in sorted(n for n in names if n.startswith("fastrtps_") and n.endswith("_el")):
+        lock = SHM / name
+        try:
+            fd = os.open(lock, os.O_RDWR)
+        except OSError:
+            continue
+        try:
+            fcntl.lockf(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue  # still held: a live participant owns it
+        base = name[: -len("_el")]
+        for stale in (base, name, f"sem.{base}_mutex"):
+            try:
+                (SHM / stale).unlink()
+            except FileNotFoundError:
+                pass
+        os.close(fd)
+
+
+class Processes:
+    """Processes a test starts, each in its own session; all are gone at teardown."""
+
+    def __init__(self, env: dict[str, str], logs: Path) -> None:
+        self.env = env
+        self.logs = logs
+        self.started: list[subprocess.Popen[bytes]] = []
+
+    def start(self, name: str, argv: list[str], **kwargs: object) -> subprocess.Popen[bytes]:
+        log = open(self.logs / f"{name}.log", "wb")  # noqa: SIM115 (closed with the process)
+        proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True, cwd=ROOT, **kwargs)  # type: ignore[call-overload]
+        proc.log_path = self.logs / f"{name}.log"  # type: ignore[attr-defined]
+        self.started.append(proc)
+        return proc
+
+    def run(self, argv: list[str], timeout: float) -> subprocess.CompletedProcess[str]:
+        """Run to completion (own session, killed with its group on time-out)."""
+        proc = subprocess.Popen(argv, env=self.env, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True, start_new_session=True,
+                                cwd=ROOT)
+        self.started.append(proc)  # type: ignore[arg-type]
+        try:
+            out, err = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            _kill_group(proc, signal.SIGKILL)
+            out, err = proc.communicate()
+            raise AssertionError(f"{argv} did not finish in {timeout} s\n{out}\n{err}")
+        return subprocess.CompletedProcess(argv, proc.returncode, out, err)
+
+    def stop_all(self) -> None:
+        for proc in self.started:
+            _kill_group(proc, signal.SIGTERM)
+        deadline = time.monotonic() + 5.0
+        for proc in self.started:
+            try:
+                proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+            _kill_group(proc, signal.SIGKILL)
+            proc.wait()
+
+
+def _kill_group(proc: subprocess.Popen[bytes], sig: int) -> None:
+    try:
+        os.killpg(proc.pid, sig)
+    except ProcessLookupError:
+        pass
+
+
+@pytest.fixture
+def ros_env() -> dict[str, str]:
+    """Environment for ROS processes: loopback-only, a domain of this test's own."""
+    if not loopback_only():
+        pytest.fail("ROS tests must run in a loopback-only network namespace: use ./test.sh "
+                    "(or: unshare -n sh -c 'ip link set lo up && pytest')")
+    env = dict(os.environ)
+    env.update({
+        "ROS_DOMAIN_ID": str(next(_DOMAINS)),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        "PYTHONUNBUFFERED": "1",
+        "RCUTILS_CONSOLE_OUTPUT_FORMAT": "[{severity}] [{name}]: {message}",
+        "PATH": f"{BIN}:{env.get('PATH', '')}",
+    })
+    return env
+
+
+@pytest.fixture
+def procs(ros_env: dict[str, str], tmp_path: Path) -> Iterator[Processes]:
+    """Start processes for a test; stops them all and cleans their shared memory after."""
+    before = _shm_files()
+    logs = tmp_path / "proc-logs"
+    logs.mkdir()
+    processes = Processes(ros_env, logs)
+    try:
+        yield processes
+    finally:
+        processes.stop_all()
+        clean_stale_shm(_shm_files() - before)

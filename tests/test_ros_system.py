@@ -1,0 +1,166 @@
+"""Multi-process tests: the arena and robot processes over ROS 2 (loopback-only, own domain)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from colcos_arena import config as world_config
+from colcos_arena import engine, result, sim
+from conftest import BIN, ROOT, Processes
+from rosprobe import FakeRobot
+
+# Two robots 8 cm from their goals, facing them: a trial of a few seconds of sim time.
+QUICK_WORLD = {
+    "robots": {"count": 2, "poses": [[0.525, 0.40, 0.0], [0.905, 0.40, 3.14159]]},
+    "goals": {"grid": [2, 1]},
+    "trial": {"t_out_s": 60.0},
+}
+
+
+def write_world(tmp_path: Path, world: dict, name: str = "world.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(world), encoding="utf-8")
+    return path
+
+
+def deploy(procs: Processes, out: Path, *args: str, timeout: float = 120.0
+           ) -> tuple[subprocess.CompletedProcess[str], dict]:
+    done = procs.run([str(ROOT / "scripts" / "deploy.sh"), "--out", str(out), *args], timeout)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return done, json.loads((out / "result.json").read_text())
+
+
+def wait_for_line(path: Path, text: str, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if path.exists() and text in path.read_text(errors="replace"):
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"{text!r} not in {path} after {timeout} s:\n"
+                         + (path.read_text(errors="replace") if path.exists() else ""))
+
+
+def test_two_robot_lockstep_succeeds_and_equals_the_batch_engine(procs, tmp_path):
+    done, record = deploy(procs, tmp_path / "run", "--robots", "2", "--seed", "1")
+    assert record["success"] is True
+    assert record["mode"] == "lockstep"
+    assert [r["state"] for r in record["robots"]] == ["released", "released"]
+    assert sorted(r["goal"] for r in record["robots"]) == [0, 1]
+    assert "SUCCESS" in done.stdout and "run directory" in done.stdout
+    assert (tmp_path / "run" / "logs" / "robot_2.log").exists()
+    # The same trial in the batch engine, same functions: the same record, bit for bit.
+    cfg = world_config.load(None, {"robots.count": 2, "trial.seed": 1})
+    batch = result.trial_record(engine.run(cfg, [1]).sim, 0)
+    assert result.reproducible_part(batch) == {
+        k: v for k, v in result.reproducible_part(record).items() if k in batch}
+
+
+def test_same_seed_gives_identical_result(procs, tmp_path):
+    world = write_world(tmp_path, {**QUICK_WORLD, "robots": {"count": 2}})
+    records = [deploy(procs, tmp_path / f"run{k}", "--config", str(world), "--seed", "4")[1]
+               for k in range(2)]
+    first, second = (result.reproducible_part(r) for r in records)
+    assert first == second
+    assert first["seed"] == 4
+
+
+def test_realtime_run_completes(procs, tmp_path):
+    world = write_world(tmp_path, QUICK_WORLD)
+    _, record = deploy(procs, tmp_path / "run", "--config", str(world), "--mode", "realtime")
+    assert record["mode"] == "realtime"
+    assert record["success"] is True, record["reason"]
+    assert all(r["released"] for r in record["robots"])
+    # Real time: the trial's sim time took about as long on the wall clock.
+    assert record["wall_time_s"] >= 0.8 * record["sim_time_s"]
+
+
+def test_release_service_rejects_a_moving_robot_with_its_reason(procs, tmp_path, ros_env):
+    world = write_world(tmp_path, {**QUICK_WORLD, "robots": {
+        "count": 2, "poses": [[0.2, 0.2, 0.0], [0.2, 0.6, 0.0]]},
+        "goals": {"positions": [[1.0, 0.4], [1.2, 0.4]]}})
+    arena = procs.start("arena", [str(BIN / "colcos-arena"), "--config", str(world),
+                                  "--out", str(tmp_path / "run")])
+    robot = FakeRobot("robot_1", int(ros_env["ROS_DOMAIN_ID"]), others=("robot_2",))
+    try:
+        robot.command = (2.0, 2.0)
+        assert robot.spin_until(lambda: len(robot.stamps) >= 3, 30.0), arena.log_path.read_text()
+        moving = robot.release()
+        assert (moving.success, moving.message) == (False, sim.MOVING)
+        robot.command = (0.0, 0.0)
+        seen = len(robot.stamps)
+        assert robot.spin_until(lambda: len(robot.stamps) >= seen + 2, 10.0)
+        first = robot.release()
+        assert (first.success, first.message) == (True, "released")
+        again = robot.release()
+        assert (again.success, again.message) == (False, sim.ALREADY_RELEASED)
+    finally:
+        robot.close()
+
+
+def test_robot_killed_mid_trial_is_reported_unresponsive(procs, tmp_path):
+    world = write_world(tmp_path, {"robots": {"count": 2}, "goals": {"grid": [2, 1]},
+                                   "trial": {"t_out_s": 300.0, "response_timeout_s": 1.0,
+                                             "seed": 2}})
+    out = tmp_path / "run"
+    arena = procs.start("arena", [str(BIN / "colcos-arena"), "--config", str(world),
+                                  "--out", str(out)])
+    robots = [procs.start(f"robot_{i}", [str(BIN / "colcos-robot"), "--config", str(world),
+                                         "--ros-args", "-r", f"__ns:=/robot_{i}",
+                                         "-p", "seed:=2"]) for i in (1, 2)]
+    wait_for_line(arena.log_path, "trial starts", 60.0)
+    time.sleep(0.3)
+    robots[1].send_signal(signal.SIGKILL)
+    assert arena.wait(timeout=120) == 0, arena.log_path.read_text()
+    record = json.loads((out / "result.json").read_text())
+    lost = record["robots"][1]
+    assert (lost["name"], lost["state"], lost["responsive"]) == ("robot_2", "unresponsive",
+                                                                 False)
+    assert lost["lost_time_s"] is not None and lost["lost_time_s"] < record["t_out_s"]
+    assert record["robots"][0]["responsive"] is True
+    assert record["success"] is False
+    assert "unresponsive: robot_2" in record["reason"]
+    assert "marked unresponsive" in arena.log_path.read_text()
+
+
+def test_bad_config_exits_2_naming_the_key(procs, tmp_path):
+    world = write_world(tmp_path, {"trial": {"t_out": 10}})
+    done = procs.run([str(BIN / "colcos-arena"), "--config", str(world)], 30)
+    assert done.returncode == 2
+    assert "unknown key world.trial.t_out" in done.stderr and "t_out_s" in done.stderr
+    done = procs.run([str(ROOT / "scripts" / "deploy.sh"), "--config", str(world),
+                      "--out", str(tmp_path / "x")], 30)
+    assert done.returncode == 2
+    assert not (tmp_path / "x").exists()
+
+
+def test_out_of_range_ros_parameter_exits_2(procs, tmp_path):
+    done = procs.run([str(BIN / "colcos-arena"), "--out", str(tmp_path),
+                      "--ros-args", "-p", "robots:=0"], 30)
+    assert done.returncode == 2, done.stderr
+    assert "robots" in done.stderr
+
+
+def test_deploy_sigterm_stops_every_process_and_records_the_interruption(procs, tmp_path):
+    out = tmp_path / "run"
+    deploy_proc = procs.start("deploy", [str(ROOT / "scripts" / "deploy.sh"), "--out",
+                                         str(out), "--robots", "4", "--seed", "3"])
+    wait_for_line(out / "logs" / "arena.log", "trial starts", 60.0)
+    time.sleep(0.5)
+    sent = time.monotonic()
+    deploy_proc.send_signal(signal.SIGTERM)
+    assert deploy_proc.wait(timeout=10) == 143
+    assert time.monotonic() - sent < 5.0
+    survivors = subprocess.run(["pgrep", "-s", str(deploy_proc.pid)], capture_output=True,
+                               text=True).stdout.split()
+    assert survivors == []
+    record = json.loads((out / "result.json").read_text())
+    assert record["interrupted"] is True and record["success"] is False
+    assert record["reason"] == "interrupted before the trial ended"
