@@ -79,3 +79,65 @@ class FakeRobot:
     def close(self) -> None:
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+
+
+class FakeArena:
+    """Publishes hand-made readings to one robot and collects its wheel commands."""
+
+    def __init__(self, robot: str, domain: int) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = Node("fake_arena", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.robot = robot
+        self.commands: dict[int, tuple[float, float]] = {}
+        self.colour_pub = self.node.create_publisher(
+            Image, names.robot_topic(robot, names.COLOUR_SENSORS), qos.SENSOR_QOS)
+        self.prox_pub = self.node.create_publisher(
+            LaserScan, names.robot_topic(robot, names.PROXIMITY), qos.SENSOR_QOS)
+        self.sub = self.node.create_subscription(
+            JointState, names.robot_topic(robot, names.WHEEL_CMD), self._on_cmd,
+            qos.COMMAND_QOS)
+        self.releases = 0
+        self.srv = self.node.create_service(
+            Trigger, names.robot_topic(robot, names.RELEASE_PHEROMONE), self._on_release)
+
+    def _on_cmd(self, msg: JointState) -> None:
+        speeds = dict(zip(msg.name, msg.velocity))
+        self.commands[codec.stamp_ns(msg.header.stamp)] = (
+            speeds[names.LEFT_WHEEL], speeds[names.RIGHT_WHEEL])
+
+    def _on_release(self, request: Any, response: Trigger.Response) -> Trigger.Response:
+        self.releases += 1
+        response.success = True
+        response.message = "released"
+        return response
+
+    def spin_until(self, condition: Any, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if condition():
+                return True
+            self.executor.spin_once(timeout_sec=0.02)
+        return bool(condition())
+
+    def wait_for_robot(self, timeout: float = 30.0) -> None:
+        if not self.spin_until(lambda: self.colour_pub.get_subscription_count() > 0
+                               and self.prox_pub.get_subscription_count() > 0, timeout):
+            raise AssertionError(f"{self.robot} did not subscribe to its sensors")
+
+    def send(self, stamp: int, colour: Image, proximity: LaserScan,
+             timeout: float = 10.0) -> tuple[float, float]:
+        """Publish one reading pair at ``stamp`` and return the command answering it."""
+        colour.header.stamp = codec.time_msg(stamp)
+        proximity.header.stamp = codec.time_msg(stamp)
+        self.colour_pub.publish(colour)
+        self.prox_pub.publish(proximity)
+        if not self.spin_until(lambda: stamp in self.commands, timeout):
+            raise AssertionError(f"no wheel_cmd answered the reading at {stamp} ns")
+        return self.commands[stamp]
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)

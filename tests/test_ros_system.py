@@ -164,3 +164,15 @@ def test_deploy_sigterm_stops_every_process_and_records_the_interruption(procs, 
     record = json.loads((out / "result.json").read_text())
     assert record["interrupted"] is True and record["success"] is False
     assert record["reason"] == "interrupted before the trial ended"
+
+
+def test_params_file_sets_knobs_and_startup_barrier_names_missing_robots(procs, tmp_path):
+    params = tmp_path / "arena.yaml"
+    params.write_text(yaml.safe_dump({"arena": {"ros__parameters": {
+        "robots": 4, "startup_timeout_s": 0.5, "seed": 9}}}))
+    done = procs.run([str(BIN / "colcos-arena"), "--out", str(tmp_path), "--ros-args",
+                      "--params-file", str(params)], 30)
+    assert done.returncode == 1, done.stderr
+    assert "4 robots, seed 9" in done.stderr
+    assert "missing robots robot_1, robot_2, robot_3, robot_4" in done.stderr
+    assert not (tmp_path / "result.json").exists()

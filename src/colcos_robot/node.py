@@ -104,8 +104,9 @@ class RobotNode(Node):
             del self.pending[min(self.pending)]
 
     def _fault(self, err: MessageFormatError) -> None:
-        if err.kind not in self.faults:
-            self.faults.add(err.kind)
+        kind = f"{err.kind} {err.detail.split(' ')[0]}"  # e.g. "colour_sensors encoding"
+        if kind not in self.faults:
+            self.faults.add(kind)
             self.get_logger().warning(f"{self.name}: bad reading, sending zero: {err}")
 
     def _on_reading(self, stamp: int, colour: Image, proximity: LaserScan) -> None:
