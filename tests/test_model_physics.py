@@ -38,7 +38,7 @@ def test_quarter_circle_arc() -> None:
     radius = 0.1 / (math.pi / 2)
     got = integrate(np.array([0.0, 0.0, 0.0]), np.array(0.1), np.array(math.pi / 2), 1.0)
     np.testing.assert_allclose(got, [radius, radius, math.pi / 2], atol=1e-15)
-    # Turning right from heading pi/2: a quarter circle ending at (+r, -r) relative... to +x.
+    # Facing +y and turning right about (0.5 + r, 0.5): a quarter circle, ending facing +x.
     got = integrate(np.array([0.5, 0.5, math.pi / 2]), np.array(0.1), np.array(-math.pi / 2), 1.0)
     np.testing.assert_allclose(got, [0.5 + radius, 0.5 + radius, 0.0], atol=1e-15)
 

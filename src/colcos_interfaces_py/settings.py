@@ -174,20 +174,30 @@ def to_plain(record: Any) -> Any:
     return record
 
 
-def describe(cls: type, where: str) -> list[tuple[str, Any, str, str, str]]:
-    """(key, default, allowed, source, doc) of every field, nested records flattened."""
+def describe(record: Any, where: str) -> list[tuple[str, Any, str, str, str]]:
+    """(key, value, allowed, source, doc) of every field of ``record``, nested ones flattened."""
     rows = []
-    hints = typing.get_type_hints(cls)
-    for f in dataclasses.fields(cls):
+    hints = typing.get_type_hints(type(record))
+    for f in dataclasses.fields(record):
         key = f"{where}.{f.name}"
-        if dataclasses.is_dataclass(hints[f.name]):
-            rows.extend(describe(hints[f.name], key))
+        value = getattr(record, f.name)
+        if dataclasses.is_dataclass(value):
+            rows.extend(describe(value, key))
             continue
         limits = f.metadata.get("limits", Limits())
         hint = hints[f.name]
         allowed = limits.text()
         if isinstance(hint, type) and issubclass(hint, enum.Enum):
             allowed = " | ".join(m.value for m in hint)
-        rows.append((key, to_plain(f.default), allowed, f.metadata.get("source", ""),
+        rows.append((key, to_plain(value), allowed, f.metadata.get("source", ""),
                      f.metadata.get("doc", "")))
     return rows
+
+
+def markdown_table(rows: list[tuple[str, Any, str, str, str]]) -> str:
+    """The rows of :func:`describe` as a Markdown table."""
+    lines = ["| key | default | allowed | source | meaning |", "|---|---|---|---|---|"]
+    for key, value, allowed, source, doc in rows:
+        shown = f"{value:.6g}" if isinstance(value, float) else str(value)
+        lines.append(f"| `{key}` | {shown} | {allowed} | {source} | {doc} |")
+    return "\n".join(lines) + "\n"

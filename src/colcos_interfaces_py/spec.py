@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from colcos_interfaces_py.settings import setting
+
 # Colour sensor j sits at Y+, X+, Y-, X- of the robot frame (paper Fig. 4); X+ is forward.
 SENSOR_ANGLES_RAD = (math.pi / 2, 0.0, -math.pi / 2, math.pi)
 SENSOR_COUNT = len(SENSOR_ANGLES_RAD)
@@ -21,15 +23,26 @@ ADC_MAX = 65535
 class RobotSpec:
     """Geometry, drive and sensor model of one micro robot (SI units)."""
 
-    radius_m: float = 0.02  # paper: 4 cm diameter circle
-    sensor_offset_m: float = 0.015  # paper: 3 cm between opposite sensors
-    wheel_radius_m: float = 0.01  # chosen
-    wheel_base_m: float = 0.03  # chosen: distance between the wheels' contact points
-    max_wheel_speed_rad_s: float = 10.0  # chosen: 10 cm/s at the rim
-    counts_per_level: float = 128.0  # chosen: ADC counts per screen level (0-255)
-    proximity_angles_rad: tuple[float, ...] = (math.radians(-40.0), 0.0, math.radians(40.0))
-    proximity_half_width_rad: float = math.radians(20.0)  # each beam sees a +-20 deg cone
-    proximity_range_m: float = 0.05  # surface to surface; farther reads +inf
+    radius_m: float = setting(0.02, "body radius (a 4 cm circle)", lo=0.0, lo_open=True,
+                              hi=1.0, source="paper III-A")
+    sensor_offset_m: float = setting(0.015, "colour sensor to robot centre", lo=0.0, hi=1.0,
+                                     source="paper III-A: 3 cm between opposite sensors")
+    wheel_radius_m: float = setting(0.01, "wheel radius: wheel_cmd rad/s times this is m/s",
+                                    lo=0.0, lo_open=True, hi=1.0)
+    wheel_base_m: float = setting(0.03, "distance between the wheels' contact points",
+                                  lo=0.0, lo_open=True, hi=1.0)
+    max_wheel_speed_rad_s: float = setting(10.0, "largest accepted wheel speed (10 cm/s)",
+                                           lo=0.0, lo_open=True, hi=1e4)
+    counts_per_level: float = setting(128.0, "colour ADC counts per screen level; 128 leaves "
+                                      "the analytic field room up to level 511", lo=0.0,
+                                      lo_open=True, hi=257.0)
+    proximity_angles_rad: tuple[float, ...] = setting(
+        (math.radians(-40.0), 0.0, math.radians(40.0)), "front proximity beam directions "
+        "(like the robot's three front IR sensors)", lo=-math.pi, hi=math.pi)
+    proximity_half_width_rad: float = setting(math.radians(20.0), "half-width of each beam's "
+                                              "cone", lo=0.0, hi=math.pi)
+    proximity_range_m: float = setting(0.05, "proximity range, surface to surface; farther "
+                                       "reads +inf", lo=0.0, lo_open=True, hi=10.0)
 
     @property
     def max_level(self) -> float:
