@@ -15,15 +15,34 @@ from std_srvs.srv import Trigger
 from colcos_interfaces_py import codec, names, qos
 
 
-class FakeRobot:
+class _Participant:
+    """A node in its own context and domain, spun by hand from the test."""
+
+    def __init__(self, name: str, domain: int) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = Node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, condition: Any, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if condition():
+                return True
+            self.executor.spin_once(timeout_sec=0.02)
+        return bool(condition())
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+class FakeRobot(_Participant):
     """Answers a robot's readings with a chosen command and calls its release service."""
 
     def __init__(self, robot: str, domain: int, others: tuple[str, ...] = ()) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = Node(f"fake_{robot}", context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(f"fake_{robot}", domain)
         self.robot = robot
         self.command = (0.0, 0.0)
         self.stamps: list[int] = []
@@ -60,14 +79,6 @@ class FakeRobot:
             self.stamps.append(stamp)
             self.pub.publish(codec.encode_wheel_cmd(stamp, *self.command))
 
-    def spin_until(self, condition: Any, timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if condition():
-                return True
-            self.executor.spin_once(timeout_sec=0.02)
-        return bool(condition())
-
     def release(self, timeout: float = 10.0) -> Trigger.Response:
         if not self.client.wait_for_service(timeout_sec=timeout):
             raise AssertionError(f"release service of {self.robot} not found")
@@ -76,20 +87,13 @@ class FakeRobot:
             raise AssertionError("release call not answered")
         return future.result()
 
-    def close(self) -> None:
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
-class FakeArena:
+class FakeArena(_Participant):
     """Publishes hand-made readings to one robot and collects its wheel commands."""
 
     def __init__(self, robot: str, domain: int) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = Node("fake_arena", context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__("fake_arena", domain)
         self.robot = robot
         self.commands: dict[int, tuple[float, float]] = {}
         self.colour_pub = self.node.create_publisher(
@@ -114,14 +118,6 @@ class FakeArena:
         response.message = "released"
         return response
 
-    def spin_until(self, condition: Any, timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if condition():
-                return True
-            self.executor.spin_once(timeout_sec=0.02)
-        return bool(condition())
-
     def wait_for_robot(self, timeout: float = 30.0) -> None:
         if not self.spin_until(lambda: self.colour_pub.get_subscription_count() > 0
                                and self.prox_pub.get_subscription_count() > 0, timeout):
@@ -137,7 +133,3 @@ class FakeArena:
         if not self.spin_until(lambda: stamp in self.commands, timeout):
             raise AssertionError(f"no wheel_cmd answered the reading at {stamp} ns")
         return self.commands[stamp]
-
-    def close(self) -> None:
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
