@@ -36,26 +36,31 @@ def _shm_files() -> set[str]:
     return {p.name for p in SHM.glob("*fastrtps_*")} if SHM.is_dir() else set()
 
 
-def clean_stale_shm(names: set[str]) -> None:
-    """Remove Fast DDS segments among ``names`` whose owner is gone (its _el lock is free)."""
-    for name in sorted(n for n in names if n.startswith("fastrtps_") and n.endswith("_el")):
-        lock = SHM / name
-        try:
-            fd = os.open(lock, os.O_RDWR)
-        except OSError:
-            continue
-        try:
-            fcntl.lockf(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            continue  # still held: a live participant owns it
-        base = name[: -len("_el")]
-        for stale in (base, name, f"sem.{base}_mutex"):
-            try:
-                (SHM / stale).unlink()
-            except FileNotFoundError:
-                pass
+def _lock_is_free(lock: Path) -> bool:
+    """True when no live process holds the Fast DDS file lock ``lock`` (or it is gone)."""
+    try:
+        fd = os.open(lock, os.O_RDWR)
+    except OSError:
+        return True
+    try:
+        fcntl.lockf(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return True
+    except OSError:
+        return False
+    finally:
         os.close(fd)
+
+
+def clean_stale_shm(names: set[str]) -> None:
+    """Remove the Fast DDS segments among ``names`` that no live process uses any more.
+
+    A segment ``fastrtps_X`` is in use while its lock file ``fastrtps_X_el`` is locked; port
+    segments of finished participants stay behind without a lock file.
+    """
+    for name in sorted(n for n in names if n.startswith("fastrtps_") and not n.endswith("_el")):
+        if _lock_is_free(SHM / f"{name}_el"):
+            for stale in (name, f"{name}_el", f"sem.{name}_mutex"):
+                (SHM / stale).unlink(missing_ok=True)
 
 
 class Processes:
