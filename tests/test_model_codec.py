@@ -215,11 +215,11 @@ def test_rgb_image_wrong_encoding_or_step() -> None:
     msg = codec.encode_rgb_image(np.zeros((5, 7, 3), np.uint8), 0)
     msg.encoding = "bgr8"
     assert str(_raises(codec.decode_rgb_image, msg)) == (
-        "pheromone_image: encoding 'bgr8' step 21, expected rgb8")
+        "pheromone_image: encoding 'bgr8' step 21, expected 'rgb8' with step 21")
     msg = codec.encode_rgb_image(np.zeros((5, 7, 3), np.uint8), 0)
     msg.step = 24
     assert str(_raises(codec.decode_rgb_image, msg)) == (
-        "pheromone_image: encoding 'rgb8' step 24, expected rgb8")
+        "pheromone_image: encoding 'rgb8' step 24, expected 'rgb8' with step 21")
 
 
 def test_rgb_image_wrong_data_size() -> None:

@@ -130,11 +130,11 @@ def test_out_of_range_integers(tmp_path: Path, text: str, key: str, value: str) 
 def test_cross_field_errors(tmp_path: Path) -> None:
     assert _load_error(tmp_path, "controller: {guide_threshold: 240}") == (
         "world.controller: guide_threshold 240.0 must be <= stop_threshold 235.0")
-    assert "controller.release = False but repellent.enabled = True" in _load_error(
+    assert "world.controller.release = False but world.repellent.enabled = True" in _load_error(
         tmp_path, "controller: {release: false}")
     assert "attractive.enabled = false" in _load_error(tmp_path, "attractive: {enabled: false}")
     assert _load_error(tmp_path, "robots: {count: 2, poses: [[0.1, 0.1, 0.0]]}") == (
-        "robots.poses has 1 poses, expected robots.count = 2")
+        "world.robots.poses has 1 poses, expected world.robots.count = 2")
     assert "trial.control_rate_hz = 3.0" in _load_error(tmp_path, "trial: {control_rate_hz: 3}")
 
 
@@ -152,7 +152,8 @@ def test_repellent_disabled_in_yaml_also_stops_releasing(tmp_path: Path) -> None
     assert cfg.controller.release is False
     assert dataclasses.replace(cfg.controller, release=True) == WorldConfig().controller
     # With other controller keys alongside.
-    cfg = load(_yaml(tmp_path, "repellent: {enabled: false}\ncontroller: {turn_gain_m_s_rad: 0.05}"))
+    cfg = load(_yaml(tmp_path, "repellent: {enabled: false}\n"
+                               "controller: {turn_gain_m_s_rad: 0.05}\n"))
     assert cfg.controller.release is False and cfg.controller.turn_gain_m_s_rad == 0.05
 
 
@@ -233,10 +234,9 @@ def test_paper_grids_are_the_papers() -> None:
 
 
 def test_goal_grid_for_a_count_without_a_paper_grid() -> None:
-    cfg = load(None, {"robots.count": 5})
     with pytest.raises(ConfigError) as info:
-        goal_positions(cfg)
-    assert str(info.value) == ("robots.count = 5: the paper has no goal grid for it (it has "
+        load(None, {"robots.count": 5})
+    assert str(info.value) == ("world.robots.count = 5: the paper has no goal grid for it (it has "
                                "[2, 4, 6, 8, 10, 12]); set goals.grid or goals.positions")
     cfg = load(None, {"robots.count": 5, "goals.grid": [5, 1]})
     np.testing.assert_allclose(goal_positions(cfg)[:, 0], 0.715 + 0.22 * np.arange(-2, 3),

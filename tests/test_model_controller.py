@@ -374,6 +374,23 @@ def test_avoidance_turns_away_then_runs_straight_then_wanders(beam: int, sign: f
     assert straight_modes == [Mode.AVOID_STRAIGHT, Mode.AVOID_STRAIGHT, Mode.WANDER]
 
 
+@pytest.mark.parametrize("seconds, steps", [(0.2, 1), (0.4, 2), (0.5, 3), (0.6, 3), (1.0, 5)])
+def test_straight_run_lasts_avoid_straight_s_rounded_up_to_steps(seconds: float,
+                                                                  steps: int) -> None:
+    params = ControllerParams(avoid_straight_s=seconds)
+    state = _single(Mode.AVOID_TURN, turn_left=0.3)
+    state, _, _ = _step(state, _levels(), params=params)  # the turn ends within this step
+    assert int(state.mode) == Mode.AVOID_STRAIGHT
+    count = 0
+    while int(state.mode) == Mode.AVOID_STRAIGHT:
+        state, wheels, _ = _step(state, _levels(), params=params)
+        np.testing.assert_array_equal(wheels, [V_WHEEL, V_WHEEL])
+        count += 1
+        assert count < 20
+    assert int(state.mode) == Mode.WANDER
+    assert count == steps
+
+
 def test_avoidance_straight_ahead_picks_a_side_from_u3() -> None:
     ranges = np.array([np.inf, 0.01, np.inf])
     left, _, _ = _step(_single(Mode.WANDER), _levels(), ranges, np.array([0.99, 0.0, 0.0, 0.7]))

@@ -107,6 +107,13 @@ def test_wrap_angle_range() -> None:
     assert float(wrap_angle(np.array(-7.0))) == pytest.approx(-7.0 + 2 * math.pi, abs=1e-15)
 
 
+def test_wrap_angle_just_below_minus_pi_stays_in_range() -> None:
+    # Angles a hair below -pi wrap to just below +pi (or to -pi), never to +pi itself.
+    a = -math.pi - np.array([4.440892098500626e-16, 1e-15, 3e-15, 1e-14])
+    w = wrap_angle(a)
+    assert np.all(w >= -math.pi) and np.all(w < math.pi), w.tolist()
+
+
 # --- collisions -----------------------------------------------------------------------------
 
 

@@ -21,7 +21,7 @@ def overlaps(xy: np.ndarray, radius: float) -> np.ndarray:
 
 
 def resolve(previous: np.ndarray, proposed: np.ndarray, radius: float, width: float,
-            height: float, iterations: int = 30) -> np.ndarray:
+            height: float, iterations: int = 100) -> np.ndarray:
     """Positions ``[..., N, 2]`` after contacts, given the previous non-overlapping ones.
 
     Each overlapping pair is pushed apart along its centre line, half the overlap each

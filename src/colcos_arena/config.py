@@ -148,21 +148,29 @@ class WorldConfig:
     trial: TrialConfig = TrialConfig()
     controller: ControllerParams = ControllerParams()
 
-    def __post_init__(self) -> None:
+    def check(self) -> WorldConfig:
+        """Cross-field checks (after all keys are set); returns self for chaining."""
         dt_ns = 1e9 / self.trial.control_rate_hz
         if abs(dt_ns - round(dt_ns)) > 1e-6:
-            raise ConfigError(f"trial.control_rate_hz = {self.trial.control_rate_hz!r}: "
+            raise ConfigError(f"world.trial.control_rate_hz = {self.trial.control_rate_hz!r}: "
                               "expected a rate whose period is a whole number of ns")
         if not self.attractive.enabled:
-            raise ConfigError("attractive.enabled = false: the attractive pheromone marks the "
-                              "goals and cannot be disabled")
+            raise ConfigError("world.attractive.enabled = false: the attractive pheromone "
+                              "marks the goals and cannot be disabled")
         if self.controller.release != self.repellent.enabled:
-            raise ConfigError(f"controller.release = {self.controller.release!r} but "
-                              f"repellent.enabled = {self.repellent.enabled!r}: expected both "
-                              "the same (use with_repellent() to switch both)")
+            raise ConfigError(f"world.controller.release = {self.controller.release!r} but "
+                              f"world.repellent.enabled = {self.repellent.enabled!r}: expected both "
+                              "the same (for the ablation set repellent.enabled: false, which "
+                              "also stops releasing)")
         if self.robots.poses is not None and len(self.robots.poses) != self.robots.count:
-            raise ConfigError(f"robots.poses has {len(self.robots.poses)} poses, expected "
-                              f"robots.count = {self.robots.count}")
+            raise ConfigError(f"world.robots.poses has {len(self.robots.poses)} poses, "
+                              f"expected world.robots.count = {self.robots.count}")
+        if (self.goals.grid is None and self.goals.positions is None
+                and self.robots.count not in PAPER_GRIDS):
+            raise ConfigError(f"world.robots.count = {self.robots.count}: the paper has no goal "
+                              f"grid for it (it has {sorted(PAPER_GRIDS)}); set goals.grid or "
+                              "goals.positions")
+        return self
 
     @property
     def dt_ns(self) -> int:
@@ -190,7 +198,7 @@ def with_overrides(config: WorldConfig, overrides: dict[str, Any]) -> WorldConfi
             config = with_repellent(config, value)
         else:
             config = replace_path(config, key, value, "world")
-    return config
+    return config.check()
 
 
 def _follow_repellent(data: dict[str, Any]) -> dict[str, Any]:
@@ -220,4 +228,4 @@ def load(path: str | Path | None, overrides: dict[str, Any] | None = None) -> Wo
     config = from_mapping(WorldConfig, data, "world")
     config = with_overrides(config, overrides or {})
     check_record(config, "world")
-    return config
+    return config.check()

@@ -15,7 +15,8 @@ def body_velocity(wheels_rad_s: np.ndarray, spec: RobotSpec) -> tuple[np.ndarray
 
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
     """Angle(s) wrapped into [-pi, pi)."""
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+    wrapped = (angle + np.pi) % (2.0 * np.pi) - np.pi
+    return np.where(wrapped >= np.pi, wrapped - 2.0 * np.pi, wrapped)  # rounding can give +pi
 
 
 def integrate(poses: np.ndarray, speed: np.ndarray, rate: np.ndarray, dt: float) -> np.ndarray:

@@ -34,7 +34,7 @@ class Simulation:
     """State of ``len(seeds)`` trials of ``config``, advanced in lockstep."""
 
     def __init__(self, config: WorldConfig, seeds: Sequence[int], spec: RobotSpec) -> None:
-        self.config = config
+        self.config = config.check()
         self.spec = spec
         self.seeds = tuple(int(s) for s in seeds)
         b = len(self.seeds)

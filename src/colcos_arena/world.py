@@ -14,11 +14,7 @@ def goal_grid(config: WorldConfig) -> tuple[int, int]:
     """(columns, rows) of the goal grid: the config's, or the paper's for the robot count."""
     if config.goals.grid is not None:
         return config.goals.grid
-    count = config.robots.count
-    if count not in PAPER_GRIDS:
-        raise ConfigError(f"robots.count = {count}: the paper has no goal grid for it "
-                          f"(it has {sorted(PAPER_GRIDS)}); set goals.grid or goals.positions")
-    return PAPER_GRIDS[count]
+    return PAPER_GRIDS[config.robots.count]  # WorldConfig checked that the count has one
 
 
 def goal_positions(config: WorldConfig) -> np.ndarray:

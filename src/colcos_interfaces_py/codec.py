@@ -162,7 +162,12 @@ def decode_rgb_image(msg: Image) -> np.ndarray:
     """(H, W, 3) uint8 view of an rgb8 Image."""
     if msg.encoding != IMAGE_ENCODING or msg.step != msg.width * 3:
         raise MessageFormatError(
-            "pheromone_image", f"encoding {msg.encoding!r} step {msg.step}, expected rgb8")
+            "pheromone_image", f"encoding {msg.encoding!r} step {msg.step}, expected "
+                               f"{IMAGE_ENCODING!r} with step {msg.width * 3}")
+    if len(msg.data) != msg.height * msg.step:
+        raise MessageFormatError(
+            "pheromone_image", f"{len(msg.data)} data bytes, expected height {msg.height} x "
+                               f"step {msg.step} = {msg.height * msg.step}")
     return np.frombuffer(bytes(msg.data), dtype=np.uint8).reshape(msg.height, msg.width, 3)
 
 

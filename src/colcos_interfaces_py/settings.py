@@ -25,7 +25,7 @@ class Limits:
     hi: float | None = None
     lo_open: bool = False
 
-    def check(self, key: str, value: float) -> None:
+    def check(self, key: str, value: float | int) -> None:
         if not math.isfinite(value):
             raise ConfigError(f"{key} = {value!r}: expected a finite number")
         if self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo):
@@ -49,7 +49,7 @@ def setting(default: Any, doc: str, *, lo: float | None = None, hi: float | None
     return dataclasses.field(default=default, metadata=meta)
 
 
-def _coerce(value: Any, hint: Any, key: str) -> Any:
+def _coerce(value: Any, hint: Any, key: str, base: Any = None) -> Any:
     origin = typing.get_origin(hint)
     args = typing.get_args(hint)
     if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
@@ -88,7 +88,7 @@ def _coerce(value: Any, hint: Any, key: str) -> Any:
             raise ConfigError(f"{key} = {value!r}: expected a string")
         return value
     if dataclasses.is_dataclass(hint):
-        return from_mapping(hint, value, key)
+        return from_mapping(hint, value, key, base)
     raise TypeError(f"unsupported setting type {hint!r} for {key}")
 
 
@@ -97,14 +97,18 @@ def _check_limits(value: Any, limits: Limits, key: str) -> None:
         for i, item in enumerate(value):
             _check_limits(item, limits, f"{key}[{i}]")
     elif isinstance(value, (int, float)) and not isinstance(value, bool):
-        limits.check(key, float(value))
+        limits.check(key, value)
 
 
 T = typing.TypeVar("T")
 
 
-def from_mapping(cls: type[T], data: Any, where: str) -> T:
-    """Build the record ``cls`` from a YAML mapping; every key is checked."""
+def from_mapping(cls: type[T], data: Any, where: str, base: T | None = None) -> T:
+    """Build the record ``cls`` from a YAML mapping; every key is checked.
+
+    Keys the mapping leaves out keep their values in ``base`` (default: the class's
+    defaults), so a partial section of a nested record keeps that record's own defaults.
+    """
     if data is None:
         data = {}
     if not isinstance(data, Mapping):
@@ -118,11 +122,17 @@ def from_mapping(cls: type[T], data: Any, where: str) -> T:
     kwargs = {}
     for name, value in data.items():
         key = f"{where}.{name}"
-        kwargs[name] = _coerce(value, hints[name], key)
+        default = fields[name].default
+        nested_base = default if dataclasses.is_dataclass(default) else None
+        if base is not None and dataclasses.is_dataclass(getattr(base, name)):
+            nested_base = getattr(base, name)
+        kwargs[name] = _coerce(value, hints[name], key, nested_base)
         limits = fields[name].metadata.get("limits")
         if limits is not None:
             _check_limits(kwargs[name], limits, key)
     try:
+        if base is not None:
+            return dataclasses.replace(base, **kwargs)  # type: ignore[type-var]
         return cls(**kwargs)
     except ConfigError:
         raise
