@@ -68,12 +68,13 @@ def test_verdict_goal_with_two_robots() -> None:
                   "released")
     assert not got.success
     assert got.reason == "goal 0 holds 2 robots (robot_1, robot_2); no robot on goal 1"
+    assert got.failure == "crowded"
     assert got.occupants == ((0, 1), ())
 
 
 def test_verdict_empty_goal() -> None:
     got = verdict(np.array([0, -1]), np.array([T, F]), np.array([T, T]), 2, False, "released")
-    assert got == Verdict(False, "no robot on goal 1", ((0,), ()))
+    assert got == Verdict(False, "no robot on goal 1", ((0,), ()), "empty")
     got = verdict(np.array([-1, -1, 1]), np.array([F, F, T]), np.array([T, T, T]), 3, False,
                   "released")
     assert got.reason == "no robot on goal 0, 2"
@@ -83,6 +84,7 @@ def test_verdict_time_out_with_robots_not_done() -> None:
     got = verdict(np.array([0, -1, -1]), np.array([T, F, F]), np.array([T, T, T]), 2, True,
                   "released")
     assert got.reason == "time-out with robot_2, robot_3 not released; no robot on goal 1"
+    assert got.failure == "time-out"
     got = verdict(np.array([-1, -1]), np.array([F, F]), np.array([T, T]), 2, True, "stopped")
     assert got.reason == "time-out with robot_1, robot_2 not stopped; no robot on goal 0, 1"
 
@@ -90,6 +92,7 @@ def test_verdict_time_out_with_robots_not_done() -> None:
 def test_verdict_unresponsive_robot() -> None:
     got = verdict(np.array([0, -1]), np.array([T, F]), np.array([T, F]), 2, False, "released")
     assert got.reason == "unresponsive: robot_2; no robot on goal 1"
+    assert got.failure == "unresponsive"
     # At the time-out, an unresponsive robot is not listed as pending.
     got = verdict(np.array([0, -1]), np.array([T, F]), np.array([T, F]), 2, True, "released")
     assert got.reason == "time-out; unresponsive: robot_2; no robot on goal 1"

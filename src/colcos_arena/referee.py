@@ -45,6 +45,7 @@ class Verdict:
     success: bool
     reason: str
     occupants: tuple[tuple[int, ...], ...]  # per goal, 0-based robot indices
+    failure: str = ""  # one word for tables: time-out, crowded, off-goal, unresponsive, empty
 
 
 def verdict(assigned: np.ndarray, done: np.ndarray, responsive: np.ndarray, goal_count: int,
@@ -56,8 +57,11 @@ def verdict(assigned: np.ndarray, done: np.ndarray, responsive: np.ndarray, goal
     empty = [g for g, occ in enumerate(occupants) if not occ]
     if not crowded and not empty and not timed_out:
         return Verdict(True, f"every goal holds exactly one {done_word} robot", occupants)
-    parts = []
+    off = np.flatnonzero(done & (assigned < 0))
     lost = np.flatnonzero(~responsive)
+    failure = ("unresponsive" if lost.size else "crowded" if crowded else "time-out"
+               if timed_out else "off-goal" if off.size else "empty")
+    parts = []
     if lost.size:
         parts.append("unresponsive: " + ", ".join(robot_name(i + 1) for i in lost))
     for g in crowded:
@@ -65,11 +69,10 @@ def verdict(assigned: np.ndarray, done: np.ndarray, responsive: np.ndarray, goal
         parts.append(f"goal {g} holds {len(occupants[g])} robots ({who})")
     if empty:
         parts.append("no robot on goal " + ", ".join(str(g) for g in empty))
-    off = np.flatnonzero(done & (assigned < 0))
     if off.size:
         parts.append(f"{done_word} off every goal: " + ", ".join(robot_name(i + 1) for i in off))
     if timed_out:
         pending = np.flatnonzero(~done & responsive)
         parts.insert(0, "time-out" + (" with " + ", ".join(robot_name(i + 1) for i in pending)
                                       + f" not {done_word}" if pending.size else ""))
-    return Verdict(False, "; ".join(parts), occupants)
+    return Verdict(False, "; ".join(parts), occupants, failure)

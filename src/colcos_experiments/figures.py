@@ -1,0 +1,76 @@
+"""PNG figures of a sweep in the style of the paper's Fig. 9 and Fig. 10."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def _points(summary: dict[str, Any], experiment: str) -> list[dict[str, Any]]:
+    return [p for p in summary["points"] if p["experiment"] == experiment]
+
+
+def _sr_tf(ax_sr: Any, ax_tf: Any, xs: list[float], points: list[dict[str, Any]],
+           rows: list[dict[str, Any]], key: str, xlabel: str) -> None:
+    sr = [p["success_rate"] for p in points]
+    lo = [p["success_rate"] - p["wilson_95"][0] for p in points]
+    hi = [p["wilson_95"][1] - p["success_rate"] for p in points]
+    ax_sr.errorbar(xs, sr, yerr=[lo, hi], fmt="o-", color="tab:red", capsize=3,
+                   label="S_r (95 % Wilson)")
+    ax_sr.set_ylim(-0.02, 1.02)
+    ax_sr.set_ylabel("success rate S_r", color="tab:red")
+    ax_sr.set_xlabel(xlabel)
+    for x, p in zip(xs, points):
+        times = [r["finishing_time_s"] for r in rows if r["experiment"] == p["experiment"]
+                 and r.get(key) == p["params"][key] and r["success"]]
+        ax_tf.plot([x] * len(times), times, ".", color="tab:blue", alpha=0.35, ms=4)
+    means = [p["t_f"]["mean"] for p in points]
+    ax_tf.plot([x for x, m in zip(xs, means) if m is not None],
+               [m for m in means if m is not None], "s--", color="navy", label="mean T_f")
+    ax_tf.set_ylabel("finishing time T_f (s), successful trials", color="tab:blue")
+
+
+def draw(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path) -> list[Path]:
+    """Write one PNG per experiment present in the summary; return their paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    ablation = _points(summary, "ablation")
+    if ablation:
+        fig, ax = plt.subplots(figsize=(4.5, 3.5))
+        labels = ["both pheromones" if p["params"]["repellent"] else "attractive only"
+                  for p in ablation]
+        sr = [p["success_rate"] for p in ablation]
+        err = [[p["success_rate"] - p["wilson_95"][0] for p in ablation],
+               [p["wilson_95"][1] - p["success_rate"] for p in ablation]]
+        ax.bar(labels, sr, yerr=err, capsize=4, color=["tab:purple", "tab:blue"])
+        ax.set_ylim(0, 1.05)
+        ax.set_ylabel("success rate S_r")
+        ax.set_title(f"Ablation, N = 6, {ablation[0]['trials']} trials each")
+        for i, v in enumerate(sr):
+            ax.text(i, v + 0.03, f"{v:.2f}", ha="center")
+        written.append(_save(fig, out / "ablation.png"))
+    for name, key, xlabel, scale in (("swarm-size", "robots", "number of robots N", 1.0),
+                                     ("diffusion", "sigma_a_m", "sigma_A (cm)", 100.0)):
+        points = _points(summary, name)
+        if not points:
+            continue
+        fig, ax_sr = plt.subplots(figsize=(5.5, 3.8))
+        ax_tf = ax_sr.twinx()
+        xs = [p["params"][key] * scale for p in points]
+        scaled = [dict(r, **{key: r[key]}) for r in rows]
+        _sr_tf(ax_sr, ax_tf, xs, points, scaled, key, xlabel)
+        ax_sr.set_title(f"{name}: {points[0]['trials']} trials per point")
+        written.append(_save(fig, out / f"{name}.png"))
+    return written
+
+
+def _save(fig: Any, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -1,0 +1,49 @@
+"""Summary statistics of trials: success rate with a Wilson interval, finishing times."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+Z_95 = 1.959963984540054
+
+
+def wilson(successes: int, trials: int, z: float = Z_95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (95 % by default)."""
+    if trials <= 0:
+        raise ValueError(f"trials {trials!r} must be > 0")
+    if not 0 <= successes <= trials:
+        raise ValueError(f"successes {successes!r} must be within 0..{trials}")
+    p = successes / trials
+    denom = 1.0 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denom
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def finishing_times(times: Sequence[float]) -> dict[str, Any]:
+    """Mean, median, sample std (null below 2 trials) and count of T_f values."""
+    values = np.asarray([t for t in times if t is not None], dtype=np.float64)
+    if values.size == 0:
+        return {"n": 0, "mean": None, "median": None, "std": None, "below_mean": None}
+    mean = float(values.mean())
+    return {"n": int(values.size), "mean": mean, "median": float(np.median(values)),
+            "std": float(values.std(ddof=1)) if values.size > 1 else None,
+            "below_mean": float((values < mean).mean())}
+
+
+def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Summary of one point's trial rows (``success``, ``finishing_time_s``, ``failure``)."""
+    n = len(rows)
+    k = sum(1 for r in rows if r["success"])
+    lo, hi = wilson(k, n)
+    failures: dict[str, int] = {}
+    for r in rows:
+        if not r["success"]:
+            failures[r["failure"]] = failures.get(r["failure"], 0) + 1
+    return {"trials": n, "successes": k, "success_rate": k / n, "wilson_95": [lo, hi],
+            "t_f": finishing_times([r["finishing_time_s"] for r in rows if r["success"]]),
+            "failures": dict(sorted(failures.items()))}

@@ -1,0 +1,167 @@
+"""Run sweep points, trial by trial seed, in the batch engine or the ROS system."""
+
+from __future__ import annotations
+
+import csv
+import json
+import multiprocessing
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from colcos_arena import engine
+from colcos_arena.config import WorldConfig
+from colcos_experiments.errors import SweepError
+from colcos_experiments.experiments import Point
+from colcos_experiments.stats import summarise
+from colcos_interfaces_py.settings import to_plain
+
+CHUNK = 20  # trials per batch-engine call
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def batch_rows(point: Point, seeds: Sequence[int]) -> list[dict[str, Any]]:
+    """Trial rows of ``seeds`` at ``point``, from one batch-engine run."""
+    sim = engine.run(point.config, seeds).sim
+    rows = []
+    for b, seed in enumerate(sim.seeds):
+        verdict = sim.verdict(b)
+        success = bool(sim.success[b])
+        rows.append(_row(point, seed, success,
+                         round(sim.finish_step[b] * point.config.dt, 9) if success else None,
+                         verdict.failure, verdict.reason))
+    return rows
+
+
+def _row(point: Point, seed: int, success: bool, t_f: float | None, failure: str,
+         reason: str) -> dict[str, Any]:
+    return {"experiment": point.experiment, **point.params, "seed": seed, "success": success,
+            "finishing_time_s": t_f, "failure": "" if success else failure, "reason": reason}
+
+
+def ros_rows(point: Point, seeds: Sequence[int], out: Path) -> list[dict[str, Any]]:
+    """Trial rows of ``seeds`` at ``point``, each a full multi-process deployment."""
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        world = Path(tmp) / "world.yaml"
+        world.write_text(yaml.safe_dump(to_plain(point.config)), encoding="utf-8")
+        for seed in seeds:
+            run_dir = out / "ros-runs" / f"{point.experiment}-{_slug(point)}-seed{seed}"
+            done = subprocess.run(
+                [str(ROOT / "scripts" / "deploy.sh"), "--config", str(world), "--seed",
+                 str(seed), "--out", str(run_dir)], capture_output=True, text=True)
+            if done.returncode != 0:
+                raise SweepError(f"deployment {run_dir} failed with status {done.returncode}; "
+                                 f"see {run_dir / 'logs'}")
+            record = json.loads((run_dir / "result.json").read_text())
+            failure = "" if record["success"] else _failure_of(record["reason"])
+            rows.append(_row(point, seed, record["success"], record["finishing_time_s"],
+                             failure, record["reason"]))
+    return rows
+
+
+def _failure_of(reason: str) -> str:
+    for word, key in (("unresponsive", "unresponsive"), ("holds", "crowded"),
+                      ("time-out", "time-out"), ("off every goal", "off-goal")):
+        if word in reason:
+            return key
+    return "empty"
+
+
+def _slug(point: Point) -> str:
+    return "-".join(f"{k}{v}" for k, v in point.params.items()).replace(" ", "")
+
+
+class Progress:
+    """A progress bar on stderr (a line per 10 % when stderr is not a terminal)."""
+
+    def __init__(self, total: int, label: str) -> None:
+        self.total, self.label, self.done = total, label, 0
+        self.start = time.monotonic()
+        self.tty = sys.stderr.isatty()
+        self.last_decile = -1
+
+    def add(self, n: int) -> None:
+        self.done += n
+        frac = self.done / self.total
+        elapsed = time.monotonic() - self.start
+        eta = elapsed / frac - elapsed if frac > 0 else 0.0
+        bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
+        line = (f"{self.label} [{bar}] {self.done}/{self.total} trials, {elapsed:.1f} s, "
+                f"about {eta:.0f} s left")
+        if self.tty:
+            print("\r" + line, end="" if self.done < self.total else "\n", file=sys.stderr,
+                  flush=True)
+        elif int(frac * 10) > self.last_decile:
+            self.last_decile = int(frac * 10)
+            print(line, file=sys.stderr, flush=True)
+
+
+def run_points(points: Sequence[Point], trials: int, seed: int, workers: int,
+               engine_name: str, out: Path,
+               progress: Callable[[int], None] | None = None) -> list[dict[str, Any]]:
+    """All trial rows: trial k of every point uses seed ``seed + k`` (common seeds)."""
+    seeds = list(range(seed, seed + trials))
+    results: dict[tuple[int, int], list[dict[str, Any]]] = {}
+    if engine_name == "ros":
+        for i, point in enumerate(points):
+            for k, s in enumerate(seeds):
+                results[(i, k)] = ros_rows(point, [s], out)
+                if progress:
+                    progress(1)
+    else:
+        tasks = [(i, k) for i in range(len(points)) for k in range(0, trials, CHUNK)]
+        if workers <= 1:
+            for i, k in tasks:
+                results[(i, k)] = batch_rows(points[i], seeds[k:k + CHUNK])
+                if progress:
+                    progress(len(results[(i, k)]))
+        else:
+            ctx = multiprocessing.get_context("fork")
+            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+                futures = {pool.submit(batch_rows, points[i], seeds[k:k + CHUNK]): (i, k)
+                           for i, k in tasks}
+                for future in as_completed(futures):
+                    results[futures[future]] = future.result()
+                    if progress:
+                        progress(len(results[futures[future]]))
+    return [row for key in sorted(results) for row in results[key]]
+
+
+def write_outputs(points: Sequence[Point], rows: list[dict[str, Any]], out: Path,
+                  meta: dict[str, Any]) -> dict[str, Any]:
+    """Write trials.csv and summary.json; return the summary."""
+    out.mkdir(parents=True, exist_ok=True)
+    columns: list[str] = ["experiment"]
+    for point in points:
+        columns += [k for k in point.params if k not in columns]
+    columns += ["seed", "success", "finishing_time_s", "failure", "reason"]
+    with open(out / "trials.csv", "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=columns, restval="")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
+    summary = {**meta, "points": []}
+    for point in points:
+        mine = [r for r in rows if r["experiment"] == point.experiment
+                and all(r.get(k) == v for k, v in point.params.items())]
+        summary["points"].append({"experiment": point.experiment, "params": point.params,
+                                  **summarise(mine)})
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    return summary
+
+
+def default_workers() -> int:
+    return max(1, len(os.sched_getaffinity(0)))
+
+
+__all__ = ["Progress", "WorldConfig", "batch_rows", "default_workers", "ros_rows",
+           "run_points", "write_outputs"]
