@@ -63,6 +63,19 @@ def test_two_robot_lockstep_succeeds_and_equals_the_batch_engine(procs, tmp_path
         k: v for k, v in result.reproducible_part(record).items() if k in batch}
 
 
+@pytest.mark.parametrize(("robots", "seed"), [(4, 2), (6, 3)])
+def test_lockstep_ros_run_equals_the_batch_engine(procs, tmp_path, robots, seed):
+    world = write_world(tmp_path, {"robots": {"count": robots}, "trial": {"t_out_s": 60.0}})
+    _, record = deploy(procs, tmp_path / "run", "--config", str(world), "--seed", str(seed))
+    cfg = world_config.load(world, {"trial.seed": seed})
+    batch = result.trial_record(engine.run(cfg, [seed]).sim, 0)
+    ros = result.reproducible_part(record)
+    assert set(batch) <= set(ros)
+    for key in batch:
+        assert ros[key] == batch[key], key  # positions equal to the last bit, not just 1e-9 m
+    assert any(r["stop_time_s"] is not None for r in record["robots"])
+
+
 def test_same_seed_gives_identical_result(procs, tmp_path):
     world = write_world(tmp_path, {**QUICK_WORLD, "robots": {"count": 2}})
     records = [deploy(procs, tmp_path / f"run{k}", "--config", str(world), "--seed", "4")[1]

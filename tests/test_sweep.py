@@ -1,0 +1,114 @@
+"""colcos-sweep: statistics, specs, reproducibility, and the CLI end to end."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+from colcos_arena import config as world_config
+from colcos_experiments import cli
+from colcos_experiments.errors import SweepError
+from colcos_experiments.experiments import custom_points, paper_points
+from colcos_experiments.stats import finishing_times, summarise, wilson
+from colcos_experiments.sweep import run_points
+
+
+def test_wilson_interval_known_values():
+    lo, hi = wilson(8, 10)
+    assert (round(lo, 4), round(hi, 4)) == (0.4902, 0.9433)
+    assert wilson(0, 10)[0] == pytest.approx(0.0) and round(wilson(0, 10)[1], 4) == 0.2775
+    assert wilson(10, 10)[1] == pytest.approx(1.0) and round(wilson(10, 10)[0], 4) == 0.7225
+    with pytest.raises(ValueError, match="successes 11 must be within 0..10"):
+        wilson(11, 10)
+
+
+def test_summary_of_a_hand_made_table():
+    rows = [{"success": True, "finishing_time_s": t, "failure": ""} for t in (10.0, 20.0, 60.0)]
+    rows += [{"success": False, "finishing_time_s": None, "failure": f}
+             for f in ("time-out", "time-out", "crowded")]
+    s = summarise(rows)
+    assert (s["trials"], s["successes"], s["success_rate"]) == (6, 3, 0.5)
+    assert s["t_f"] == {"n": 3, "mean": 30.0, "median": 20.0, "std": pytest.approx(26.457513),
+                        "below_mean": pytest.approx(2 / 3)}
+    assert s["failures"] == {"crowded": 1, "time-out": 2}
+    assert finishing_times([])["mean"] is None
+
+
+def test_paper_points_match_the_paper():
+    base = world_config.load(None)
+    sizes = paper_points("swarm-size", base)
+    assert [p.params["robots"] for p in sizes] == [2, 4, 6, 8, 10, 12]
+    assert all(p.config.attractive.sigma_x_m == 0.06 and p.config.repellent.sigma_y_m == 0.075
+               for p in sizes)
+    diffusion = paper_points("diffusion", base)
+    assert [(p.config.attractive.sigma_x_m, p.config.repellent.sigma_x_m) for p in diffusion] \
+        == [(0.05, 0.065), (0.06, 0.075), (0.07, 0.085), (0.08, 0.095)]
+    ablation = paper_points("ablation", base)
+    assert [(p.config.repellent.enabled, p.config.controller.release) for p in ablation] == [
+        (True, True), (False, False)]
+    assert len(paper_points("paper", base)) == 12
+
+
+@pytest.mark.parametrize(("spec", "message"), [
+    ("grid: {robots.cout: [2]}", "unknown key world.robots.cout"),
+    ("grid: {robots.count: []}", "grid.robots.count = []: expected a non-empty list"),
+    ("grid: {robots.count: [8], goals.grid: [[3, 2]]}",
+     "robots.count = 8 is larger than the 6 goals"),
+    ("grid: {trial.t_out_s: [-1]}", "world.trial.t_out_s = -1.0: expected > 0.0"),
+    ("grids: {robots.count: [2]}", "sweep spec key 'grids' is unknown"),
+    ("base: 3\ngrid: {robots.count: [2]}", "sweep spec base = 3: expected a mapping"),
+])
+def test_bad_sweep_specs_are_rejected_with_the_reason(tmp_path, spec, message):
+    path = tmp_path / "spec.yaml"
+    path.write_text(spec)
+    with pytest.raises(SweepError, match=None) as info:
+        custom_points(path, world_config.load(None))
+    assert message in str(info.value)
+
+
+def test_same_seed_gives_the_same_rows(tmp_path):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("base: {trial.t_out_s: 40}\ngrid: {robots.count: [2, 4]}\n")
+    points = custom_points(spec, world_config.load(None))
+    one = run_points(points, 3, 7, 1, "batch", tmp_path)
+    two = run_points(points, 3, 7, 2, "batch", tmp_path)
+    assert one == two
+    assert [(r["robots.count"], r["seed"]) for r in one] == [
+        (2, 7), (2, 8), (2, 9), (4, 7), (4, 8), (4, 9)]
+
+
+def test_cli_tiny_sweep_end_to_end(tmp_path, capsys):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("name: tiny\nbase: {trial.t_out_s: 60}\n"
+                    "grid: {robots.count: [2], repellent.enabled: [true, false]}\n")
+    out = tmp_path / "out"
+    assert cli.main(["custom", "--spec", str(spec), "--trials", "3", "--out", str(out),
+                     "--workers", "1"]) == 0
+    rows = list(csv.DictReader((out / "trials.csv").open()))
+    assert [r["seed"] for r in rows] == ["1", "2", "3"] * 2
+    assert list(rows[0]) == ["experiment", "robots.count", "repellent.enabled", "seed",
+                             "success", "finishing_time_s", "failure", "reason"]
+    summary = json.loads((out / "summary.json").read_text())
+    assert [p["params"] for p in summary["points"]] == [
+        {"robots.count": 2, "repellent.enabled": True},
+        {"robots.count": 2, "repellent.enabled": False}]
+    for point, mine in zip(summary["points"], (rows[:3], rows[3:])):
+        assert point["successes"] == sum(r["success"] == "True" for r in mine)
+    assert "S_r" in capsys.readouterr().out
+
+
+def test_cli_draws_the_paper_figures(tmp_path):
+    out = tmp_path / "out"
+    assert cli.main(["ablation", "--trials", "2", "--out", str(out), "--workers", "2"]) == 0
+    png = out / "figures" / "ablation.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_cli_rejects_bad_options(tmp_path, capsys):
+    assert cli.main(["ablation", "--trials", "0"]) == 2
+    assert "--trials 0: expected >= 1" in capsys.readouterr().err
+    assert cli.main(["custom"]) == 2
+    assert "custom needs --spec FILE" in capsys.readouterr().err
