@@ -2,6 +2,6 @@
 # The main job: the paper's six-robot deployment (both pheromones, lockstep, seed 1).
 # Sets itself up on first use (.venv with pinned dependencies). Options go to scripts/deploy.sh.
 set -euo pipefail
-cd "$(dirname "$0")"
-source scripts/setup.sh
-exec scripts/deploy.sh "$@"
+root="$(cd "$(dirname "$0")" && pwd)"  # relative --out / --config stay relative to here
+source "$root/scripts/setup.sh"
+exec "$root/scripts/deploy.sh" "$@"

@@ -3,7 +3,7 @@
 arena: {width_m: 1.43, height_m: 0.80, pixels_x: 1920, pixels_y: 1080}
 attractive: {sigma_x_m: 0.06, sigma_y_m: 0.06, rho: 0.0, peak: 1.0}
 repellent: {sigma_x_m: 0.075, sigma_y_m: 0.075, rho: 0.0, peak: 1.3, enabled: true}
-goals: {grid: [3, 2], spacing_m: [0.22, 0.22]}
+goals: {grid: null, spacing_m: [0.22, 0.22]}  # null: the paper's grid for the robot count
 robots:
   count: 6
   placement: {wall_clearance_m: 0.03, gap_m: 0.02, goal_clearance_m: 0.12}

@@ -12,9 +12,9 @@ arena to finish the trial, prints the summary and exits with the arena's exit st
 
 options:
   --robots N          number of robots (default: the config's, 6 for the paper's world)
-  --seed S            trial seed (default 1)
+  --seed S            trial seed (default: the config's, 1 for the paper's world)
   --out DIR           run directory (default runs/<date>-<time>-seed<S>); logs in DIR/logs/
-  --mode M            lockstep (default, deterministic) or realtime
+  --mode M            lockstep (deterministic) or realtime (default: the config's, lockstep)
   --no-repellent      single-pheromone ablation: no repellent, robots never release
   --sigma-a M         sigma of the attractive pheromone in metres (paper: 0.06)
   --sigma-r M         sigma of the repellent pheromone in metres (paper: 0.075)
@@ -26,7 +26,7 @@ environment: ROS_DOMAIN_ID (default 0), ROS_AUTOMATIC_DISCOVERY_RANGE (default L
 USAGE
 }
 
-robots="" seed=1 out="" mode=lockstep repellent=true sigma_a="" sigma_r="" config="" grace=3
+robots="" seed="" out="" mode="" repellent=true sigma_a="" sigma_r="" config="" grace=3
 need() { [ $# -ge 2 ] || { echo "deploy.sh: $1 needs a value" >&2; exit 2; }; }
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -43,9 +43,9 @@ while [ $# -gt 0 ]; do
         *) echo "deploy.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
     esac
 done
-case "$mode" in lockstep|realtime) ;; *)
+case "$mode" in ""|lockstep|realtime) ;; *)
     echo "deploy.sh: --mode '$mode': expected lockstep or realtime" >&2; exit 2 ;; esac
-[[ "$seed" =~ ^[0-9]+$ ]] || { echo "deploy.sh: --seed '$seed': expected an integer >= 0" >&2; exit 2; }
+[[ "$seed" =~ ^[0-9]*$ ]] || { echo "deploy.sh: --seed '$seed': expected an integer >= 0" >&2; exit 2; }
 if [ -n "$robots" ] && ! [[ "$robots" =~ ^[1-9][0-9]*$ ]]; then
     echo "deploy.sh: --robots '$robots': expected an integer >= 1" >&2; exit 2
 fi
@@ -53,9 +53,11 @@ fi
 
 source "$(dirname "$0")/env.sh" || exit 1
 
-arena_args=(--out "${out:=runs/$(date +%Y%m%d-%H%M%S)-seed${seed}}")
 robot_args=()
-sets=(--set "trial.seed=${seed}" --set "trial.timing=${mode}")
+sets=()
+[ -n "$seed" ] && sets+=(--set "trial.seed=${seed}")
+[ -n "$mode" ] && sets+=(--set "trial.timing=${mode}")
+arena_args=()
 if [ -n "$config" ]; then arena_args+=(--config "$config"); robot_args+=(--config "$config"); fi
 [ -n "$robots" ] && sets+=(--set "robots.count=${robots}")
 [ -n "$sigma_a" ] && sets+=(--set "attractive.sigma_x_m=${sigma_a}" --set "attractive.sigma_y_m=${sigma_a}")
@@ -63,12 +65,15 @@ if [ -n "$config" ]; then arena_args+=(--config "$config"); robot_args+=(--confi
 if [ "$repellent" = false ]; then sets+=(--set "repellent.enabled=false"); robot_args+=(--no-repellent); fi
 arena_args+=("${sets[@]}")
 
-# Validate everything before starting anything; learn N and the control period.
+# Validate everything before starting anything; learn N, the seed, timing and control period.
 check="$(colcos-arena "${arena_args[@]}" --check)" || exit 2
-n="$(awk '$1 == "robots" {print $2}' <<<"$check")"
-period="$(awk '$1 == "control_period_s" {print $2}' <<<"$check")"
+field() { awk -v k="$1" '$1 == k {print $2}' <<<"$check"; }
+n="$(field robots)" seed="$(field seed)" mode="$(field timing)" period="$(field control_period_s)"
+: "${out:=runs/$(date +%Y%m%d-%H%M%S)-seed${seed}}"
+arena_args+=(--out "$out")
 
 mkdir -p "$out/logs" || exit 1
+rm -f "$out/result.json"  # never summarise an earlier run's result
 pids=()
 follower=""
 stop_all() {

@@ -77,8 +77,10 @@ def test_lockstep_ros_run_equals_the_batch_engine(procs, tmp_path, robots, seed)
 
 
 def test_same_seed_gives_identical_result(procs, tmp_path):
-    world = write_world(tmp_path, {**QUICK_WORLD, "robots": {"count": 2}})
-    records = [deploy(procs, tmp_path / f"run{k}", "--config", str(world), "--seed", "4")[1]
+    # The seed comes from the config file: deploy.sh must not override it.
+    world = write_world(tmp_path, {**QUICK_WORLD, "robots": {"count": 2},
+                                   "trial": {"t_out_s": 60.0, "seed": 4}})
+    records = [deploy(procs, tmp_path / f"run{k}", "--config", str(world))[1]
                for k in range(2)]
     first, second = (result.reproducible_part(r) for r in records)
     assert first == second
@@ -93,6 +95,24 @@ def test_realtime_run_completes(procs, tmp_path):
     assert all(r["released"] for r in record["robots"])
     # Real time: the trial's sim time took about as long on the wall clock.
     assert record["wall_time_s"] >= 0.8 * record["sim_time_s"]
+
+
+def test_realtime_detects_a_killed_robot(procs, tmp_path):
+    world = write_world(tmp_path, {**QUICK_WORLD, "trial": {
+        "t_out_s": 60.0, "timing": "realtime", "response_timeout_s": 1.0}})
+    out = tmp_path / "run"
+    arena = procs.start("arena", [str(BIN / "colcos-arena"), "--config", str(world),
+                                  "--out", str(out)])
+    robots = [procs.start(f"robot_{i}", [str(BIN / "colcos-robot"), "--config", str(world),
+                                         "--ros-args", "-r", f"__ns:=/robot_{i}"])
+              for i in (1, 2)]
+    wait_for_line(arena.log_path, "trial starts", 60.0)
+    robots[1].send_signal(signal.SIGKILL)
+    assert arena.wait(timeout=60) == 0, arena.log_path.read_text()
+    record = json.loads((out / "result.json").read_text())
+    assert record["mode"] == "realtime"
+    assert [r["state"] for r in record["robots"]] == ["released", "unresponsive"]
+    assert record["sim_time_s"] < 30.0  # ended when robot_1 was done, not at T_out
 
 
 def test_release_service_rejects_a_moving_robot_with_its_reason(procs, tmp_path, ros_env):

@@ -90,6 +90,7 @@ class ArenaNode(Node):
 
         self.commands = np.zeros((1, n, 2))
         self.answered = np.zeros(n, dtype=bool)
+        self.last_command_at = np.zeros(n)  # wall time of each robot's last good command
         self.stamp = 0
         self.image_version = -1
         self.rejected: dict[str, int] = {}
@@ -104,6 +105,7 @@ class ArenaNode(Node):
             f"arena: {n} robots, seed {self.config.trial.seed}, "
             f"{self.config.trial.timing.value}, {self.config.trial.sensing.value} sensing, "
             f"dt {self.config.dt} s, T_out {self.config.trial.t_out_s} s; waiting for robots")
+        self._status(force=True)  # state "waiting" until every robot is there
         self.startup_timer = self.create_timer(0.05, self._check_startup)
         self.add_on_set_parameters_callback(reject_changes)
         self.watchdog = None
@@ -134,6 +136,7 @@ class ArenaNode(Node):
     def _start(self) -> None:
         self.running = True
         self.started_at = time.monotonic()
+        self.last_command_at[:] = self.started_at
         self.get_logger().info("all robots present; trial starts")
         self._publish_readings()
         if self.config.trial.timing is Timing.LOCKSTEP:
@@ -172,8 +175,10 @@ class ArenaNode(Node):
         try:
             stamp, left, right = codec.decode_wheel_cmd(msg, self.spec.max_wheel_speed_rad_s)
         except MessageFormatError as err:
-            self._reject(f"{self.robots[i]} {err}")
-            self.commands[0, i] = 0.0  # keep the robot safe
+            self._reject(err.kind, f"{self.robots[i]} {err}")
+            self.commands[0, i] = 0.0  # keep the robot safe, and count it as its answer
+            if self.running and self.config.trial.timing is Timing.LOCKSTEP:
+                self._answer(i)
             return
         if not self.running or self.finished.done():
             return
@@ -182,16 +187,21 @@ class ArenaNode(Node):
                 self.late_commands += 1
                 self.commands[0, i] = (left, right)
             else:
-                self._reject(f"{self.robots[i]} wheel_cmd stamp {stamp} ns, expected "
-                             f"{self.stamp} ns (the reading it answers)")
+                self._reject("wheel_cmd stamp", f"{self.robots[i]} wheel_cmd stamp {stamp} ns, "
+                             f"expected {self.stamp} ns (the reading it answers)")
             return
         self.commands[0, i] = (left, right)
+        self.last_command_at[i] = time.monotonic()
+        if self.config.trial.timing is Timing.LOCKSTEP:
+            self._answer(i)
+
+    def _answer(self, i: int) -> None:
         self.answered[i] = True
-        if self.config.trial.timing is Timing.LOCKSTEP and self.answered.all():
+        if self.answered.all() and not self.finished.done():
             self._finish_step()
 
-    def _reject(self, what: str) -> None:
-        kind = what.split(":")[0]
+    def _reject(self, kind: str, what: str) -> None:
+        """Count a rejected message by kind; log the first of each kind."""
         if kind not in self.rejected:
             self.get_logger().warning(f"rejected {what}")
         self.rejected[kind] = self.rejected.get(kind, 0) + 1
@@ -211,8 +221,16 @@ class ArenaNode(Node):
 
     def _on_tick(self) -> None:
         """Real-time mode: apply each robot's latest command, whatever it answered."""
-        if self.running and not self.finished.done():
-            self._finish_step()
+        if not self.running or self.finished.done():
+            return
+        silent = time.monotonic() - self.last_command_at > self.config.trial.response_timeout_s
+        for i in np.flatnonzero(silent & self.sim.responsive[0]):
+            self.get_logger().error(
+                f"{self.robots[i]} sent no command for {self.config.trial.response_timeout_s} "
+                "s: marked unresponsive")
+            self.sim.mark_unresponsive(0, int(i))
+            self.commands[0, i] = 0.0
+        self._finish_step()
 
     def _finish_step(self) -> None:
         sim = self.sim
@@ -336,27 +354,30 @@ def main(argv: list[str] | None = None) -> int:
         print(f"colcos-arena: {err}", file=sys.stderr)
         return 2
     if args.check:
-        print(f"robots {config.robots.count}\ncontrol_period_s {config.dt!r}")
+        print(f"robots {config.robots.count}\nseed {config.trial.seed}\n"
+              f"timing {config.trial.timing.value}\ncontrol_period_s {config.dt!r}")
         return 0
     rclpy.init(args=argv)
     node = None
     code = 1
+    interrupted = False
     try:
         node = ArenaNode(config, args.out)
         rclpy.spin_until_future_complete(node, node.finished)
-        if node.finished.done() and rclpy.ok():
+        interrupted = not node.finished.done()  # the context was shut down by a signal
+        if not interrupted:
             node.linger(_LINGER_S)
     except InterfaceError as err:
         print(f"colcos-arena: {err}", file=sys.stderr)
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        interrupted = True
     finally:
         if node is not None:
-            if not node.finished.done():  # SIGINT / SIGTERM: record what happened so far
+            if interrupted:  # SIGINT / SIGTERM: record what happened so far
                 node.interrupt()
                 code = _INTERRUPTED
-            else:
+            elif node.finished.done():
                 code = node.finished.result()
             node.destroy_node()
         rclpy.try_shutdown()

@@ -12,7 +12,7 @@ from colcos_interfaces_py.names import robot_name
 from colcos_interfaces_py.settings import to_plain
 
 # Fields that depend on the wall clock or the machine, left out of reproducibility checks.
-WALL_CLOCK_FIELDS = ("wall_time_s", "real_time_factor", "late_commands")
+WALL_CLOCK_FIELDS = ("wall_time_s", "real_time_factor", "late_commands", "rejected_messages")
 
 
 def _time(step: int, dt: float) -> float | None:
@@ -61,7 +61,7 @@ def trial_record(sim: Simulation, trial: int = 0, *, interrupted: bool = False,
         "mode": cfg.trial.timing.value,
         "sensing": cfg.trial.sensing.value,
         "finishing_time_s": _time(int(sim.finish_step[trial]), dt) if success else None,
-        "sim_time_s": round(sim.time_s, 9),
+        "sim_time_s": round(sim.trial_time_s(trial), 9),
         "t_out_s": cfg.trial.t_out_s,
         "control_period_s": dt,
         "interrupted": interrupted,

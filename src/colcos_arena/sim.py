@@ -63,6 +63,11 @@ class Simulation:
     def time_s(self) -> float:
         return self.step * self.config.dt
 
+    def trial_time_s(self, trial: int) -> float:
+        """Sim time of one trial: where it ended, or now if it is still running."""
+        step = self.finish_step[trial] if self.finished[trial] else self.step
+        return float(step) * self.config.dt
+
     @property
     def zero(self) -> np.ndarray:
         """``[B, N]`` whether the last applied command was zero (the robot stands still)."""
@@ -73,7 +78,9 @@ class Simulation:
         """``[B, N]`` finished robots: released (or, in the ablation, stopped)."""
         if self.config.repellent.enabled:
             return self.released
-        return self.zero & (self.stop_step >= 0)
+        # Ablation: stopped = answering zero for at least two steps in a row (a single zero,
+        # e.g. for a malformed reading, is not a stop); lost robots are not stopped.
+        return self.zero & (self.stop_step >= 0) & (self.stop_step < self.step) & self.responsive
 
     def readings(self) -> tuple[np.ndarray, np.ndarray]:
         """(counts ``[B, N, 4, 4]`` uint16, proximity ranges ``[B, N, K]``) at t_k."""
@@ -148,7 +155,7 @@ class Simulation:
         moved = kinematics.integrate(self.poses, speed, rate, self.config.dt)
         arena = self.config.arena
         xy = collisions.resolve(self.poses[..., :2], moved[..., :2], self.spec.radius_m,
-                                arena.width_m, arena.height_m)
+                                arena.width_m, arena.height_m, fixed=self.zero)
         new = np.concatenate([xy, moved[..., 2:]], axis=-1)
         self.poses = np.where(self.finished[:, None, None], self.poses, new)
         self.step += 1

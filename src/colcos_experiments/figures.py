@@ -62,8 +62,7 @@ def draw(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path) -> list
         fig, ax_sr = plt.subplots(figsize=(5.5, 3.8))
         ax_tf = ax_sr.twinx()
         xs = [p["params"][key] * scale for p in points]
-        scaled = [dict(r, **{key: r[key]}) for r in rows]
-        _sr_tf(ax_sr, ax_tf, xs, points, scaled, key, xlabel)
+        _sr_tf(ax_sr, ax_tf, xs, points, rows, key, xlabel)
         ax_sr.set_title(f"{name}: {points[0]['trials']} trials per point")
         written.append(_save(fig, out / f"{name}.png"))
     return written

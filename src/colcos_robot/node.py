@@ -168,11 +168,18 @@ def load_params(path: Path | None) -> ControllerParams:
 
 
 def _control_period(path: Path | None) -> float:
-    if path is None:
-        return 0.2
-    data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
-    rate = ((data.get("trial") or {}).get("control_rate_hz")) or 5.0
-    return 1.0 / float(rate)
+    """Control period of a world YAML's ``trial.control_rate_hz`` (whole ns, as the arena)."""
+    rate: Any = 5.0
+    if path is not None:
+        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+        trial = data.get("trial") if isinstance(data, dict) else None
+        if trial is not None and not isinstance(trial, dict):
+            raise ConfigError(f"world.trial = {trial!r}: expected a mapping of keys")
+        rate = (trial or {}).get("control_rate_hz", 5.0)
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not 0.1 <= rate <= 1000:
+        raise ConfigError(f"world.trial.control_rate_hz = {rate!r}: expected a number in "
+                          "0.1 .. 1000")
+    return round(1e9 / rate) / 1e9
 
 
 def main(argv: list[str] | None = None) -> int:
