@@ -126,12 +126,16 @@ class TrialConfig:
     sensing: Sensing = setting(Sensing.SCREEN, "screen (rig mirror) or analytic field")
     success_tolerance_m: float = setting(0.11, "robot centre to goal for 'on the goal'",
                                          lo=0.0, hi=10.0, lo_open=True,
-                                         source="chosen (CALIBRATION.md)")
+                                         source="chosen (CALIBRATION.md): half the goal "
+                                                "spacing, so each stop counts for one goal")
     response_timeout_s: float = setting(2.0, "wall time a robot may take to answer a "
                                         "reading before it is marked unresponsive",
-                                        lo=0.01, hi=3600.0)
+                                        lo=0.01, hi=3600.0,
+                                        source="chosen: far above the ms round trip, "
+                                               "within the 2 s the fault issue asks")
     startup_timeout_s: float = setting(60.0, "wall time to wait for all robots to appear",
-                                       lo=0.1, hi=3600.0)
+                                       lo=0.1, hi=3600.0,
+                                       source="chosen: discovery takes up to ~3 s a process")
     status_period_s: float = setting(1.0, "sim time between /arena/status messages",
                                      lo=0.0, hi=3600.0, lo_open=True)
     progress_period_s: float = setting(10.0, "sim time between progress lines in the log",

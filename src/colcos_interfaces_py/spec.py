@@ -28,21 +28,28 @@ class RobotSpec:
     sensor_offset_m: float = setting(0.015, "colour sensor to robot centre", lo=0.0, hi=1.0,
                                      source="paper III-A: 3 cm between opposite sensors")
     wheel_radius_m: float = setting(0.01, "wheel radius: wheel_cmd rad/s times this is m/s",
-                                    lo=0.0, lo_open=True, hi=1.0)
+                                    lo=0.0, lo_open=True, hi=1.0,
+                                    source="chosen: a 2 cm wheel fits a 4 cm robot")
     wheel_base_m: float = setting(0.03, "distance between the wheels' contact points",
-                                  lo=0.0, lo_open=True, hi=1.0)
+                                  lo=0.0, lo_open=True, hi=1.0,
+                                  source="chosen: inside the 4 cm body")
     max_wheel_speed_rad_s: float = setting(10.0, "largest accepted wheel speed (10 cm/s)",
-                                           lo=0.0, lo_open=True, hi=1e4)
+                                           lo=0.0, lo_open=True, hi=1e4,
+                                           source="chosen: 2x v_b plus the turn margin")
     counts_per_level: float = setting(128.0, "colour ADC counts per screen level; 128 leaves "
                                       "the analytic field room up to level 511", lo=0.0,
-                                      lo_open=True, hi=257.0)
+                                      lo_open=True, hi=257.0,
+                                      source="chosen: no public firmware defines it")
     proximity_angles_rad: tuple[float, ...] = setting(
         (math.radians(-40.0), 0.0, math.radians(40.0)), "front proximity beam directions "
-        "(like the robot's three front IR sensors)", lo=-math.pi, hi=math.pi)
+        "(like the robot's three front IR sensors)", lo=-math.pi, hi=math.pi,
+        source="chosen: +-60 deg front cone (CALIBRATION.md)")
     proximity_half_width_rad: float = setting(math.radians(20.0), "half-width of each beam's "
-                                              "cone", lo=0.0, hi=math.pi)
+                                              "cone", lo=0.0, hi=math.pi,
+                                              source="chosen: beams tile the cone")
     proximity_range_m: float = setting(0.05, "proximity range, surface to surface; farther "
-                                       "reads +inf", lo=0.0, lo_open=True, hi=10.0)
+                                       "reads +inf", lo=0.0, lo_open=True, hi=10.0,
+                                       source="chosen: beyond the 3 cm avoidance range")
 
     @property
     def max_level(self) -> float:
