@@ -39,3 +39,25 @@ def test_sim_time_of_a_trial_is_where_it_ended_not_where_its_batch_ended():
         alone = engine.run(cfg, [seed]).sim
         assert result.trial_record(batch, b)["sim_time_s"] == result.trial_record(
             alone, 0)["sim_time_s"]
+
+
+def test_world_checks_poses_goals_and_channels():
+    import pytest
+
+    from colcos_interfaces_py.errors import ConfigError
+
+    cases = [
+        ({"robots.count": 2, "robots.poses": [[0.01, 0.4, 0.0], [0.5, 0.4, 0.0]]},
+         "world.robots.poses[0] = [0.01, 0.4]: expected the robot (radius 0.02 m) inside"),
+        ({"robots.count": 2, "robots.poses": [[0.5, 0.4, 0.0], [0.52, 0.4, 0.0]]},
+         "world.robots.poses[1] and [0] are 0.0200 m apart: expected >= 0.04 m"),
+        ({"goals.grid": [3, 2], "goals.positions": [[0.5, 0.4]]},
+         "world.goals: grid and positions are both set; expected one"),
+        ({"controller.attractive_channel": "green"},
+         "world.controller.attractive_channel = 'green': the arena draws this pheromone in "
+         "'blue'"),
+    ]
+    for overrides, message in cases:
+        with pytest.raises(ConfigError) as info:
+            config.load(None, overrides)
+        assert message in str(info.value)

@@ -18,7 +18,8 @@ import yaml
 
 from colcos_interfaces_py.errors import ConfigError
 from colcos_interfaces_py.settings import check_record, from_mapping, replace_path, setting
-from colcos_robot.controller import ControllerParams
+from colcos_interfaces_py.spec import DEFAULT_SPEC
+from colcos_robot.controller import Channel, ControllerParams
 
 # Paper IV-C: goal grids 2x1 ... 4x3 for N = 2 ... 12 (columns along x, rows along y).
 PAPER_GRIDS = {2: (2, 1), 4: (2, 2), 6: (3, 2), 8: (4, 2), 10: (5, 2), 12: (4, 3)}
@@ -169,6 +170,18 @@ class WorldConfig:
         if self.robots.poses is not None and len(self.robots.poses) != self.robots.count:
             raise ConfigError(f"world.robots.poses has {len(self.robots.poses)} poses, "
                               f"expected world.robots.count = {self.robots.count}")
+        if self.goals.grid is not None and self.goals.positions is not None:
+            raise ConfigError("world.goals: grid and positions are both set; expected one")
+        if self.robots.poses is not None:
+            _check_poses(self.robots.poses, self.arena)
+        for key, channel, drawn in (("attractive_channel", self.controller.attractive_channel,
+                                     Channel.BLUE),
+                                    ("repellent_channel", self.controller.repellent_channel,
+                                     Channel.RED)):
+            if channel is not drawn:
+                raise ConfigError(f"world.controller.{key} = {channel.value!r}: the arena draws "
+                                  f"this pheromone in {drawn.value!r} (paper's text); other "
+                                  "channels are not supported yet")
         if (self.goals.grid is None and self.goals.positions is None
                 and self.robots.count not in PAPER_GRIDS):
             raise ConfigError(f"world.robots.count = {self.robots.count}: the paper has no goal "
@@ -184,6 +197,21 @@ class WorldConfig:
     @property
     def dt(self) -> float:
         return self.dt_ns / 1e9
+
+
+def _check_poses(poses: tuple[tuple[float, float, float], ...], arena: ArenaConfig) -> None:
+    """Explicit start poses must lie inside the walls and must not overlap."""
+    r = DEFAULT_SPEC.radius_m
+    for i, (x, y, _) in enumerate(poses):
+        if not (r <= x <= arena.width_m - r and r <= y <= arena.height_m - r):
+            raise ConfigError(f"world.robots.poses[{i}] = {[x, y]}: expected the robot "
+                              f"(radius {r} m) inside the {arena.width_m} x {arena.height_m} m "
+                              "arena")
+        for j in range(i):
+            d = math.hypot(x - poses[j][0], y - poses[j][1])
+            if d < 2 * r:
+                raise ConfigError(f"world.robots.poses[{i}] and [{j}] are {d:.4f} m apart: "
+                                  f"expected >= {2 * r} m (robots may not overlap)")
 
 
 def with_repellent(config: WorldConfig, enabled: bool) -> WorldConfig:
