@@ -24,7 +24,7 @@ from colcos_experiments.experiments import Point
 from colcos_experiments.stats import summarise
 from colcos_interfaces_py.settings import to_plain
 
-CHUNK = 20  # trials per batch-engine call
+CHUNK = 100  # trials per batch-engine call (a batch runs until its slowest trial ends)
 ROOT = Path(__file__).resolve().parents[2]
 
 
