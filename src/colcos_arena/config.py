@@ -19,7 +19,7 @@ import yaml
 from colcos_interfaces_py.errors import ConfigError
 from colcos_interfaces_py.settings import check_record, from_mapping, replace_path, setting
 from colcos_interfaces_py.spec import DEFAULT_SPEC
-from colcos_robot.controller import Channel, ControllerParams
+from colcos_robot.controller import Channel, ControllerParams, release_follows_repellent
 
 # Paper IV-C: goal grids 2x1 ... 4x3 for N = 2 ... 12 (columns along x, rows along y).
 PAPER_GRIDS = {2: (2, 1), 4: (2, 2), 6: (3, 2), 8: (4, 2), 10: (5, 2), 12: (4, 3)}
@@ -233,16 +233,6 @@ def with_overrides(config: WorldConfig, overrides: dict[str, Any]) -> WorldConfi
     return config.check()
 
 
-def _follow_repellent(data: dict[str, Any]) -> dict[str, Any]:
-    """A YAML that only says ``repellent: {enabled: false}`` also stops robots releasing."""
-    repellent = data.get("repellent")
-    controller = data.get("controller") or {}
-    if isinstance(repellent, dict) and "enabled" in repellent and isinstance(
-            controller, dict) and "release" not in controller:
-        data = {**data, "controller": {**controller, "release": repellent["enabled"]}}
-    return data
-
-
 def load(path: str | Path | None, overrides: dict[str, Any] | None = None) -> WorldConfig:
     """Read a world YAML (``None``: the defaults) and apply overrides."""
     data: Any = {}
@@ -256,7 +246,7 @@ def load(path: str | Path | None, overrides: dict[str, Any] | None = None) -> Wo
         except yaml.YAMLError as err:
             raise ConfigError(f"config file {str(path)!r} is not valid YAML: {err}") from err
     if isinstance(data, dict):
-        data = _follow_repellent(data)
+        data = release_follows_repellent(data)
     config = from_mapping(WorldConfig, data, "world")
     config = with_overrides(config, overrides or {})
     check_record(config, "world")

@@ -13,6 +13,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -96,6 +97,20 @@ class ControllerParams:
         if self.guide_threshold > self.stop_threshold:
             raise ValueError(f"guide_threshold {self.guide_threshold!r} must be <= "
                              f"stop_threshold {self.stop_threshold!r}")
+
+
+def release_follows_repellent(world: dict[str, Any]) -> dict[str, Any]:
+    """A world mapping whose ``repellent: {enabled: false}`` also stops robots releasing.
+
+    Returns the mapping with ``controller.release`` set from ``repellent.enabled`` unless
+    the controller section sets it itself (the YAML-level twin of ``with_repellent``).
+    """
+    repellent = world.get("repellent")
+    controller = world.get("controller") or {}
+    if isinstance(repellent, dict) and "enabled" in repellent and isinstance(
+            controller, dict) and "release" not in controller:
+        world = {**world, "controller": {**controller, "release": repellent["enabled"]}}
+    return world
 
 
 @dataclass(frozen=True)

@@ -160,10 +160,7 @@ def load_params(path: Path | None) -> ControllerParams:
         raise ConfigError(f"config file {str(path)!r} cannot be read: {err}") from err
     if not isinstance(data, dict):
         raise ConfigError(f"config file {str(path)!r}: expected a mapping of sections")
-    section = dict(data.get("controller") or {})
-    repellent = data.get("repellent")
-    if isinstance(repellent, dict) and "enabled" in repellent and "release" not in section:
-        section["release"] = repellent["enabled"]
+    section = controller.release_follows_repellent(data).get("controller") or {}
     return from_mapping(ControllerParams, section, "world.controller")
 
 
