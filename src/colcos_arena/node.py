@@ -372,6 +372,10 @@ def main(argv: list[str] | None = None) -> int:
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         interrupted = True
+    except Exception:
+        if rclpy.ok():
+            raise  # a real crash: exit 1 with the traceback, no result.json
+        interrupted = True  # a signal shut the context down under a running callback
     finally:
         if node is not None:
             if interrupted:  # SIGINT / SIGTERM: record what happened so far
