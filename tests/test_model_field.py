@@ -87,7 +87,7 @@ def test_k_makes_the_centre_value_the_peak(peak: float, sx: float, sy: float, rh
 
 
 def test_field_sums_sources_eq3() -> None:
-    spec = PheromoneConfig(sigma_x_m=0.06, sigma_y_m=0.06, peak=1.0)
+    spec = PheromoneConfig(sigma_x_m=0.06, sigma_y_m=0.06, peak=1.0, cutoff_sigmas=1e6)
     sources = np.array([[0.5, 0.3], [0.6, 0.35], [0.2, 0.7]])
     points = np.array([[0.5, 0.3], [0.55, 0.32], [0.0, 0.0], [0.25, 0.66], [1.4, 0.79]])
     got = field(points, sources, np.ones(3, dtype=bool), spec)
@@ -95,6 +95,17 @@ def test_field_sums_sources_eq3() -> None:
     for p, (x, y) in enumerate(points):
         expected = sum(eq2(x - sx, y - sy, spec.k, 0.06) for sx, sy in sources)
         assert got[p] == pytest.approx(expected, rel=1e-13, abs=1e-300)
+
+
+def test_field_drops_exactly_the_sources_beyond_the_cut_off() -> None:
+    spec = PheromoneConfig(sigma_x_m=0.0625, sigma_y_m=0.0625, peak=1.0, cutoff_sigmas=4.0)
+    # 4 sigma = 0.25 m (exact in binary): the point sees the sources 0.2499 m and exactly
+    # 0.25 m away, not the one 0.2501 m away.
+    sources = np.array([[0.25 + 0.2499, 0.25], [0.25, 0.5], [0.25 - 0.2501, 0.25]])
+    got = field(np.array([[0.25, 0.25]]), sources, np.ones(3, dtype=bool), spec)
+    expected = eq2(0.2499, 0.0, spec.k, 0.0625) + eq2(0.0, 0.25, spec.k, 0.0625)
+    assert got[0] == pytest.approx(expected, rel=1e-13)
+    assert eq2(0.2501, 0.0, spec.k, 0.0625) > 1e-4  # a term the cut-off really drops
 
 
 def test_field_of_two_coincident_sources_is_twice_one() -> None:

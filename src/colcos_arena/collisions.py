@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from colcos_arena import neighbours
+
 _SLACK = 1e-10  # each robot of a pushed pair moves this much beyond touching
 
 
@@ -14,10 +16,13 @@ def clamp_to_arena(xy: np.ndarray, radius: float, width: float, height: float) -
 
 
 def overlaps(xy: np.ndarray, radius: float) -> np.ndarray:
-    """``[..., N, N]`` True where two distinct robots' discs overlap."""
-    d = np.linalg.norm(xy[..., :, None, :] - xy[..., None, :, :], axis=-1)
-    n = xy.shape[-2]
-    return (d < 2.0 * radius - 1e-9) & ~np.eye(n, dtype=bool)
+    """``[..., N]`` True where a robot's disc overlaps another's (``xy``: ``[..., N, 2]``)."""
+    lead, n = xy.shape[:-2], xy.shape[-2]
+    xy = xy.reshape(-1, n, 2)
+    batch = xy.shape[0]
+    pairs = neighbours.within(xy, xy, 2.0 * radius, skip_self=True)
+    hit = pairs.masked(np.sqrt(pairs.d2) < 2.0 * radius - 1e-9, False)
+    return np.bincount(pairs.item, weights=hit, minlength=batch * n).reshape(lead + (n,)) > 0
 
 
 def resolve(previous: np.ndarray, proposed: np.ndarray, radius: float, width: float,
@@ -31,28 +36,43 @@ def resolve(previous: np.ndarray, proposed: np.ndarray, radius: float, width: fl
     robot of the pair takes the whole overlap. A trial whose overlaps are not all gone
     after ``iterations`` passes keeps its previous positions (which did not overlap), so the
     invariant holds whatever happens.
+
+    Only pairs within ``2 radius + margin`` of each other are examined; the list is rebuilt
+    whenever a robot has moved more than ``margin / 2`` since, so no contact is missed and
+    each robot's pushes are summed in index order as over all pairs.
     """
-    xy = clamp_to_arena(proposed, radius, width, height)
-    n = xy.shape[-2]
+    lead, n = proposed.shape[:-2], proposed.shape[-2]
+    xy = clamp_to_arena(proposed, radius, width, height).reshape(-1, n, 2)
+    previous = previous.reshape(xy.shape)
+    batch = xy.shape[0]
     if fixed is None:
-        fixed = np.zeros(xy.shape[:-1], dtype=bool)
-    free_i = ~fixed[..., :, None]
-    # Share of the overlap robot i takes in pair (i, j): 1/2, all of it or none.
-    share = np.where(free_i & fixed[..., None, :], 1.0, np.where(free_i, 0.5, 0.0))
-    eye = np.eye(n, dtype=bool)
-    # Coincident centres: push along x, lower index to the left (deterministic).
-    order = np.sign(np.arange(n)[None, :] - np.arange(n)[:, None]).astype(np.float64)
+        fixed = np.zeros(lead + (n,), dtype=bool)
+    fixed = np.broadcast_to(fixed, lead + (n,)).reshape(-1)
+    margin = 2.0 * radius
+    pairs, built = None, xy
     for _ in range(iterations):
-        delta = xy[..., :, None, :] - xy[..., None, :, :]
-        dist = np.linalg.norm(delta, axis=-1)
-        overlap = np.where(eye, 0.0, 2.0 * radius - dist)
+        if pairs is None or np.max(np.abs(xy - built)) > margin / 2.0:
+            pairs, built = neighbours.within(xy, xy, 2.0 * radius + margin, skip_self=True), xy
+            i, j = pairs.item, pairs.other
+            free_i = ~fixed[i]
+            # Share of the overlap robot i takes in pair (i, j): 1/2, all of it or none.
+            share = np.where(free_i & fixed[j], 1.0, np.where(free_i, 0.5, 0.0))
+            # Coincident centres: push along x, lower index to the left (deterministic).
+            order = np.sign((j % n) - (i % n)).astype(np.float64)
+        flat = xy.reshape(-1, 2)
+        dx, dy = flat[i, 0] - flat[j, 0], flat[i, 1] - flat[j, 1]
+        dist = np.sqrt(dx * dx + dy * dy)
+        overlap = pairs.masked(2.0 * radius - dist, 0.0)
         hit = overlap > 0.0
         if not hit.any():
-            return xy
+            return xy.reshape(lead + (n, 2))
         coincident = dist < 1e-15
-        unit = np.where(coincident[..., None], np.stack([-order, np.zeros_like(order)], -1),
-                        delta / np.where(coincident, 1.0, dist)[..., None])
-        push = np.where(hit, share * (overlap + 2.0 * _SLACK), 0.0)[..., None] * unit
-        xy = clamp_to_arena(xy + push.sum(axis=-2), radius, width, height)
-    stuck = overlaps(xy, radius).any(axis=(-1, -2))
-    return np.where(stuck[..., None, None], previous, xy)
+        safe = np.where(coincident, 1.0, dist)
+        ux = np.where(coincident, -order, dx / safe)
+        uy = np.where(coincident, 0.0, dy / safe)
+        push = np.where(hit, share * (overlap + 2.0 * _SLACK), 0.0)
+        moved = np.stack([neighbours.sum_over(pairs, push * ux, batch * n),
+                          neighbours.sum_over(pairs, push * uy, batch * n)], axis=-1)
+        xy = clamp_to_arena(xy + moved.reshape(batch, n, 2), radius, width, height)
+    stuck = overlaps(xy, radius).any(axis=-1)
+    return np.where(stuck[:, None, None], previous, xy).reshape(lead + (n, 2))

@@ -70,6 +70,11 @@ class PheromoneConfig:
                           lo=0.0, hi=100.0, lo_open=True, source="chosen (CALIBRATION.md)")
     enabled: bool = setting(True, "whether this pheromone is used (false: the ablation)",
                             source="paper IV-B")
+    cutoff_sigmas: float = setting(8.0, "sources farther than this many standard "
+                                   "deviations (widest axis) add nothing: a dropped term "
+                                   "is below exp(-c^2/2) of the peak (8: 1.3e-14)",
+                                   lo=3.0, hi=1e6, source="chosen: exact to 8 bits "
+                                   "(tests compare with no cut-off)")
 
     @property
     def k(self) -> float:

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from colcos_arena import neighbours
 from colcos_arena.config import PheromoneConfig
 
 
@@ -27,31 +28,55 @@ def gaussian(dx: np.ndarray, dy: np.ndarray, spec: PheromoneConfig) -> np.ndarra
     return norm * np.exp(-q / (2.0 * (1.0 - rho * rho)))
 
 
+def cutoff_m(spec: PheromoneConfig) -> float:
+    """Cut-off radius (m): ``cutoff_sigmas`` standard deviations along the widest axis.
+
+    Beyond it every point is at least ``cutoff_sigmas`` Mahalanobis units from the source,
+    so a dropped term is below ``exp(-cutoff_sigmas^2 / 2)`` of the source's peak.
+    """
+    sx2, sy2 = spec.sigma_x_m ** 2, spec.sigma_y_m ** 2
+    widest = 0.5 * (sx2 + sy2 + math.sqrt((sx2 - sy2) ** 2
+                                          + 4.0 * (spec.rho * spec.sigma_x_m * spec.sigma_y_m) ** 2))
+    return spec.cutoff_sigmas * math.sqrt(widest)
+
+
+def in_reach(d2: np.ndarray, spec: PheromoneConfig) -> np.ndarray:
+    """Whether squared distances ``d2`` are inside the cut-off (the one rule for it)."""
+    reach = cutoff_m(spec)
+    return d2 <= reach * reach
+
+
 def field(points: np.ndarray, sources: np.ndarray, active: np.ndarray,
           spec: PheromoneConfig) -> np.ndarray:
-    """Eq. 3: the sum over active sources of one type at each point.
+    """Eq. 3: the sum over active sources of one type within the cut-off at each point.
 
     Args:
         points: ``[..., P, 2]`` positions (m).
-        sources: ``[..., S, 2]`` source positions (m), same leading shape.
+        sources: ``[..., S, 2]`` source positions (m), leading shape broadcastable.
         active: ``[..., S]`` which sources exist (inactive ones add exactly 0).
 
     Returns:
         ``[..., P]`` field values. Sources are added one by one in index order, so the
-        result does not depend on the batch size or on the order releases arrived in.
+        result does not depend on the batch size, on the order releases arrived in, or on
+        whether the neighbour search used cells.
     """
     points = np.asarray(points, dtype=np.float64)
     sources = np.asarray(sources, dtype=np.float64)
+    active = np.asarray(active, dtype=bool)
     if points.shape[-1] != 2 or sources.shape[-1] != 2:
         raise ValueError(f"points {points.shape} and sources {sources.shape} must end in 2")
     if active.shape != sources.shape[:-1]:
         raise ValueError(f"active {active.shape} must match sources {sources.shape[:-1]}")
-    total = np.zeros(np.broadcast_shapes(points.shape[:-1], sources.shape[:-2] + (1,)))
-    for s in range(sources.shape[-2]):
-        dx = points[..., 0] - sources[..., s, None, 0]
-        dy = points[..., 1] - sources[..., s, None, 1]
-        total = total + np.where(active[..., s, None], gaussian(dx, dy, spec), 0.0)
-    return total
+    lead = np.broadcast_shapes(points.shape[:-2], sources.shape[:-2])
+    p, s = points.shape[-2], sources.shape[-2]
+    flat_points = np.broadcast_to(points, lead + (p, 2)).reshape(-1, p, 2)
+    flat_sources = np.broadcast_to(sources, lead + (s, 2)).reshape(-1, s, 2)
+    flat_active = np.broadcast_to(active, lead + (s,)).reshape(-1, s)
+    pairs = neighbours.within(flat_points, flat_sources, cutoff_m(spec),
+                              other_active=flat_active)
+    total = neighbours.sum_over(pairs, gaussian(pairs.dx, pairs.dy, spec),
+                                flat_points.shape[0] * p)
+    return total.reshape(lead + (p,))
 
 
 def levels(field_values: np.ndarray) -> np.ndarray:

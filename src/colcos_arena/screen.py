@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from colcos_arena.config import ArenaConfig, PheromoneConfig
-from colcos_arena.field import gaussian, levels, screen_value
+from colcos_arena.field import cutoff_m, gaussian, in_reach, levels, screen_value
 
 
 def pixel_of(points: np.ndarray, arena: ArenaConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -38,15 +38,29 @@ def snap_to_pixels(points: np.ndarray, arena: ArenaConfig) -> np.ndarray:
 
 def _channel_levels(sources: np.ndarray, active: np.ndarray, spec: PheromoneConfig,
                     arena: ArenaConfig) -> np.ndarray:
-    """Levels of one pheromone type at every pixel centre, ``[H, W]``."""
+    """Levels of one pheromone type at every pixel centre, ``[H, W]``.
+
+    Each source adds its separable terms only over the pixels inside its cut-off (the
+    same sum, term for term, as ``field.field`` at those pixel centres).
+    """
     cols = np.arange(arena.pixels_x)
     rows = np.arange(arena.pixels_y)
-    centres_x = pixel_centre(np.zeros(1, dtype=np.int64), cols, arena)[..., 0][None, :]
-    centres_y = pixel_centre(rows, np.zeros(1, dtype=np.int64), arena)[..., 1][:, None]
+    centres_x = pixel_centre(np.zeros(1, dtype=np.int64), cols, arena)[..., 0]
+    centres_y = pixel_centre(rows, np.zeros(1, dtype=np.int64), arena)[..., 1]
+    reach = cutoff_m(spec)
     total = np.zeros((arena.pixels_y, arena.pixels_x))
     for s in range(sources.shape[0]):
-        if active[s]:
-            total = total + gaussian(centres_x - sources[s, 0], centres_y - sources[s, 1], spec)
+        if not active[s]:
+            continue
+        dx = centres_x - sources[s, 0]
+        dy = centres_y - sources[s, 1]
+        c = np.flatnonzero(np.abs(dx) <= reach)
+        r = np.flatnonzero(np.abs(dy) <= reach)
+        if c.size == 0 or r.size == 0:
+            continue
+        block = (slice(r[0], r[-1] + 1), slice(c[0], c[-1] + 1))
+        bx, by = dx[block[1]][None, :], dy[block[0]][:, None]
+        total[block] += np.where(in_reach(bx * bx + by * by, spec), gaussian(bx, by, spec), 0.0)
     return levels(total)
 
 

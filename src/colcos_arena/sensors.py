@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from colcos_arena import neighbours
 from colcos_arena.config import ArenaConfig, PheromoneConfig, Sensing
 from colcos_arena.field import field, levels, screen_value
 from colcos_arena.kinematics import wrap_angle
@@ -62,13 +63,16 @@ def proximity(poses: np.ndarray, spec: RobotSpec, arena: ArenaConfig) -> np.ndar
     hw = spec.proximity_half_width_rad
     r = spec.radius_m
     xy, th = poses[..., :2], poses[..., 2]
-    rel = xy[..., None, :, :] - xy[..., :, None, :]  # [B, i, j, 2]: j seen from i
-    gap = np.linalg.norm(rel, axis=-1) - 2.0 * r
-    n = xy.shape[-2]
-    gap = np.where(np.eye(n, dtype=bool), np.inf, np.maximum(gap, 0.0))
-    bearing = wrap_angle(np.arctan2(rel[..., 1], rel[..., 0]) - th[..., :, None])
-    inside = np.abs(wrap_angle(bearing[..., None] - beams)) <= hw  # [B, i, j, K]
-    robot_range = np.where(inside, gap[..., None], np.inf).min(axis=-2)
+    batch, n = xy.shape[:2]
+    # Robot j seen from robot i: only pairs whose gap can be within range matter.
+    pairs = neighbours.within(xy, xy, spec.proximity_range_m + 2.0 * r, skip_self=True)
+    gap = np.maximum(np.sqrt(pairs.d2) - 2.0 * r, 0.0)
+    bearing = wrap_angle(np.arctan2(-pairs.dy, -pairs.dx) - th.reshape(-1)[pairs.item])
+    inside = np.abs(wrap_angle(bearing[:, None] - beams)) <= hw  # [pairs, K]
+    seen = np.where(inside, pairs.masked(gap, np.inf)[:, None], np.inf)
+    robot_range = np.full((batch * n, beams.size), np.inf)
+    np.minimum.at(robot_range, pairs.item, seen)
+    robot_range = robot_range.reshape(batch, n, beams.size)
 
     normals = np.array([np.pi, 0.0, -np.pi / 2, np.pi / 2])  # walls x=0, x=W, y=0, y=H
     dist = np.stack([xy[..., 0], arena.width_m - xy[..., 0], xy[..., 1],

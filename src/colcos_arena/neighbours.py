@@ -1,0 +1,126 @@
+"""Exact neighbour search: every (item, other) pair of a batch closer than a reach.
+
+Field sums, proximity beams, contacts and goal assignment only involve pairs closer than
+some reach (a pheromone's cut-off radius, the beam range, a contact margin, the goal
+tolerance). ``within`` returns exactly those pairs, sorted by (item, other), from all
+pairs for small batches or from a grid of square cells of side ``reach`` (only the 3 x 3
+cells round an item can hold its neighbours) for large ones. Both ways give the same pairs
+in the same order, so every sum over them is bit-identical whichever way was used.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+CELLS_ABOVE = 4096  # candidate pairs per trial above which cells are used
+
+
+@dataclass(frozen=True)
+class Pairs:
+    """Pairs as flat indices: ``item`` into ``[B * P]``, ``other`` into ``[B * S]``.
+
+    ``keep`` is None when every listed pair is within reach, else a mask of those that are
+    (the all-pairs search lists every pair and masks, which is cheaper than compressing).
+    """
+
+    item: np.ndarray
+    other: np.ndarray
+    dx: np.ndarray  # item minus other, x (m)
+    dy: np.ndarray
+    d2: np.ndarray  # squared distance, dx * dx + dy * dy
+    keep: np.ndarray | None = None
+
+    def masked(self, values: np.ndarray, fill: float) -> np.ndarray:
+        """``values`` per pair, with ``fill`` for pairs out of reach."""
+        return values if self.keep is None else np.where(self.keep, values, fill)
+
+
+@functools.lru_cache(maxsize=64)
+def _all_pairs(batch: int, p: int, s: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    b, i, j = np.meshgrid(np.arange(batch), np.arange(p), np.arange(s), indexing="ij")
+    arrays = ((b * p + i).ravel(), (b * s + j).ravel(), (i == j).ravel())
+    for a in arrays:
+        a.setflags(write=False)
+    return arrays
+
+
+def _cell_pairs(items: np.ndarray, others: np.ndarray, reach: float,
+                skip_self: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Candidate pairs from the 3 x 3 cells round each item, sorted by (item, other)."""
+    batch, p = items.shape[:2]
+    s = others.shape[1]
+    both = np.concatenate([items.reshape(-1, 2), others.reshape(-1, 2)])
+    low = both.min(axis=0)
+    span = np.floor((both.max(axis=0) - low) / reach).astype(np.int64) + 3
+    # Cell (cx, cy) of trial b has key (b * span_x + cx) * span_y + cy, offset by one cell.
+    def keys(xy: np.ndarray) -> np.ndarray:
+        c = np.floor((xy - low) / reach).astype(np.int64) + 1
+        trial = np.arange(xy.shape[0])[:, None]
+        return (trial * span[0] + c[..., 0]) * span[1] + c[..., 1]
+    other_keys = keys(others).ravel()
+    order = np.argsort(other_keys, kind="stable")
+    sorted_keys = other_keys[order]
+    offsets = (np.arange(-1, 2)[:, None] * span[1] + np.arange(-1, 2)[None, :]).ravel()
+    wanted = keys(items).ravel()[:, None] + offsets  # [B * P, 9]
+    start = np.searchsorted(sorted_keys, wanted, side="left").ravel()
+    count = np.searchsorted(sorted_keys, wanted, side="right").ravel() - start
+    total = int(count.sum())
+    first = np.repeat(np.cumsum(count) - count, count)
+    other = order[np.repeat(start, count) + np.arange(total) - first]
+    item = np.repeat(np.arange(batch * p * 9) // 9, count)
+    if skip_self:
+        keep = (item % p) != (other % s)
+        item, other = item[keep], other[keep]
+    sort = np.lexsort((other, item))
+    return item[sort], other[sort]
+
+
+def within(items: np.ndarray, others: np.ndarray, reach: float, skip_self: bool = False,
+           other_active: np.ndarray | None = None) -> Pairs:
+    """Pairs with squared distance ``<= reach ** 2``, sorted by (item, other).
+
+    Args:
+        items: ``[B, P, 2]`` positions. others: ``[B, S, 2]`` positions.
+        reach: the largest distance kept (m), or ``inf`` for every pair.
+        skip_self: drop pairs with the same index (items and others are the same robots).
+        other_active: ``[B, S]`` which others exist; inactive ones are never paired.
+    """
+    items = np.asarray(items, dtype=np.float64)
+    others = np.asarray(others, dtype=np.float64)
+    batch, p = items.shape[:2]
+    s = others.shape[1]
+    if others.shape[0] != batch:
+        raise ValueError(f"items {items.shape} and others {others.shape}: batch sizes differ")
+    if np.isfinite(reach) and p * s > CELLS_ABOVE:
+        item, other = _cell_pairs(items, others, reach, skip_self)
+        if other_active is not None:
+            on = np.asarray(other_active).ravel()[other]
+            item, other = item[on], other[on]
+        flat_items, flat_others = items.reshape(-1, 2), others.reshape(-1, 2)
+        dx = flat_items[item, 0] - flat_others[other, 0]
+        dy = flat_items[item, 1] - flat_others[other, 1]
+        d2 = dx * dx + dy * dy
+        near = d2 <= reach * reach
+        return Pairs(item[near], other[near], dx[near], dy[near], d2[near])
+    item, other, same = _all_pairs(batch, p, s)
+    dx = (items[:, :, None, 0] - others[:, None, :, 0]).ravel()
+    dy = (items[:, :, None, 1] - others[:, None, :, 1]).ravel()
+    d2 = dx * dx + dy * dy
+    keep = d2 <= reach * reach
+    if skip_self:
+        keep &= ~same
+    if other_active is not None:
+        keep &= np.broadcast_to(np.asarray(other_active)[:, None, :], (batch, p, s)).ravel()
+    return Pairs(item, other, dx, dy, d2, keep)
+
+
+def sum_over(pairs: Pairs, values: np.ndarray, size: int) -> np.ndarray:
+    """``[size]``: per item, the sum of its pairs' values, added in order of ``other``.
+
+    (``bincount`` adds in array order, so the result equals a loop over the others in
+    index order that adds exact zeros for the others not paired.)
+    """
+    return np.bincount(pairs.item, weights=pairs.masked(values, 0.0), minlength=size)

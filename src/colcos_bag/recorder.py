@@ -1,0 +1,118 @@
+"""The recorder node: discovers topics, subscribes with ``raw=True``, writes a bag.
+
+Every ``discovery_period_s`` it looks at the graph and subscribes to the new topics the
+selection wants (topics that appear later are recorded from then on). The subscription's
+reliability and durability follow the publishers' offers as rosbag2 does (reliable and
+transient local only when every publisher offers it; reliable/volatile while a topic has no
+publisher yet), with a deep keep-last queue so that a busy recorder never slows a
+publisher. A topic's offered QoS is what its publishers offer when its first message
+arrives (or when the bag is closed, for topics that stayed silent).
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from typing import Any
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from colcos_bag import rosqos
+from colcos_bag.selection import TopicSelection
+from colcos_bag.writer import BagWriter
+
+RECORDER_NODE = "colcos_bag_recorder"
+QUEUE_DEPTH = 1000
+
+
+def message_class(typename: str) -> Any:
+    """The rclpy message class of ``pkg/msg/Type``."""
+    package, namespace, name = typename.split("/")
+    return getattr(importlib.import_module(f"{package}.{namespace}"), name)
+
+
+class RecorderNode(Node):
+    """Records the selected topics of the graph into ``writer``."""
+
+    def __init__(self, writer: BagWriter, selection: TopicSelection, *,
+                 use_sim_time: bool = False, discovery_period_s: float = 0.05,
+                 flush_period_s: float = 1.0, report_period_s: float = 5.0) -> None:
+        super().__init__(RECORDER_NODE, parameter_overrides=[
+            Parameter("use_sim_time", Parameter.Type.BOOL, use_sim_time)])
+        self.writer = writer
+        self.selection = selection
+        self.subs: dict[str, Any] = {}
+        self.types: dict[str, str] = {}
+        self.skipped: set[str] = set()
+        self.clock = self.get_clock()
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.discovery_timer = self.create_timer(discovery_period_s, self.discover, clock=steady)
+        self.flush_timer = self.create_timer(flush_period_s, self.writer.flush, clock=steady)
+        self.report_timer = self.create_timer(report_period_s, self.report, clock=steady)
+        time_source = "/clock (sim time)" if use_sim_time else "the system clock"
+        self.get_logger().info(f"recording into {writer.path}; timestamps from {time_source}")
+        self.discover()
+
+    def discover(self) -> None:
+        """Subscribe to the wanted topics that are not recorded yet."""
+        for name, types in self.get_topic_names_and_types():
+            if name in self.subs or name in self.skipped or not self.selection.wants(name):
+                continue
+            if len(types) != 1:
+                self.skipped.add(name)
+                self.get_logger().warning(f"not recording {name}: it has several types "
+                                          f"{', '.join(types)}")
+                continue
+            try:
+                cls = message_class(types[0])
+            except (ImportError, AttributeError, ValueError):
+                self.skipped.add(name)
+                self.get_logger().warning(f"not recording {name}: type {types[0]} is not "
+                                          "installed")
+                continue
+            self.types[name] = types[0]
+            self.subs[name] = self.create_subscription(
+                cls, name, self._callback(name), self._request_qos(name), raw=True)
+            self.get_logger().info(f"recording {name} [{types[0]}]")
+
+    def _request_qos(self, topic: str) -> QoSProfile:
+        offers = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
+        reliable = all(o.reliability == ReliabilityPolicy.RELIABLE for o in offers)
+        latched = bool(offers) and all(o.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                                       for o in offers)
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=QUEUE_DEPTH,
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+    def _callback(self, topic: str) -> Callable[[bytes], None]:
+        write = self.writer.write
+        clock = self.clock
+
+        def on_message(data: bytes) -> None:
+            if topic not in self.writer.topics:
+                self._add_topic(topic)
+            write(topic, clock.now().nanoseconds, data)
+        return on_message
+
+    def _add_topic(self, topic: str) -> None:
+        infos = self.get_publishers_info_by_topic(topic)
+        hashes = {str(i.topic_type_hash) for i in infos if str(i.topic_type_hash).startswith(
+            "RIHS01_")}
+        self.writer.add_topic(topic, self.types[topic],
+                              [rosqos.from_rclpy(i.qos_profile) for i in infos],
+                              hashes.pop() if len(hashes) == 1 else None)
+
+    def finish(self) -> None:
+        """Declare the subscribed topics that stayed silent (they appear with 0 messages)."""
+        for topic in self.subs:
+            if topic not in self.writer.topics:
+                self._add_topic(topic)
+
+    def report(self) -> None:
+        summary = self.writer.summary
+        self.get_logger().info(f"{summary.message_count} messages on "
+                               f"{len(summary.topics)}/{len(self.subs)} topics so far")
