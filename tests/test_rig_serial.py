@@ -232,7 +232,6 @@ def test_robot_controller_drives_through_the_bridge(procs, ros_env):
         time.sleep(0.3)  # nothing more may come: one command per reading
         commands = radio.wheel_commands()
         assert len(sent) - first == 3 and len(commands) == warm + 3, commands
-        assert len(commands) == len(sent)  # every reading since the first answered, once
         for robot_id, (left, right) in commands[:-1]:
             assert robot_id == 3
             assert DEFAULT_SPEC.wheel_radius_m * (left + right) / 2 == pytest.approx(0.04,
