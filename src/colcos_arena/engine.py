@@ -30,6 +30,11 @@ class RobotStreams:
         self._block = np.zeros((len(seeds), robots, 0, controller.UNIFORMS_PER_STEP))
         self._next = 0
 
+    def subset(self, keep: np.ndarray) -> None:
+        """Keep only the trials where ``keep`` (``[B]`` bool) is true."""
+        self._rngs = [row for row, k in zip(self._rngs, keep) if k]
+        self._block = self._block[keep]
+
     def draw(self) -> np.ndarray:
         if self._next >= self._block.shape[2]:
             self._block = np.array([[rng.random((_BLOCK, controller.UNIFORMS_PER_STEP))
@@ -50,19 +55,27 @@ class BatchRun:
 
 def run(config: WorldConfig, seeds: Sequence[int], spec: RobotSpec = DEFAULT_SPEC,
         record: bool = False, progress: Callable[[Simulation], None] | None = None) -> BatchRun:
-    """Run ``len(seeds)`` trials of ``config`` to their end (success, all done or T_out)."""
-    sim = Simulation(config, seeds, spec)
+    """Run ``len(seeds)`` trials of ``config`` to their end (success, all done or T_out).
+
+    Finished trials leave the working batch (once a quarter of it has finished), which
+    changes nothing in the others: every trial's arithmetic is its own. ``progress`` is
+    called once a step with the working batch (the trials still running, and some just
+    finished). With ``record`` the batch is kept whole, so that every step's poses exist.
+    """
+    result = Simulation(config, seeds, spec)
+    sim = result
     n = config.robots.count
+    live = np.arange(len(sim.seeds))
     streams = RobotStreams(sim.seeds, n)
     state = controller.ControllerState.initial((len(sim.seeds), n))
-    beams = np.broadcast_to(np.asarray(spec.proximity_angles_rad), (len(sim.seeds), n,
-                                                                    len(spec.proximity_angles_rad)))
+    beams = np.asarray(spec.proximity_angles_rad)
     trajectory = [sim.poses.copy()] if record else None
     while True:
         raw, ranges = sim.readings()
         u = streams.draw()
         new_state, wheels, release = controller.step(
-            state, codec.counts_to_levels(raw, spec), beams, ranges, u, config.dt,
+            state, codec.counts_to_levels(raw, spec),
+            np.broadcast_to(beams, raw.shape[:2] + beams.shape), ranges, u, config.dt,
             config.controller, spec)
         # A refused release leaves the robot in its old state, as the robot node does.
         for b, i in zip(*np.nonzero(release & ~sim.finished[:, None])):
@@ -78,10 +91,20 @@ def run(config: WorldConfig, seeds: Sequence[int], spec: RobotSpec = DEFAULT_SPE
             progress(sim)
         if sim.finished.all():
             break
+        if not record and 4 * sim.finished.sum() >= len(live):
+            if sim is not result:
+                result.update(live, sim)
+            keep = ~sim.finished
+            sim, live = sim.subset(np.flatnonzero(keep)), live[keep]
+            streams.subset(keep)
+            state = controller.ControllerState(state.mode[keep], state.turn_left_rad[keep],
+                                               state.timer_s[keep])
         sim.advance()
         if trajectory is not None:
             trajectory.append(sim.poses.copy())
-    return BatchRun(sim, np.array(trajectory) if trajectory is not None else None)
+    if sim is not result:
+        result.update(live, sim)
+    return BatchRun(result, np.array(trajectory) if trajectory is not None else None)
 
 
 def _keep(new: controller.ControllerState, old: controller.ControllerState,

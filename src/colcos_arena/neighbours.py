@@ -33,6 +33,13 @@ class Pairs:
     d2: np.ndarray  # squared distance, dx * dx + dy * dy
     keep: np.ndarray | None = None
 
+    def compact(self) -> Pairs:
+        """The same pairs without the ones out of reach (``keep`` None)."""
+        if self.keep is None:
+            return self
+        k = self.keep
+        return Pairs(self.item[k], self.other[k], self.dx[k], self.dy[k], self.d2[k])
+
     def masked(self, values: np.ndarray, fill: float) -> np.ndarray:
         """``values`` per pair, with ``fill`` for pairs out of reach."""
         return values if self.keep is None else np.where(self.keep, values, fill)

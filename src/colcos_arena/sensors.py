@@ -65,22 +65,23 @@ def proximity(poses: np.ndarray, spec: RobotSpec, arena: ArenaConfig) -> np.ndar
     xy, th = poses[..., :2], poses[..., 2]
     batch, n = xy.shape[:2]
     # Robot j seen from robot i: only pairs whose gap can be within range matter.
-    pairs = neighbours.within(xy, xy, spec.proximity_range_m + 2.0 * r, skip_self=True)
+    pairs = neighbours.within(xy, xy, spec.proximity_range_m + 2.0 * r, skip_self=True).compact()
     gap = np.maximum(np.sqrt(pairs.d2) - 2.0 * r, 0.0)
     bearing = wrap_angle(np.arctan2(-pairs.dy, -pairs.dx) - th.reshape(-1)[pairs.item])
     inside = np.abs(wrap_angle(bearing[:, None] - beams)) <= hw  # [pairs, K]
-    seen = np.where(inside, pairs.masked(gap, np.inf)[:, None], np.inf)
-    robot_range = np.full((batch * n, beams.size), np.inf)
-    np.minimum.at(robot_range, pairs.item, seen)
-    robot_range = robot_range.reshape(batch, n, beams.size)
+    ranges = np.full((batch * n, beams.size), np.inf)
+    np.minimum.at(ranges, pairs.item, np.where(inside, gap[:, None], np.inf))
 
-    normals = np.array([np.pi, 0.0, -np.pi / 2, np.pi / 2])  # walls x=0, x=W, y=0, y=H
+    # Walls x=0, x=W, y=0, y=H: only those within range of the robot's rim can be seen
+    # (a beam's ray to a wall is never shorter than the wall's distance).
+    normals = np.array([np.pi, 0.0, -np.pi / 2, np.pi / 2])
     dist = np.stack([xy[..., 0], arena.width_m - xy[..., 0], xy[..., 1],
-                     arena.height_m - xy[..., 1]], axis=-1)  # [B, N, 4]
-    rel_normal = wrap_angle(normals - th[..., None])  # [B, N, 4]
-    off = np.maximum(np.abs(wrap_angle(rel_normal[..., None] - beams)) - hw, 0.0)  # [B,N,4,K]
+                     arena.height_m - xy[..., 1]], axis=-1).reshape(-1, 4)  # [B * N, 4]
+    robot, wall = np.nonzero(dist - r <= spec.proximity_range_m)
+    rel_normal = wrap_angle(normals[wall] - th.reshape(-1)[robot])
+    off = np.maximum(np.abs(wrap_angle(rel_normal[:, None] - beams)) - hw, 0.0)  # [walls, K]
     facing = off < np.pi / 2
-    ray = dist[..., None] / np.where(facing, np.cos(off), 1.0)
-    wall_range = np.where(facing, np.maximum(ray - r, 0.0), np.inf).min(axis=-2)
-    ranges = np.minimum(robot_range, wall_range)
+    ray = dist[robot, wall][:, None] / np.where(facing, np.cos(off), 1.0)
+    np.minimum.at(ranges, robot, np.where(facing, np.maximum(ray - r, 0.0), np.inf))
+    ranges = ranges.reshape(batch, n, beams.size)
     return np.where(ranges > spec.proximity_range_m, np.inf, ranges)

@@ -12,6 +12,7 @@ once per control step k (time t_k = k * dt):
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 
 import numpy as np
@@ -28,6 +29,11 @@ UNKNOWN = "unknown robot"
 UNRESPONSIVE = "marked unresponsive"
 FINISHED = "trial already finished"
 DISABLED = "repellent disabled in this world"
+
+
+# Per-trial state: arrays with a leading batch axis (what ``subset`` and ``update`` move).
+_PER_TRIAL = ("goals", "poses", "wheels", "released", "release_xy", "stop_step",
+              "release_step", "responsive", "lost_step", "finished", "success", "finish_step")
 
 
 class Simulation:
@@ -58,6 +64,21 @@ class Simulation:
         self.finish_step = np.full(b, -1, dtype=np.int64)
         self.step = 0
         self.field_version = 0  # bumped whenever the screen image changes
+
+    def subset(self, trials: np.ndarray) -> Simulation:
+        """A simulation of only ``trials`` (indices), at the same step; shares nothing."""
+        sub = copy.copy(self)
+        for name in _PER_TRIAL:
+            setattr(sub, name, getattr(self, name)[trials])
+        sub.seeds = tuple(self.seeds[int(t)] for t in trials)
+        return sub
+
+    def update(self, trials: np.ndarray, sub: Simulation) -> None:
+        """Take back the state of ``trials`` from ``sub`` (made by ``subset(trials)``)."""
+        for name in _PER_TRIAL:
+            getattr(self, name)[trials] = getattr(sub, name)
+        self.step = sub.step
+        self.field_version = sub.field_version  # sub started from ours and only counts up
 
     @property
     def time_s(self) -> float:

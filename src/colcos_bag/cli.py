@@ -77,17 +77,17 @@ def _record(args: argparse.Namespace, argv: list[str]) -> int:
     selection = TopicSelection.of(args.topics, args.all, args.exclude)
     _positive(args.flush_period, "--flush-period")
     _positive(args.chunk_size, "--chunk-size")
-    writer = BagWriter(args.output, chunk_bytes=args.chunk_size)
     stop = {"signal": 0}
 
     def on_signal(signum: int, frame: FrameType | None) -> None:
         stop["signal"] = signum  # only a flag: a write in progress is never cut
 
     # Our own handlers: rclpy's would raise inside a callback, in the middle of a write.
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
+    writer = BagWriter(args.output, chunk_bytes=args.chunk_size)
     try:
         node = RecorderNode(writer, selection, use_sim_time=args.use_sim_time,
                             flush_period_s=args.flush_period)

@@ -28,21 +28,27 @@ CHUNK = 100  # trials per batch-engine call (a batch runs until its slowest tria
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def batch_rows(point: Point, seeds: Sequence[int]) -> list[dict[str, Any]]:
-    """Trial rows of ``seeds`` at ``point``, from one batch-engine run."""
-    sim = engine.run(point.config, seeds).sim
-    rows = []
+def batch_outcomes(config: WorldConfig, seeds: Sequence[int]) -> list[dict[str, Any]]:
+    """Per seed: success, finishing time, failure and reason, from one batch-engine run."""
+    sim = engine.run(config, seeds).sim
+    outcomes = []
     for b, seed in enumerate(sim.seeds):
         verdict = sim.verdict(b)
         success = bool(sim.success[b])
-        rows.append(_row(point, seed, success,
-                         round(sim.finish_step[b] * point.config.dt, 9) if success else None,
-                         verdict.failure, verdict.reason))
-    return rows
+        outcomes.append({"seed": seed, "success": success,
+                         "t_f": round(sim.finish_step[b] * config.dt, 9) if success else None,
+                         "failure": verdict.failure, "reason": verdict.reason})
+    return outcomes
+
+
+def batch_rows(point: Point, seeds: Sequence[int]) -> list[dict[str, Any]]:
+    """Trial rows of ``seeds`` at ``point``, from one batch-engine run."""
+    return [_row(point, **o) for o in batch_outcomes(point.config, seeds)]
 
 
 def _row(point: Point, seed: int, success: bool, t_f: float | None, failure: str,
          reason: str) -> dict[str, Any]:
+    """One trials.csv row."""
     return {"experiment": point.experiment, **point.params, "seed": seed, "success": success,
             "finishing_time_s": t_f, "failure": "" if success else failure, "reason": reason}
 
@@ -118,21 +124,31 @@ def run_points(points: Sequence[Point], trials: int, seed: int, workers: int,
                 if progress:
                     progress(1)
     else:
-        tasks = [(i, k) for i in range(len(points)) for k in range(0, trials, CHUNK)]
+        # Points with the same world (e.g. N = 6 in every paper experiment) run once.
+        worlds = list(dict.fromkeys(p.config for p in points))
+        # Largest worlds first, so that two workers finish at about the same time.
+        order = sorted(range(len(worlds)), key=lambda w: -worlds[w].robots.count)
+        tasks = [(w, k) for w in order for k in range(0, trials, CHUNK)]
+        outcomes: dict[tuple[int, int], list[dict[str, Any]]] = {}
+
+        def done(task: tuple[int, int], got: list[dict[str, Any]]) -> None:
+            outcomes[task] = got
+            if progress:
+                progress(len(got) * sum(p.config == worlds[task[0]] for p in points))
         if workers <= 1:
-            for i, k in tasks:
-                results[(i, k)] = batch_rows(points[i], seeds[k:k + CHUNK])
-                if progress:
-                    progress(len(results[(i, k)]))
+            for w, k in tasks:
+                done((w, k), batch_outcomes(worlds[w], seeds[k:k + CHUNK]))
         else:
             ctx = multiprocessing.get_context("fork")
             with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-                futures = {pool.submit(batch_rows, points[i], seeds[k:k + CHUNK]): (i, k)
-                           for i, k in tasks}
+                futures = {pool.submit(batch_outcomes, worlds[w], seeds[k:k + CHUNK]): (w, k)
+                           for w, k in tasks}
                 for future in as_completed(futures):
-                    results[futures[future]] = future.result()
-                    if progress:
-                        progress(len(results[futures[future]]))
+                    done(futures[future], future.result())
+        for i, point in enumerate(points):
+            w = worlds.index(point.config)
+            for k in range(0, trials, CHUNK):
+                results[(i, k)] = [_row(point, **o) for o in outcomes[(w, k)]]
     return [row for key in sorted(results) for row in results[key]]
 
 

@@ -1,0 +1,153 @@
+"""``colcos-display``: shows ``/arena/pheromone_image`` on the arena screen (pygame, full
+screen), with the four calibration markers on top while ``calibration_markers`` is true.
+
+Markers: parameter ``calibration_markers`` (start value, or set at run time) or the service
+``~/show_calibration_markers`` (std_srvs/SetBool). ``~/save_screenshot`` (std_srvs/Trigger)
+writes what the window holds to the PNG named by ``screenshot_path``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.utilities import remove_ros_args
+from sensor_msgs.msg import Image
+from std_srvs.srv import SetBool, Trigger
+
+from colcos_interfaces_py import codec, names, qos
+from colcos_interfaces_py.errors import InterfaceError, MessageFormatError
+from colcos_rig import tracking
+from colcos_rig.screen_out import Screen, compose
+
+NODE = "display"
+_FIXED = ("fullscreen", "screenshot_path", "event_rate_hz")
+
+
+class DisplayNode(Node):
+    """Puts every pheromone image on the screen; overlays the calibration markers."""
+
+    def __init__(self, config: tracking.RigConfig) -> None:
+        super().__init__(NODE)
+        self.config = config
+        self.markers = bool(self.declare_parameter(
+            "calibration_markers", False,
+            ParameterDescriptor(description="draw the four corner markers for "
+                                "'colcos-tracker calibrate' (can be set at run time)")).value)
+        fullscreen = bool(self.declare_parameter(
+            "fullscreen", True, ParameterDescriptor(description="full screen (else a window "
+                                                    "of the arena's pixel size)",
+                                                    read_only=True)).value)
+        self.screenshot_path = str(self.declare_parameter(
+            "screenshot_path", "colcos-display.png",
+            ParameterDescriptor(description="PNG written by ~/save_screenshot",
+                                read_only=True)).value)
+        rate = float(self.declare_parameter(
+            "event_rate_hz", 30.0, ParameterDescriptor(description="window event handling "
+                                                       "rate", read_only=True)).value)
+        self.add_on_set_parameters_callback(self._on_set)
+        self.image = None
+        self.bad = 0
+        self.screen = Screen(config.arena, fullscreen=fullscreen, title="colcos arena")
+        self._redraw()
+        self.sub = self.create_subscription(Image, names.PHEROMONE_IMAGE, self._on_image,
+                                            qos.PHEROMONE_IMAGE_QOS)
+        self.marker_srv = self.create_service(SetBool, "~/show_calibration_markers",
+                                              self._on_markers)
+        self.shot_srv = self.create_service(Trigger, "~/save_screenshot", self._on_screenshot)
+        self.timer = self.create_timer(1.0 / rate, self._pump)
+        self.get_logger().info(f"display {config.arena.pixels_x}x{config.arena.pixels_y} px, "
+                               f"fullscreen {fullscreen}, calibration markers {self.markers}")
+
+    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
+        for p in params:
+            if p.name in _FIXED:
+                return SetParametersResult(successful=False,
+                                           reason=f"{p.name}: read-only; restart the display")
+            if p.name == "calibration_markers":
+                if p.type_ != Parameter.Type.BOOL:
+                    return SetParametersResult(successful=False, reason="calibration_markers: "
+                                               f"{p.value!r} is not a bool")
+                self.markers = bool(p.value)
+                if hasattr(self, "screen"):
+                    self._redraw()
+        return SetParametersResult(successful=True)
+
+    def _on_image(self, msg: Image) -> None:
+        try:
+            image = codec.decode_rgb_image(msg)
+            compose(image, self.config.arena, False, self.config.calibration,
+                    self.config.tracker.dictionary)
+        except (MessageFormatError, ValueError) as err:
+            self.bad += 1
+            self.get_logger().error(f"pheromone image not shown: {err}")
+            return
+        self.image = image
+        self._redraw()
+
+    def _on_markers(self, request: SetBool.Request, response: SetBool.Response) -> Any:
+        self.set_parameters([Parameter("calibration_markers", Parameter.Type.BOOL,
+                                       bool(request.data))])
+        response.success = True
+        response.message = f"calibration markers {'shown' if self.markers else 'hidden'}"
+        return response
+
+    def _on_screenshot(self, request: Trigger.Request, response: Trigger.Response) -> Any:
+        try:
+            self.screen.save(self.screenshot_path)
+        except Exception as err:  # pygame raises its own error type
+            response.success = False
+            response.message = f"cannot write {self.screenshot_path!r}: {err}"
+            return response
+        response.success = True
+        response.message = self.screenshot_path
+        return response
+
+    def _redraw(self) -> None:
+        self.screen.show(compose(self.image, self.config.arena, self.markers,
+                                 self.config.calibration, self.config.tracker.dictionary))
+
+    def _pump(self) -> None:
+        if not self.screen.pump():
+            self.get_logger().info("window closed")
+            raise KeyboardInterrupt
+
+    def close(self) -> None:
+        self.screen.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv if argv is None else argv)
+    parser = argparse.ArgumentParser(prog="colcos-display", description=__doc__.splitlines()[0])
+    parser.add_argument("--config", type=Path, help="rig YAML (arena pixels, calibration "
+                        "marker layout); the tracker's calibration must use the same one")
+    args = parser.parse_args(remove_ros_args(argv)[1:])
+    try:
+        config = tracking.read_rig_config(args.config)
+    except InterfaceError as err:
+        print(f"colcos-display: {err}", file=sys.stderr)
+        return 2
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = DisplayNode(config)
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,101 @@
+"""colcos-display, headless (SDL dummy video driver): the surface holds exactly the image,
+and the calibration markers where the tracker expects them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from sensor_msgs.msg import Image
+from std_srvs.srv import SetBool, Trigger
+
+from colcos_arena.config import ArenaConfig
+from colcos_interfaces_py import codec, names, qos
+from conftest import BIN
+from rosprobe import _Participant
+
+ARENA = ArenaConfig()
+
+
+@pytest.fixture
+def screen_out(monkeypatch):
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    from colcos_rig import screen_out
+    return screen_out
+
+
+def test_surface_equals_the_image_and_markers_sit_on_the_layout(screen_out):
+    from colcos_rig import tracking
+    image = np.random.default_rng(3).integers(0, 256, (1080, 1920, 3), dtype=np.uint8)
+    layout = tracking.CalibrationLayout()
+    screen = screen_out.Screen(ARENA, fullscreen=True)
+    try:
+        screen.show(image)
+        assert np.array_equal(screen.pixels(), image)
+        shown = screen_out.compose(image, ARENA, True, layout, "DICT_4X4_50")
+        screen.show(shown)
+        assert np.array_equal(screen.pixels(), shown)
+    finally:
+        screen.close()
+    # Outside the markers' white squares the image is untouched.
+    expect = image.copy()
+    q, s = layout.quiet_px, layout.size_px
+    corners = tracking.calibration_corners_px(layout, ARENA)
+    for c in corners:
+        col, row = c[0].astype(int)
+        expect[row - q:row + s + q, col - q:col + s + q] = shown[row - q:row + s + q,
+                                                                 col - q:col + s + q]
+    assert np.array_equal(shown, expect)
+    # The detector finds each marker with its corners at the layout's pixel edges
+    # (OpenCV puts pixel centres at integers, so edges are at -0.5).
+    ids, found = tracking.MarkerDetector("DICT_4X4_50", large=True).detect(shown)
+    assert sorted(ids.tolist()) == [0, 1, 2, 3]
+    for k, marker in enumerate(layout.ids):
+        got = found[ids.tolist().index(marker)]
+        assert np.abs(got - (corners[k] - 0.5)).max() < 0.6
+    with pytest.raises(ValueError, match=r"pheromone image \(1080, 1919, 3\) uint8: expected "
+                                         r"\(1080, 1920, 3\) uint8"):
+        screen_out.compose(image[:, 1:], ARENA, False, layout, "DICT_4X4_50")
+
+
+def _call(part: _Participant, client, request, timeout: float = 10.0):
+    assert client.wait_for_service(timeout_sec=timeout), client.srv_name
+    future = client.call_async(request)
+    assert part.spin_until(future.done, timeout)
+    return future.result()
+
+
+def test_display_node_shows_images_and_markers_on_demand(procs, ros_env, tmp_path, screen_out):
+    from colcos_rig import tracking
+    import cv2
+    shot = tmp_path / "shot.png"
+    procs.env["SDL_VIDEODRIVER"] = "dummy"
+    procs.start("display", [str(BIN / "colcos-display"), "--ros-args", "-p",
+                            f"screenshot_path:={shot}"])
+    part = _Participant("probe", int(ros_env["ROS_DOMAIN_ID"]))
+    try:
+        pub = part.node.create_publisher(Image, names.PHEROMONE_IMAGE, qos.PHEROMONE_IMAGE_QOS)
+        markers = part.node.create_client(SetBool, "/display/show_calibration_markers")
+        save = part.node.create_client(Trigger, "/display/save_screenshot")
+        image = np.zeros((1080, 1920, 3), dtype=np.uint8)
+        image[..., 2] = np.arange(1920, dtype=np.uint8)[None, :]
+        image[300:400, 500:900, 0] = 200
+        pub.publish(codec.encode_rgb_image(image, 0))
+
+        def screenshot() -> np.ndarray:
+            answer = _call(part, save, Trigger.Request())
+            assert answer.success, answer.message
+            return cv2.imread(str(shot))[..., ::-1]
+
+        assert part.spin_until(lambda: pub.get_subscription_count() == 1, 20.0)
+        deadline_ok = part.spin_until(lambda: np.array_equal(screenshot(), image), 10.0)
+        assert deadline_ok, "the screen never showed the published image"
+        answer = _call(part, markers, SetBool.Request(data=True))
+        assert (answer.success, answer.message) == (True, "calibration markers shown")
+        expected = screen_out.compose(image, ARENA, True, tracking.CalibrationLayout(),
+                                      "DICT_4X4_50")
+        assert np.array_equal(screenshot(), expected)
+        assert _call(part, markers, SetBool.Request(data=False)).message == \
+            "calibration markers hidden"
+        assert np.array_equal(screenshot(), image)
+    finally:
+        part.close()
