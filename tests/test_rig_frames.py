@@ -125,3 +125,15 @@ def test_unknown_keys_and_assignments_are_refused():
     with pytest.raises(ConfigError, match=r"robot assignment 'robot_1:7': expected "
                                           r"robot_<n>=<radio id>"):
         bridge.parse_assignment("robot_1:7")
+
+
+def test_rig_logic_modules_do_not_import_rclpy():
+    import subprocess
+    import sys
+    modules = ["colcos_rig.frames", "colcos_rig.bridge", "colcos_rig.tracking",
+               "colcos_rig.synthetic", "colcos_rig.screen_out"]
+    code = (f"import sys\nfor m in {modules!r}: __import__(m)\n"
+            "print(sorted(k for k in sys.modules if k.split('.')[0] == 'rclpy'))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip().splitlines()[-1]
+    assert out == "[]"
