@@ -54,7 +54,7 @@ def scene():
 
 
 def poses_for(seed: int) -> np.ndarray:
-    """8 robots at least 5 cm apart (two touching-distance pairs), some at the edges."""
+    """8 robots: one pair 4.5 cm apart (bodies nearly touching), two 3 cm from the edges."""
     rng = np.random.default_rng(seed)
     fixed = np.array([[0.03, 0.03], [1.40, 0.77], [0.70, 0.40], [0.745, 0.40]])
     points = list(fixed)
