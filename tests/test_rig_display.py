@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import BIN
+from rosprobe import _Participant
 from sensor_msgs.msg import Image
 from std_srvs.srv import SetBool, Trigger
 
 from colcos_arena.config import ArenaConfig
 from colcos_interfaces_py import codec, names, qos
-from conftest import BIN
-from rosprobe import _Participant
 
 ARENA = ArenaConfig()
 
@@ -65,8 +65,9 @@ def _call(part: _Participant, client, request, timeout: float = 10.0):
 
 
 def test_display_node_shows_images_and_markers_on_demand(procs, ros_env, tmp_path, screen_out):
-    from colcos_rig import tracking
     import cv2
+
+    from colcos_rig import tracking
     shot = tmp_path / "shot.png"
     procs.env["SDL_VIDEODRIVER"] = "dummy"
     procs.start("display", [str(BIN / "colcos-display"), "--ros-args", "-p",

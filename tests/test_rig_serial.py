@@ -14,14 +14,14 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+from conftest import BIN
 from diagnostic_msgs.msg import DiagnosticArray
+from rosprobe import _Participant
 from sensor_msgs.msg import Image, JointState, LaserScan
+from test_rig_frames import wire_telemetry
 
 from colcos_interfaces_py import codec, names, qos
 from colcos_interfaces_py.spec import DEFAULT_SPEC
-from conftest import BIN
-from rosprobe import _Participant
-from test_rig_frames import wire_telemetry
 
 ZERO = {"front": (0, 0, 0), "back": (0, 0, 0), "left": (0, 0, 0), "right": (0, 0, 0)}
 

@@ -9,15 +9,15 @@ import cv2
 import numpy as np
 import pytest
 import yaml
+from conftest import BIN
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
+from rosprobe import _Participant
 from sensor_msgs.msg import Image
 
 from colcos_arena.config import ArenaConfig
 from colcos_interfaces_py import codec, names, qos
 from colcos_rig import synthetic, tracking
-from conftest import BIN
-from rosprobe import _Participant
 
 ARENA = ArenaConfig()
 CAMERA = (1920, 1200)
@@ -216,14 +216,14 @@ def test_tracker_node_publishes_poses_and_lost_robots(scene, procs, ros_env, tmp
         for k in range(4):  # image time 0.0, 0.1, 0.2, 0.3 s
             msg = codec.encode_rgb_image(frames[min(k, 1)], k * 100_000_000)
             camera.pub.publish(msg)
-            assert camera.spin_until(lambda: len(camera.poses["robot_1"]) == k + 1, 10.0)
+            assert camera.spin_until(lambda k=k: len(camera.poses["robot_1"]) == k + 1, 10.0)
         assert camera.spin_until(lambda: camera.status.get("robot_3") == "lost", 5.0), \
             camera.status
         assert [s for s, _ in camera.poses["robot_3"]] == [0]
         assert [s for s, _ in camera.poses["robot_1"]] == [0, 100_000_000, 200_000_000,
                                                            300_000_000]
         for robot in ROBOTS:
-            stamp, pose = camera.poses[robot][0]
+            _, pose = camera.poses[robot][0]
             assert pose == pytest.approx(expected[robot], abs=1e-9)
         assert {k: camera.status[k] for k in ("frames", "robot_1", "robot_3")} == {
             "frames": "4", "robot_1": "seen", "robot_3": "lost"}

@@ -102,7 +102,7 @@ class DisplayNode(Node):
     def _on_screenshot(self, request: Trigger.Request, response: Trigger.Response) -> Any:
         try:
             self.screen.save(self.screenshot_path)
-        except Exception as err:  # pygame raises its own error type
+        except (OSError, RuntimeError) as err:  # pygame.error is a RuntimeError
             response.success = False
             response.message = f"cannot write {self.screenshot_path!r}: {err}"
             return response

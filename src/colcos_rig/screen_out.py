@@ -12,10 +12,10 @@ import os
 import numpy as np
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
-import pygame  # noqa: E402  (after the prompt switch)
+import pygame
 
-from colcos_arena.config import ArenaConfig  # noqa: E402
-from colcos_rig.tracking import CalibrationLayout, draw_calibration_markers  # noqa: E402
+from colcos_arena.config import ArenaConfig
+from colcos_rig.tracking import CalibrationLayout, draw_calibration_markers
 
 
 def compose(image: np.ndarray | None, arena: ArenaConfig, markers: bool,

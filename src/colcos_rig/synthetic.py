@@ -50,23 +50,23 @@ def arena_from_screen_index(arena: ArenaConfig) -> np.ndarray:
 def robot_texture(marker_id: int, dictionary: str, look: RobotLook) -> np.ndarray:
     """Grey + alpha texture ``[N, N, 2]`` of a robot's top, marker upright (top = front)."""
     extent = max(look.body_radius_m, look.marker_size_m / 2 + look.card_margin_m) * 1.45
-    n = int(round(2 * extent / _RES_M))
+    n = round(2 * extent / _RES_M)
     grey = np.zeros((n, n), dtype=np.uint8)
     alpha = np.zeros((n, n), dtype=np.uint8)
     centre = (n / 2 - 0.5, n / 2 - 0.5)
-    cv2.circle(grey, (n // 2, n // 2), int(round(look.body_radius_m / _RES_M)), look.body_grey,
+    cv2.circle(grey, (n // 2, n // 2), round(look.body_radius_m / _RES_M), look.body_grey,
                -1, lineType=cv2.LINE_AA)
-    cv2.circle(alpha, (n // 2, n // 2), int(round(look.body_radius_m / _RES_M)), 255, -1,
+    cv2.circle(alpha, (n // 2, n // 2), round(look.body_radius_m / _RES_M), 255, -1,
                lineType=cv2.LINE_AA)
-    half_card = int(round((look.marker_size_m / 2 + look.card_margin_m) / _RES_M))
+    half_card = round((look.marker_size_m / 2 + look.card_margin_m) / _RES_M)
     grey[n // 2 - half_card:n // 2 + half_card, n // 2 - half_card:n // 2 + half_card] = \
         look.card_grey
     alpha[n // 2 - half_card:n // 2 + half_card, n // 2 - half_card:n // 2 + half_card] = 255
     bits = cv2.aruco.generateImageMarker(get_dictionary(dictionary), marker_id, 6)
-    m = int(round(look.marker_size_m / _RES_M))
+    m = round(look.marker_size_m / _RES_M)
     marker = cv2.resize(bits, (m, m), interpolation=cv2.INTER_NEAREST)
     marker = np.where(marker > 127, look.card_grey, 0).astype(np.uint8)
-    top = int(round(centre[0] + 0.5 - m / 2))
+    top = round(centre[0] + 0.5 - m / 2)
     grey[top:top + m, top:top + m] = marker
     return np.stack([grey, alpha], axis=-1)
 
