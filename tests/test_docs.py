@@ -8,7 +8,7 @@ from conftest import ROOT
 
 def test_parameter_tables_in_docs_match_the_settings_records():
     text = (ROOT / "docs" / "parameters.md").read_text(encoding="utf-8")
-    assert paramdoc.tables() in text, "regenerate with: python -m colcos_arena.paramdoc"
+    assert paramdoc.tables() in text, "regenerate with: python -m colcos_arena.paramdoc --write"
 
 
 def test_readme_shows_the_two_commands_first():

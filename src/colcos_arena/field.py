@@ -68,7 +68,12 @@ def field(points: np.ndarray, sources: np.ndarray, active: np.ndarray,
     if active.shape != sources.shape[:-1]:
         raise ValueError(f"active {active.shape} must match sources {sources.shape[:-1]}")
     lead = np.broadcast_shapes(points.shape[:-2], sources.shape[:-2])
+    if not active.all():  # sources inactive everywhere add nothing: leave them out
+        used = np.flatnonzero(active.reshape(-1, active.shape[-1]).any(axis=0))
+        sources, active = sources[..., used, :], active[..., used]
     p, s = points.shape[-2], sources.shape[-2]
+    if s == 0:
+        return np.zeros(lead + (p,))
     flat_points = np.broadcast_to(points, lead + (p, 2)).reshape(-1, p, 2)
     flat_sources = np.broadcast_to(sources, lead + (s, 2)).reshape(-1, s, 2)
     flat_active = np.broadcast_to(active, lead + (s,)).reshape(-1, s)

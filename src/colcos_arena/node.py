@@ -25,7 +25,7 @@ from geometry_msgs.msg import PoseStamped
 from std_srvs.srv import Trigger
 
 from colcos_arena import config as world_config
-from colcos_arena import result
+from colcos_arena import result, trajectory
 from colcos_arena.config import Timing, WorldConfig
 from colcos_arena.sim import Simulation
 from colcos_interfaces_py import codec, names, qos
@@ -95,6 +95,7 @@ class ArenaNode(Node):
         self.image_version = -1
         self.rejected: dict[str, int] = {}
         self.late_commands = 0
+        self.poses_log = trajectory.Recorder()
         self.running = False
         self.published_at = 0.0
         self.started_at = 0.0
@@ -138,6 +139,7 @@ class ArenaNode(Node):
         self.started_at = time.monotonic()
         self.last_command_at[:] = self.started_at
         self.get_logger().info("all robots present; trial starts")
+        self._record_poses()
         self._publish_readings()
         if self.config.trial.timing is Timing.LOCKSTEP:
             self.watchdog = self.create_timer(_WATCHDOG_S, self._check_deadline)
@@ -241,7 +243,11 @@ class ArenaNode(Node):
             self._end(interrupted=False)
             return
         sim.advance()
+        self._record_poses()
         self._publish_readings()
+
+    def _record_poses(self) -> None:
+        self.poses_log.add(self.sim.time_s, self.sim.poses[0], self.sim.released[0])
 
     def _on_release(self, i: int, response: Trigger.Response) -> Trigger.Response:
         ok, reason = self.sim.release(0, i)
@@ -303,6 +309,7 @@ class ArenaNode(Node):
             "rejected_messages": dict(sorted(self.rejected.items())),
         })
         path = result.write(record, self.out_dir)
+        trajectory.write(self.poses_log.trajectory(), self.out_dir)
         for line in result.summary_lines(record):
             self.get_logger().info(line)
         self.get_logger().info(f"wrote {path}")

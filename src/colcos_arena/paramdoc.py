@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 from colcos_arena.config import WorldConfig
 from colcos_interfaces_py.settings import describe, markdown_table
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 
-BEGIN = "<!-- BEGIN GENERATED TABLES (python -m colcos_arena.paramdoc) -->"
+BEGIN = "<!-- BEGIN GENERATED TABLES (python -m colcos_arena.paramdoc --write) -->"
 END = "<!-- END GENERATED TABLES -->"
+DOC = Path(__file__).resolve().parents[2] / "docs" / "parameters.md"
 
 
 def tables() -> str:
@@ -18,5 +22,16 @@ def tables() -> str:
             + markdown_table(describe(DEFAULT_SPEC, "spec")) + END)
 
 
+def write(path: Path = DOC) -> None:
+    """Replace the generated block of ``path`` with the current tables."""
+    text = path.read_text(encoding="utf-8")
+    start, end = text.index(BEGIN), text.index(END) + len(END)
+    path.write_text(text[:start] + tables() + text[end:], encoding="utf-8")
+
+
 if __name__ == "__main__":
-    print(tables())
+    if sys.argv[1:] == ["--write"]:
+        write()
+        print(f"updated {DOC}")
+    else:
+        print(tables())

@@ -6,6 +6,8 @@ Channels follow the paper's text (erratum 1): red = repellent, green free, blue 
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from colcos_arena.config import ArenaConfig, PheromoneConfig
@@ -64,13 +66,29 @@ def _channel_levels(sources: np.ndarray, active: np.ndarray, spec: PheromoneConf
     return levels(total)
 
 
+@functools.lru_cache(maxsize=4)
+def _layer(sources: bytes, count: int, spec: PheromoneConfig, arena: ArenaConfig) -> np.ndarray:
+    xy = np.frombuffer(sources, dtype=np.float64).reshape(count, 2)
+    layer = screen_value(_channel_levels(xy, np.ones(count, dtype=bool), spec, arena))
+    layer.setflags(write=False)
+    return layer
+
+
+def static_layer(sources: np.ndarray, spec: PheromoneConfig, arena: ArenaConfig) -> np.ndarray:
+    """The 8-bit screen channel ``[H, W]`` of sources that are all active (e.g. the goals).
+
+    Cached: the goals' layer is the same for every image and every trial of a world.
+    """
+    sources = np.ascontiguousarray(sources, dtype=np.float64)
+    return _layer(sources.tobytes(), sources.shape[0], spec, arena)
+
+
 def render(attractive: np.ndarray, repellent: np.ndarray, repellent_active: np.ndarray,
            attractive_spec: PheromoneConfig, repellent_spec: PheromoneConfig,
            arena: ArenaConfig) -> np.ndarray:
     """The screen image ``[H, W, 3]`` uint8 of one trial (eq. 8 with the text's colours)."""
     image = np.zeros((arena.pixels_y, arena.pixels_x, 3), dtype=np.uint8)
-    image[..., 2] = screen_value(_channel_levels(
-        attractive, np.ones(attractive.shape[0], dtype=bool), attractive_spec, arena))
+    image[..., 2] = static_layer(attractive, attractive_spec, arena)
     if repellent_spec.enabled and repellent_active.any():
         image[..., 0] = screen_value(_channel_levels(repellent, repellent_active,
                                                      repellent_spec, arena))

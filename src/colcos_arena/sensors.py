@@ -8,7 +8,7 @@ from colcos_arena import neighbours
 from colcos_arena.config import ArenaConfig, PheromoneConfig, Sensing
 from colcos_arena.field import field, levels, screen_value
 from colcos_arena.kinematics import wrap_angle
-from colcos_arena.screen import snap_to_pixels
+from colcos_arena.screen import pixel_of, snap_to_pixels, static_layer
 from colcos_interfaces_py.spec import ADC_MAX, BLUE, GREEN, RED, SENSOR_ANGLES_RAD, RobotSpec
 
 _SENSOR_ANGLES = np.array(SENSOR_ANGLES_RAD)
@@ -31,12 +31,17 @@ def colour_levels(points: np.ndarray, attractive: np.ndarray, repellent: np.ndar
     ``analytic``: the raw field at the sensor's point (limited only by the ADC's range).
     """
     batch, robots = points.shape[:2]
-    where = points if sensing is Sensing.ANALYTIC else snap_to_pixels(points, arena)
-    flat = where.reshape(batch, robots * 4, 2)
     out = np.zeros((batch, robots, 4, 3))
     channels = [(BLUE, attractive, np.ones(attractive.shape[:2], dtype=bool), attractive_spec)]
     if repellent_spec.enabled:
         channels.append((RED, repellent, repellent_active, repellent_spec))
+    if sensing is Sensing.SCREEN and (attractive == attractive[:1]).all():
+        # The goals' layer is static: read the sensors' pixels straight off it.
+        row, col = pixel_of(points, arena)
+        out[..., BLUE] = static_layer(attractive[0], attractive_spec, arena)[row, col]
+        channels = channels[1:]
+    where = points if sensing is Sensing.ANALYTIC else snap_to_pixels(points, arena)
+    flat = where.reshape(batch, robots * 4, 2)
     for channel, sources, active, pspec in channels:
         raw = levels(field(flat, sources, active, pspec)).reshape(batch, robots, 4)
         if sensing is Sensing.ANALYTIC:

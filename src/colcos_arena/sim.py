@@ -162,7 +162,14 @@ class Simulation:
     def judge(self) -> None:
         """Referee at t_k: success, everyone finished, or time-out ends a trial."""
         live = ~self.finished
-        ok = referee.deployed(self.assigned(), self.goals.shape[1])
+        goal_count = self.goals.shape[1]
+        # Success needs at least as many done robots as goals: only such trials are refereed.
+        ok = np.zeros_like(live)
+        candidates = np.flatnonzero(live & (self.done.sum(axis=-1) >= goal_count))
+        if candidates.size:
+            ok[candidates] = referee.deployed(referee.assign_goals(
+                self.poses[candidates, :, :2], self.done[candidates], self.goals[candidates],
+                self.config.trial.success_tolerance_m), goal_count)
         settled = (self.done | ~self.responsive).all(axis=-1)
         timed_out = self.time_s >= self.config.trial.t_out_s
         ending = live & (ok | settled | timed_out)
