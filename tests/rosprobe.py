@@ -9,6 +9,8 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import Image, JointState, LaserScan
 from std_srvs.srv import Trigger
 
@@ -133,3 +135,57 @@ class FakeArena(_Participant):
         if not self.spin_until(lambda: stamp in self.commands, timeout):
             raise AssertionError(f"no wheel_cmd answered the reading at {stamp} ns")
         return self.commands[stamp]
+
+
+class FakeTracker(_Participant):
+    """Stands in for a rig's camera tracker and its robots' command links.
+
+    Publishes ``/<robot>/tracked_pose`` for every robot whose pose is not ``None`` and its
+    ``wheel_cmd`` (stamped with the ROS clock, as the serial bridge's readings are), both at
+    ``rate_hz``; calls release services; keeps the arena's latest image and status.
+    """
+
+    def __init__(self, robots: tuple[str, ...], domain: int, rate_hz: float = 20.0) -> None:
+        super().__init__("fake_tracker", domain)
+        self.poses: dict[str, tuple[float, float, float] | None] = {r: None for r in robots}
+        self.commands: dict[str, tuple[float, float]] = {r: (0.0, 0.0) for r in robots}
+        self.pose_pubs = {r: self.node.create_publisher(
+            PoseStamped, names.robot_topic(r, names.TRACKED_POSE), qos.POSE_QOS)
+            for r in robots}
+        self.cmd_pubs = {r: self.node.create_publisher(
+            JointState, names.robot_topic(r, names.WHEEL_CMD), qos.COMMAND_QOS)
+            for r in robots}
+        self.clients = {r: self.node.create_client(
+            Trigger, names.robot_topic(r, names.RELEASE_PHEROMONE)) for r in robots}
+        self.image: Image | None = None
+        self.status: dict[str, str] = {}
+        self.status_level = -1
+        self.image_sub = self.node.create_subscription(
+            Image, names.PHEROMONE_IMAGE, self._on_image, qos.PHEROMONE_IMAGE_QOS)
+        self.status_sub = self.node.create_subscription(
+            DiagnosticArray, names.ARENA_STATUS, self._on_status, qos.STATUS_QOS)
+        self.timer = self.node.create_timer(1.0 / rate_hz, self._publish)
+
+    def _publish(self) -> None:
+        now = self.node.get_clock().now().nanoseconds
+        for robot, pose in self.poses.items():
+            if pose is not None:
+                self.pose_pubs[robot].publish(codec.encode_pose(*pose, now))
+            self.cmd_pubs[robot].publish(codec.encode_wheel_cmd(now, *self.commands[robot]))
+
+    def _on_image(self, msg: Image) -> None:
+        self.image = msg
+
+    def _on_status(self, msg: DiagnosticArray) -> None:
+        self.status = {kv.key: kv.value for kv in msg.status[0].values}
+        self.status_level = int.from_bytes(msg.status[0].level, "little") if isinstance(
+            msg.status[0].level, bytes) else int(msg.status[0].level)
+
+    def release(self, robot: str, timeout: float = 10.0) -> Trigger.Response:
+        client = self.clients[robot]
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise AssertionError(f"release service of {robot} not found")
+        future = client.call_async(Trigger.Request())
+        if not self.spin_until(future.done, timeout):
+            raise AssertionError(f"release call of {robot} not answered")
+        return future.result()

@@ -42,7 +42,8 @@ class Sensing(enum.Enum):
 class Mode(enum.Enum):
     """Where poses and readings come from."""
 
-    SIM = "sim"
+    SIM = "sim"  # the arena simulates physics, colour sensors and proximity
+    RIG = "rig"  # poses from /<robot>/tracked_pose (a tracker); sensors on the real robots
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -127,7 +128,9 @@ class TrialConfig:
                              source="chosen (CALIBRATION.md)")
     control_rate_hz: float = setting(5.0, "control steps per second", lo=0.1, hi=1000.0,
                                      source="chosen (CALIBRATION.md)")
-    mode: Mode = setting(Mode.SIM, "sim: simulated physics and sensors")
+    mode: Mode = setting(Mode.SIM, "sim: simulated physics and sensors; rig: poses from "
+                         "/<robot>/tracked_pose, no physics and no simulated sensors "
+                         "(needs timing realtime)")
     timing: Timing = setting(Timing.LOCKSTEP, "lockstep (deterministic) or realtime")
     sensing: Sensing = setting(Sensing.SCREEN, "screen (rig mirror) or analytic field")
     success_tolerance_m: float = setting(0.11, "robot centre to goal for 'on the goal'",
@@ -142,6 +145,10 @@ class TrialConfig:
     startup_timeout_s: float = setting(60.0, "wall time to wait for all robots to appear",
                                        lo=0.1, hi=3600.0,
                                        source="chosen: discovery takes up to ~3 s a process")
+    pose_timeout_s: float = setting(1.0, "rig mode: wall time without a tracked pose after "
+                                    "which a robot is reported lost (its release is refused)",
+                                    lo=0.01, hi=3600.0,
+                                    source="chosen: twice the tracker's lost_after_s")
     status_period_s: float = setting(1.0, "sim time between /arena/status messages",
                                      lo=0.0, hi=3600.0, lo_open=True)
     progress_period_s: float = setting(10.0, "sim time between progress lines in the log",
@@ -164,6 +171,10 @@ class WorldConfig:
         if abs(dt_ns - round(dt_ns)) > 1e-6:
             raise ConfigError(f"world.trial.control_rate_hz = {self.trial.control_rate_hz!r}: "
                               "expected a rate whose period is a whole number of ns")
+        if self.trial.mode is Mode.RIG and self.trial.timing is not Timing.REALTIME:
+            raise ConfigError(f"world.trial.timing = {self.trial.timing.value!r} with "
+                              "world.trial.mode = 'rig': expected 'realtime' (real robots "
+                              "move on the wall clock; set trial.timing: realtime)")
         if not self.attractive.enabled:
             raise ConfigError("world.attractive.enabled = false: the attractive pheromone "
                               "marks the goals and cannot be disabled")

@@ -2,6 +2,8 @@
 
 Publishes /clock, the pheromone image, every robot's readings and tracked pose, serves the
 robots' release requests, referees the trial and writes result.json. See docs/interfaces.md.
+In rig mode (``trial.mode: rig``) it takes the poses from a tracker's
+``/<robot>/tracked_pose`` and publishes no readings (the real robots sense for themselves).
 """
 
 from __future__ import annotations
@@ -26,8 +28,8 @@ from std_srvs.srv import Trigger
 
 from colcos_arena import config as world_config
 from colcos_arena import result, trajectory
-from colcos_arena.config import Timing, WorldConfig
-from colcos_arena.sim import Simulation
+from colcos_arena.config import Mode, Timing, WorldConfig
+from colcos_arena.sim import Simulation, TrackedSimulation
 from colcos_interfaces_py import codec, names, qos
 from colcos_interfaces_py.errors import ConfigError, InterfaceError, MessageFormatError
 from colcos_interfaces_py.ros_params import Knob, declare_knobs, reject_changes
@@ -42,6 +44,8 @@ KNOBS = [
          "sigma of the repellent pheromone (m), both axes"),
     Knob("repellent", ("repellent.enabled",)),
     Knob("timing", ("trial.timing",)),
+    Knob("mode", ("trial.mode",)),
+    Knob("pose_timeout_s", ("trial.pose_timeout_s",)),
     Knob("sensing", ("trial.sensing",)),
     Knob("t_out_s", ("trial.t_out_s",)),
     Knob("control_rate_hz", ("trial.control_rate_hz",)),
@@ -61,24 +65,34 @@ class ArenaNode(Node):
         self.config = world_config.with_overrides(config, declare_knobs(self, config, KNOBS))
         self.out_dir = Path(self.declare_parameter("out_dir", str(out_dir)).value)
         self.spec = DEFAULT_SPEC
-        self.sim = Simulation(self.config, [self.config.trial.seed], self.spec)
+        self.rig = self.config.trial.mode is Mode.RIG
+        self.sim = (TrackedSimulation if self.rig else Simulation)(
+            self.config, [self.config.trial.seed], self.spec)
         self.finished: Future = Future()
         n = self.config.robots.count
         self.robots = [names.robot_name(i + 1) for i in range(n)]
+        # Rig mode: each robot's latest tracked pose and the wall time it arrived.
+        self.tracked = np.full((1, n, 3), np.nan)
+        self.tracked_at = np.full(n, -np.inf)
         self.clock_pub = self.create_publisher(Clock, names.CLOCK, qos.CLOCK_QOS)
         self.image_pub = self.create_publisher(Image, names.PHEROMONE_IMAGE,
                                                qos.PHEROMONE_IMAGE_QOS)
         self.status_pub = self.create_publisher(DiagnosticArray, names.ARENA_STATUS,
                                                 qos.STATUS_QOS)
+        sims = [] if self.rig else self.robots  # rig: the robots and the tracker publish these
         self.colour_pubs = [self.create_publisher(
             Image, names.robot_topic(r, names.COLOUR_SENSORS), qos.SENSOR_QOS)
-            for r in self.robots]
+            for r in sims]
         self.prox_pubs = [self.create_publisher(
             LaserScan, names.robot_topic(r, names.PROXIMITY), qos.SENSOR_QOS)
-            for r in self.robots]
+            for r in sims]
         self.pose_pubs = [self.create_publisher(
             PoseStamped, names.robot_topic(r, names.TRACKED_POSE), qos.POSE_QOS)
-            for r in self.robots]
+            for r in sims]
+        self.pose_subs = [self.create_subscription(
+            PoseStamped, names.robot_topic(r, names.TRACKED_POSE),
+            lambda msg, i=i: self._on_tracked_pose(i, msg), qos.POSE_QOS)
+            for i, r in enumerate(self.robots if self.rig else [])]
         self.cmd_subs = [self.create_subscription(
             JointState, names.robot_topic(r, names.WHEEL_CMD),
             lambda msg, i=i: self._on_wheel_cmd(i, msg), qos.COMMAND_QOS)
@@ -102,9 +116,11 @@ class ArenaNode(Node):
         self.next_status_s = 0.0
         self.next_progress_s = 0.0
         self.wall_start = time.monotonic()
+        source = ("rig mode: tracked poses" if self.rig
+                  else f"{self.config.trial.sensing.value} sensing")
         self.get_logger().info(
             f"arena: {n} robots, seed {self.config.trial.seed}, "
-            f"{self.config.trial.timing.value}, {self.config.trial.sensing.value} sensing, "
+            f"{self.config.trial.timing.value}, {source}, "
             f"dt {self.config.dt} s, T_out {self.config.trial.t_out_s} s; waiting for robots")
         self._status(force=True)  # state "waiting" until every robot is there
         self.startup_timer = self.create_timer(0.05, self._check_startup)
@@ -114,7 +130,14 @@ class ArenaNode(Node):
 
     # --- start-up barrier -------------------------------------------------------------
     def missing_robots(self) -> list[str]:
-        """Robots whose sensor subscriptions or command publisher are not matched yet."""
+        """Robots whose sensor subscriptions or command publisher are not matched yet.
+
+        Rig mode: robots without a wheel_cmd publisher or without a tracked pose yet.
+        """
+        if self.rig:
+            return [r for i, r in enumerate(self.robots)
+                    if self.cmd_subs[i].get_publisher_count() < 1
+                    or not np.isfinite(self.tracked_at[i])]
         return [r for i, r in enumerate(self.robots)
                 if self.colour_pubs[i].get_subscription_count() < 1
                 or self.prox_pubs[i].get_subscription_count() < 1
@@ -130,8 +153,10 @@ class ArenaNode(Node):
             self.startup_timer.cancel()
             self.get_logger().error(
                 f"start-up timeout after {self.config.trial.startup_timeout_s} s: "
-                f"missing robots {', '.join(missing)} (no matching colour_sensors/proximity "
-                "subscription or wheel_cmd publisher)")
+                f"missing robots {', '.join(missing)} ("
+                + ("no wheel_cmd publisher or no tracked_pose yet" if self.rig else
+                   "no matching colour_sensors/proximity subscription or wheel_cmd publisher")
+                + ")")
             self.finished.set_result(1)
 
     def _start(self) -> None:
@@ -139,6 +164,8 @@ class ArenaNode(Node):
         self.started_at = time.monotonic()
         self.last_command_at[:] = self.started_at
         self.get_logger().info("all robots present; trial starts")
+        if self.rig:
+            self.sim.place(self.tracked.copy())
         self._record_poses()
         self._publish_readings()
         if self.config.trial.timing is Timing.LOCKSTEP:
@@ -161,6 +188,9 @@ class ArenaNode(Node):
         if self.image_version != self.sim.field_version:
             self.image_version = self.sim.field_version
             self.image_pub.publish(codec.encode_rgb_image(self.sim.image(0), self.stamp))
+        if self.rig:  # the real robots sense for themselves; the tracker publishes poses
+            self.published_at = time.monotonic()
+            return
         raw, ranges = self.sim.readings()
         self.answered[:] = ~self.sim.responsive[0]
         for i, robot in enumerate(self.robots):
@@ -184,7 +214,7 @@ class ArenaNode(Node):
             return
         if not self.running or self.finished.done():
             return
-        if stamp != self.stamp:
+        if stamp != self.stamp and not self.rig:  # rig: readings are the robots' own
             if self.config.trial.timing is Timing.REALTIME and stamp < self.stamp:
                 self.late_commands += 1
                 self.commands[0, i] = (left, right)
@@ -196,6 +226,17 @@ class ArenaNode(Node):
         self.last_command_at[i] = time.monotonic()
         if self.config.trial.timing is Timing.LOCKSTEP:
             self._answer(i)
+
+    def _on_tracked_pose(self, i: int, msg: PoseStamped) -> None:
+        """Rig mode: keep the robot's latest pose and when it arrived (wall time)."""
+        pose = codec.decode_pose(msg)
+        if msg.header.frame_id != names.ARENA_FRAME or not np.isfinite(pose).all():
+            self._reject("tracked_pose", f"{self.robots[i]} tracked_pose {pose} in frame "
+                         f"{msg.header.frame_id!r}, expected finite values in "
+                         f"{names.ARENA_FRAME!r}")
+            return
+        self.tracked[0, i] = pose
+        self.tracked_at[i] = time.monotonic()
 
     def _answer(self, i: int) -> None:
         self.answered[i] = True
@@ -242,9 +283,25 @@ class ArenaNode(Node):
         if sim.finished[0]:
             self._end(interrupted=False)
             return
-        sim.advance()
+        if self.rig:
+            was_lost = sim.pose_lost[0].copy()
+            sim.track(self.tracked.copy(), (time.monotonic() - self.tracked_at)[None])
+            self._log_tracking(was_lost, sim.pose_lost[0])
+        else:
+            sim.advance()
         self._record_poses()
         self._publish_readings()
+
+    def _log_tracking(self, was_lost: np.ndarray, lost: np.ndarray) -> None:
+        for i in np.flatnonzero(lost & ~was_lost):
+            self.get_logger().warning(f"{self.robots[i]} lost: no tracked pose for "
+                                      f"{self.config.trial.pose_timeout_s} s")
+        for i in np.flatnonzero(was_lost & ~lost):
+            self.get_logger().info(f"{self.robots[i]} tracked again")
+
+    def lost_robots(self) -> list[str]:
+        """Rig mode: robots whose tracked pose is stale now."""
+        return [self.robots[i] for i in np.flatnonzero(self.sim.pose_lost[0])] if self.rig else []
 
     def _record_poses(self) -> None:
         self.poses_log.add(self.sim.time_s, self.sim.poses[0], self.sim.released[0])
@@ -281,12 +338,16 @@ class ArenaNode(Node):
             "real_time_factor": f"{self._rtf():.2f}", "late_commands": str(self.late_commands),
             "rejected_messages": str(sum(self.rejected.values())),
         }
+        lost = self.lost_robots()
+        if self.rig:
+            values["lost"] = ", ".join(lost)
         if sim.finished[0]:
             values["success"] = str(bool(sim.success[0])).lower()
             values["reason"] = sim.verdict(0).reason
+        warn = (~sim.responsive[0]).any() or lost
         status = DiagnosticStatus(
-            level=DiagnosticStatus.OK if not (~sim.responsive[0]).any() else DiagnosticStatus.WARN,
-            name="colcos arena", message=state, hardware_id="sim",
+            level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
+            name="colcos arena", message=state, hardware_id=self.config.trial.mode.value,
             values=[KeyValue(key=k, value=v) for k, v in values.items()])
         array_msg = DiagnosticArray(status=[status])
         array_msg.header.stamp = codec.time_msg(self.stamp)
@@ -307,6 +368,7 @@ class ArenaNode(Node):
             "wall_time_s": round(wall, 3), "real_time_factor": round(self._rtf(), 3),
             "late_commands": self.late_commands,
             "rejected_messages": dict(sorted(self.rejected.items())),
+            **(self._tracking_record() if self.rig else {}),
         })
         path = result.write(record, self.out_dir)
         trajectory.write(self.poses_log.trajectory(), self.out_dir)
@@ -314,6 +376,19 @@ class ArenaNode(Node):
             self.get_logger().info(line)
         self.get_logger().info(f"wrote {path}")
         self.finished.set_result(0)
+
+    def _tracking_record(self) -> dict[str, Any]:
+        """result.json fields of rig mode: which robots' tracked poses were lost, and when."""
+        sim = self.sim
+        dt = self.config.dt
+        return {"arena_mode": Mode.RIG.value, "tracking": {
+            "pose_timeout_s": self.config.trial.pose_timeout_s,
+            "lost": self.lost_robots(),
+            "robots": [{"name": r, "lost": bool(sim.pose_lost[0, i]),
+                        "lost_since_s": (round(float(sim.pose_lost_step[0, i]) * dt, 9)
+                                         if sim.pose_lost_step[0, i] >= 0 else None),
+                        "times_lost": int(sim.losses[0, i])}
+                       for i, r in enumerate(self.robots)]}}
 
     def linger(self, seconds: float) -> None:
         """Keep serving (late release calls are refused: the trial is over) for a moment."""

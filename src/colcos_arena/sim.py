@@ -29,6 +29,7 @@ UNKNOWN = "unknown robot"
 UNRESPONSIVE = "marked unresponsive"
 FINISHED = "trial already finished"
 DISABLED = "repellent disabled in this world"
+POSE_LOST = "pose lost: no tracked pose within trial.pose_timeout_s"
 
 
 # Per-trial state: arrays with a leading batch axis (what ``subset`` and ``update`` move).
@@ -203,3 +204,54 @@ class Simulation:
         return referee.verdict(self.assigned()[trial], self.done[trial],
                                self.responsive[trial], self.goals.shape[1], timed_out,
                                done_word)
+
+
+class TrackedSimulation(Simulation):
+    """Rig mode: the same trial, referee and releases, with poses from a camera tracker.
+
+    No physics and no sensing: ``place`` takes the first tracked poses, and ``track`` takes
+    the place of ``advance`` (the step to t_k+1 with the poses tracked by then). A robot
+    whose latest pose is older than ``trial.pose_timeout_s`` is lost: it keeps its last
+    pose, its release is refused (``POSE_LOST``), and it is tracked again with its next pose.
+    """
+
+    def __init__(self, config: WorldConfig, seeds: Sequence[int], spec: RobotSpec) -> None:
+        super().__init__(config, seeds, spec)
+        shape = self.responsive.shape
+        self.pose_lost = np.zeros(shape, dtype=bool)
+        self.pose_lost_step = np.full(shape, -1, dtype=np.int64)  # when the current loss began
+        self.losses = np.zeros(shape, dtype=np.int64)  # how often each robot was lost
+
+    def place(self, poses: np.ndarray) -> None:
+        """Start poses ``[B, N, 3]`` (every robot's first tracked pose), at step 0."""
+        if poses.shape != self.poses.shape or not np.isfinite(poses).all():
+            raise ValueError(f"start poses {poses.shape} (finite: {np.isfinite(poses).all()}), "
+                             f"expected finite {self.poses.shape}")
+        self.poses = np.array(poses, dtype=np.float64)
+
+    def track(self, poses: np.ndarray, ages_s: np.ndarray) -> None:
+        """Step to t_k+1 with each robot's latest tracked pose ``[B, N, 3]``, ``ages_s`` old.
+
+        ``ages_s`` ``[B, N]``: seconds since each pose arrived (``inf``: none yet). Robots
+        with an age above ``trial.pose_timeout_s`` are lost and keep their last pose.
+        """
+        if poses.shape != self.poses.shape or ages_s.shape != self.pose_lost.shape:
+            raise ValueError(f"tracked poses {poses.shape} and ages {ages_s.shape}, expected "
+                             f"{self.poses.shape} and {self.pose_lost.shape}")
+        live = ~self.finished[:, None]
+        lost = live & ~(ages_s <= self.config.trial.pose_timeout_s)
+        self.poses = np.where((live & ~lost)[..., None], poses, self.poses)
+        self.step += 1
+        began = lost & ~self.pose_lost
+        self.losses += began
+        self.pose_lost_step = np.where(began, self.step, np.where(
+            lost, self.pose_lost_step, np.where(live, -1, self.pose_lost_step)))
+        self.pose_lost = np.where(live, lost, self.pose_lost)
+
+    def release(self, trial: int, robot: int) -> tuple[bool, str]:
+        """As :meth:`Simulation.release`, refused while the robot's pose is lost."""
+        if (0 <= trial < len(self.seeds) and 0 <= robot < self.config.robots.count
+                and self.config.repellent.enabled and not self.finished[trial]
+                and not self.released[trial, robot] and self.pose_lost[trial, robot]):
+            return False, POSE_LOST
+        return super().release(trial, robot)
