@@ -23,6 +23,14 @@ WHEEL_JOINTS = (LEFT_WHEEL, RIGHT_WHEEL)
 ARENA_NODE = "arena"
 ROBOT_NODE = "robot"
 
+# Rig drivers (colcos_rig). Each publishes its status on the node's private topic, so a
+# renamed node (``-r __node:=serial_bridge_2``) gets its own (``/serial_bridge_2/status``).
+TRACKER_NODE = "tracker"
+SERIAL_BRIDGE_NODE = "serial_bridge"
+NODE_STATUS = "~/status"
+TRACKER_STATUS = f"/{TRACKER_NODE}/status"
+SERIAL_BRIDGE_STATUS = f"/{SERIAL_BRIDGE_NODE}/status"
+
 _ROBOT_RE = re.compile(r"^robot_([1-9][0-9]*)$")
 
 

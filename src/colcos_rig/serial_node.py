@@ -30,15 +30,12 @@ from colcos_interfaces_py.errors import InterfaceError, MessageFormatError
 from colcos_rig.bridge import Bridge, BridgeConfig, load_config, parse_assignment
 from colcos_rig.errors import ConfigError, FrameError, RigError
 
-NODE = "serial_bridge"
-STATUS = "~/status"  # relative to the node: /serial_bridge/status by default
-
 
 class SerialBridgeNode(Node):
     """Publishes each robot's readings from its telemetry; writes its wheel commands."""
 
     def __init__(self, config: BridgeConfig, port: serial.Serial) -> None:
-        super().__init__(NODE)
+        super().__init__(names.SERIAL_BRIDGE_NODE)
         self.bridge = Bridge(config)
         self.port = port
         self.settings = config.settings
@@ -56,7 +53,8 @@ class SerialBridgeNode(Node):
             self.subs.append(self.create_subscription(
                 JointState, names.robot_topic(name, names.WHEEL_CMD),
                 lambda msg, name=name: self._on_wheel_cmd(name, msg), qos.COMMAND_QOS))
-        self.status_pub = self.create_publisher(DiagnosticArray, STATUS, qos.STATUS_QOS)
+        self.status_pub = self.create_publisher(DiagnosticArray, names.NODE_STATUS,
+                                                qos.STATUS_QOS)
         self.wake = self.create_guard_condition(self._drain)
         self.status_timer = self.create_timer(self.settings.status_period_s,
                                               self._publish_status)

@@ -30,8 +30,6 @@ from colcos_interfaces_py.ros_params import reject_changes
 from colcos_rig import tracking
 from colcos_rig.errors import CalibrationError, ConfigError
 
-NODE = "tracker"
-STATUS = "~/status"  # /tracker/status by default
 NO_CALIBRATION = (
     "no calibration given (--calibration FILE). Make one: show the corner markers with "
     "'colcos-display --ros-args -p calibration_markers:=true', save a camera frame of the "
@@ -61,7 +59,7 @@ class TrackerNode(Node):
     """Detects the robots' markers in each camera frame and publishes their poses."""
 
     def __init__(self, config: tracking.RigConfig, calibration: tracking.Calibration) -> None:
-        super().__init__(NODE)
+        super().__init__(names.TRACKER_NODE)
         self.tracker = tracking.Tracker(config, calibration)
         topic = str(self.declare_parameter(
             "image_topic", "/camera/image_raw",
@@ -87,7 +85,8 @@ class TrackerNode(Node):
         self.pose_pubs = {r: self.create_publisher(
             PoseStamped, names.robot_topic(r, names.TRACKED_POSE), qos.POSE_QOS)
             for r in self.tracker.robots}
-        self.status_pub = self.create_publisher(DiagnosticArray, STATUS, qos.STATUS_QOS)
+        self.status_pub = self.create_publisher(DiagnosticArray, names.NODE_STATUS,
+                                                qos.STATUS_QOS)
         self.sub = self.create_subscription(Image, topic, self._on_image, image_qos)
         self.timer = self.create_timer(self.status_period_s, self._publish_status)
         self.frames = 0
