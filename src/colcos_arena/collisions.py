@@ -52,7 +52,8 @@ def resolve(previous: np.ndarray, proposed: np.ndarray, radius: float, width: fl
     pairs, built = None, xy
     for _ in range(iterations):
         if pairs is None or np.max(np.abs(xy - built)) > margin / 2.0:
-            pairs, built = neighbours.within(xy, xy, 2.0 * radius + margin, skip_self=True), xy
+            pairs = neighbours.within(xy, xy, 2.0 * radius + margin, skip_self=True).compact()
+            built = xy
             i, j = pairs.item, pairs.other
             free_i = ~fixed[i]
             # Share of the overlap robot i takes in pair (i, j): 1/2, all of it or none.
@@ -62,7 +63,7 @@ def resolve(previous: np.ndarray, proposed: np.ndarray, radius: float, width: fl
         flat = xy.reshape(-1, 2)
         dx, dy = flat[i, 0] - flat[j, 0], flat[i, 1] - flat[j, 1]
         dist = np.sqrt(dx * dx + dy * dy)
-        overlap = pairs.masked(2.0 * radius - dist, 0.0)
+        overlap = 2.0 * radius - dist
         hit = overlap > 0.0
         if not hit.any():
             return xy.reshape(lead + (n, 2))

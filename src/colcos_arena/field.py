@@ -79,6 +79,8 @@ def field(points: np.ndarray, sources: np.ndarray, active: np.ndarray,
     flat_active = np.broadcast_to(active, lead + (s,)).reshape(-1, s)
     pairs = neighbours.within(flat_points, flat_sources, cutoff_m(spec),
                               other_active=flat_active)
+    if pairs.keep is not None and 2 * np.count_nonzero(pairs.keep) < pairs.keep.size:
+        pairs = pairs.compact()  # fewer than half the pairs count: evaluate only those
     total = neighbours.sum_over(pairs, gaussian(pairs.dx, pairs.dy, spec),
                                 flat_points.shape[0] * p)
     return total.reshape(lead + (p,))

@@ -56,33 +56,39 @@ def _all_pairs(batch: int, p: int, s: int) -> tuple[np.ndarray, np.ndarray, np.n
 
 def _cell_pairs(items: np.ndarray, others: np.ndarray, reach: float,
                 skip_self: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Candidate pairs from the 3 x 3 cells round each item, sorted by (item, other)."""
+    """Candidate pairs from the 3 x 3 cells round each item, sorted by (item, other).
+
+    Every other is listed in the nine cells round its own, sorted by (cell, other index);
+    an item's candidates are then the list of its own cell, so pairs come out in order.
+    """
     batch, p = items.shape[:2]
     s = others.shape[1]
     both = np.concatenate([items.reshape(-1, 2), others.reshape(-1, 2)])
     low = both.min(axis=0)
     span = np.floor((both.max(axis=0) - low) / reach).astype(np.int64) + 3
-    # Cell (cx, cy) of trial b has key (b * span_x + cx) * span_y + cy, offset by one cell.
-    def keys(xy: np.ndarray) -> np.ndarray:
+    cells = batch * span[0] * span[1]
+
+    def keys(xy: np.ndarray) -> np.ndarray:  # cell (cx, cy) of trial b, one cell of margin
         c = np.floor((xy - low) / reach).astype(np.int64) + 1
         trial = np.arange(xy.shape[0])[:, None]
-        return (trial * span[0] + c[..., 0]) * span[1] + c[..., 1]
-    other_keys = keys(others).ravel()
-    order = np.argsort(other_keys, kind="stable")
-    sorted_keys = other_keys[order]
+        return ((trial * span[0] + c[..., 0]) * span[1] + c[..., 1]).ravel()
+
     offsets = (np.arange(-1, 2)[:, None] * span[1] + np.arange(-1, 2)[None, :]).ravel()
-    wanted = keys(items).ravel()[:, None] + offsets  # [B * P, 9]
-    start = np.searchsorted(sorted_keys, wanted, side="left").ravel()
-    count = np.searchsorted(sorted_keys, wanted, side="right").ravel() - start
+    listed_in = (keys(others)[:, None] + offsets).ravel()  # [B * S * 9] cells
+    listed = np.repeat(np.arange(batch * s), 9)
+    order = np.lexsort((listed, listed_in))
+    listed = listed[order]
+    start = np.searchsorted(listed_in[order], np.arange(cells + 1))
+    cell = keys(items)
+    count = start[cell + 1] - start[cell]
     total = int(count.sum())
     first = np.repeat(np.cumsum(count) - count, count)
-    other = order[np.repeat(start, count) + np.arange(total) - first]
-    item = np.repeat(np.arange(batch * p * 9) // 9, count)
+    other = listed[np.repeat(start[cell], count) + np.arange(total) - first]
+    item = np.repeat(np.arange(batch * p), count)
     if skip_self:
         keep = (item % p) != (other % s)
         item, other = item[keep], other[keep]
-    sort = np.lexsort((other, item))
-    return item[sort], other[sort]
+    return item, other
 
 
 def within(items: np.ndarray, others: np.ndarray, reach: float, skip_self: bool = False,

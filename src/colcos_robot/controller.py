@@ -113,6 +113,16 @@ def release_follows_repellent(world: dict[str, Any]) -> dict[str, Any]:
     return world
 
 
+def _table(*modes: Mode) -> np.ndarray:
+    table = np.zeros(len(Mode), dtype=bool)
+    table[list(modes)] = True
+    return table
+
+
+_MOVING = _table(Mode.START, Mode.WANDER, Mode.GUIDED, Mode.AVOID_STRAIGHT)  # wheels turning
+_SEEKING = _table(Mode.START, Mode.WANDER, Mode.GUIDED)  # looking for a goal
+
+
 @dataclass(frozen=True)
 class ControllerState:
     """Per-robot controller memory, arrays of one batch shape."""
@@ -192,8 +202,8 @@ def step(state: ControllerState, levels: np.ndarray, beam_angles: np.ndarray,
     new_mode = mode.copy()
     v_b = params.base_speed_m_s
 
-    moving = np.isin(mode, (Mode.START, Mode.WANDER, Mode.GUIDED, Mode.AVOID_STRAIGHT))
-    seeking = np.isin(mode, (Mode.START, Mode.WANDER, Mode.GUIDED))
+    moving = _MOVING[mode]
+    seeking = _SEEKING[mode]
     stop_now = seeking & (a_mean >= params.stop_threshold)
     nearest = np.argmin(ranges, axis=-1)
     near = moving & ~stop_now & (np.min(ranges, axis=-1) <= params.avoid_range_m)
