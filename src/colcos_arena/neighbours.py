@@ -15,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-CELLS_ABOVE = 4096  # candidate pairs per trial above which cells are used
+CELLS_ABOVE = 4096  # candidate pairs per trial above which cells are used (or when fewer
+# than half the others are active: the cell lists hold only active ones)
 
 
 @dataclass(frozen=True)
@@ -54,8 +55,8 @@ def _all_pairs(batch: int, p: int, s: int) -> tuple[np.ndarray, np.ndarray, np.n
     return arrays
 
 
-def _cell_pairs(items: np.ndarray, others: np.ndarray, reach: float,
-                skip_self: bool) -> tuple[np.ndarray, np.ndarray]:
+def _cell_pairs(items: np.ndarray, others: np.ndarray, reach: float, skip_self: bool,
+                active: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     """Candidate pairs from the 3 x 3 cells round each item, sorted by (item, other).
 
     Every other is listed in the nine cells round its own, sorted by (cell, other index);
@@ -74,8 +75,9 @@ def _cell_pairs(items: np.ndarray, others: np.ndarray, reach: float,
         return ((trial * span[0] + c[..., 0]) * span[1] + c[..., 1]).ravel()
 
     offsets = (np.arange(-1, 2)[:, None] * span[1] + np.arange(-1, 2)[None, :]).ravel()
-    listed_in = (keys(others)[:, None] + offsets).ravel()  # [B * S * 9] cells
-    listed = np.repeat(np.arange(batch * s), 9)
+    present = np.arange(batch * s) if active is None else np.flatnonzero(active)
+    listed_in = (keys(others)[present][:, None] + offsets).ravel()  # [present * 9] cells
+    listed = np.repeat(present, 9)
     order = np.lexsort((listed, listed_in))
     listed = listed[order]
     start = np.searchsorted(listed_in[order], np.arange(cells + 1))
@@ -107,11 +109,10 @@ def within(items: np.ndarray, others: np.ndarray, reach: float, skip_self: bool 
     s = others.shape[1]
     if others.shape[0] != batch:
         raise ValueError(f"items {items.shape} and others {others.shape}: batch sizes differ")
-    if np.isfinite(reach) and p * s > CELLS_ABOVE:
-        item, other = _cell_pairs(items, others, reach, skip_self)
-        if other_active is not None:
-            on = np.asarray(other_active).ravel()[other]
-            item, other = item[on], other[on]
+    active = None if other_active is None else np.asarray(other_active, dtype=bool).ravel()
+    sparse = active is not None and 2 * np.count_nonzero(active) < active.size
+    if np.isfinite(reach) and (p * s > CELLS_ABOVE or sparse):
+        item, other = _cell_pairs(items, others, reach, skip_self, active)
         flat_items, flat_others = items.reshape(-1, 2), others.reshape(-1, 2)
         dx = flat_items[item, 0] - flat_others[other, 0]
         dy = flat_items[item, 1] - flat_others[other, 1]
@@ -125,8 +126,8 @@ def within(items: np.ndarray, others: np.ndarray, reach: float, skip_self: bool 
     keep = d2 <= reach * reach
     if skip_self:
         keep &= ~same
-    if other_active is not None:
-        keep &= np.broadcast_to(np.asarray(other_active)[:, None, :], (batch, p, s)).ravel()
+    if active is not None:
+        keep &= np.broadcast_to(active.reshape(batch, 1, s), (batch, p, s)).ravel()
     return Pairs(item, other, dx, dy, d2, keep)
 
 
