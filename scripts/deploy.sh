@@ -20,6 +20,7 @@ options:
   --sigma-r M         sigma of the repellent pheromone in metres (paper: 0.075)
   --config FILE       world YAML (see config/paper.yaml and docs/parameters.md)
   --grace S           seconds between SIGTERM and SIGKILL when stopping (default 3)
+  --no-plot           skip the figures (trajectories.png, heatmap.png via colcos-plot)
   -h, --help          show this help and exit
 
 environment: ROS_DOMAIN_ID (default 0), ROS_AUTOMATIC_DISCOVERY_RANGE (default LOCALHOST).
@@ -27,6 +28,7 @@ USAGE
 }
 
 robots="" seed="" out="" mode="" repellent=true sigma_a="" sigma_r="" config="" grace=3
+plot=true
 need() { [ $# -ge 2 ] || { echo "deploy.sh: $1 needs a value" >&2; exit 2; }; }
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -39,6 +41,7 @@ while [ $# -gt 0 ]; do
         --sigma-r) need "$@"; sigma_r="$2"; shift 2 ;;
         --config) need "$@"; config="$2"; shift 2 ;;
         --grace) need "$@"; grace="$2"; shift 2 ;;
+        --no-plot) plot=false; shift ;;
         -h|--help) usage; exit 0 ;;
         *) echo "deploy.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
     esac
@@ -121,4 +124,7 @@ if [ "$rc" -ne 0 ]; then
     echo "deploy.sh: the arena exited with status $rc (see $out/logs/arena.log)" >&2
 fi
 [ -f "$out/result.json" ] && colcos-summary "$out"
+if $plot && [ -f "$out/trajectory.csv" ]; then
+    colcos-plot "$out" || echo "deploy.sh: colcos-plot failed (the run itself is complete)" >&2
+fi
 exit "$rc"

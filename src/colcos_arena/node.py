@@ -371,6 +371,7 @@ class ArenaNode(Node):
             **(self._tracking_record() if self.rig else {}),
         })
         path = result.write(record, self.out_dir)
+        self._record_poses()  # the final state, with releases made during the last step
         trajectory.write(self.poses_log.trajectory(), self.out_dir)
         for line in result.summary_lines(record):
             self.get_logger().info(line)

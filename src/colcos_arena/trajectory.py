@@ -42,7 +42,12 @@ class Recorder:
         self._released: list[np.ndarray] = []
 
     def add(self, time_s: float, poses: np.ndarray, released: np.ndarray) -> None:
-        """Poses ``[N, 3]`` and released flags ``[N]`` at ``time_s``."""
+        """Poses ``[N, 3]`` and released flags ``[N]`` at ``time_s`` (a second call for the
+        same time replaces the first: releases during a step show in its final row)."""
+        if self._times and self._times[-1] == time_s:
+            self._times.pop()
+            self._poses.pop()
+            self._released.pop()
         self._times.append(time_s)
         self._poses.append(np.array(poses, dtype=np.float64))
         self._released.append(np.array(released, dtype=bool))
