@@ -8,6 +8,7 @@ from pathlib import Path
 from colcos_arena.config import WorldConfig
 from colcos_interfaces_py.settings import describe, markdown_table
 from colcos_interfaces_py.spec import DEFAULT_SPEC
+from colcos_robot.runtime import RobotRuntime
 
 BEGIN = "<!-- BEGIN GENERATED TABLES (python -m colcos_arena.paramdoc --write) -->"
 END = "<!-- END GENERATED TABLES -->"
@@ -19,7 +20,9 @@ def tables() -> str:
     return (f"{BEGIN}\n### World (YAML keys; `world.` is the file's top level)\n\n"
             + markdown_table(describe(WorldConfig(), "world"))
             + "\n### Robot spec (`colcos_interfaces_py.spec.RobotSpec`, shared by both sides)\n\n"
-            + markdown_table(describe(DEFAULT_SPEC, "spec")) + END)
+            + markdown_table(describe(DEFAULT_SPEC, "spec"))
+            + "\n### Robot process (ROS parameters of `colcos-robot`, beside the controller's)"
+            "\n\n" + markdown_table(describe(RobotRuntime(), "robot")) + END)
 
 
 def write(path: Path = DOC) -> None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -28,8 +29,10 @@ from colcos_interfaces_py.settings import from_mapping, replace_path
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_robot import controller
 from colcos_robot.controller import ControllerParams, ControllerState
+from colcos_robot.runtime import RobotRuntime
 
 KNOBS = [Knob(f.name, (f.name,)) for f in ControllerParams.__dataclass_fields__.values()]
+RUNTIME_KNOBS = [Knob(f.name, (f.name,)) for f in RobotRuntime.__dataclass_fields__.values()]
 _ALREADY_RELEASED = "already released"
 _KEEP_READINGS = 8
 
@@ -43,9 +46,12 @@ class RobotNode(Node):
         for path, value in declare_knobs(self, params, KNOBS).items():
             self.params = replace_path(self.params, path, value, "controller")
         self.spec = DEFAULT_SPEC
-        self.dt = float(self.declare_parameter("control_period_s", dt).value)
-        seed = int(self.declare_parameter("seed", 1).value)
-        index = int(self.declare_parameter("index", 0).value)
+        runtime = RobotRuntime(control_period_s=dt)
+        for path, value in declare_knobs(self, runtime, RUNTIME_KNOBS).items():
+            runtime = replace_path(runtime, path, value, "robot")
+        self.runtime = runtime
+        self.dt = runtime.control_period_s
+        seed, index = runtime.seed, runtime.index
         self.name = self.get_namespace().strip("/")
         if index == 0:
             try:
@@ -65,6 +71,11 @@ class RobotNode(Node):
         self.subs: list[Any] = []
         # Subscribe only once the arena can hear us: a reading must never go unanswered.
         self.ready_timer = self.create_timer(0.02, self._check_ready)
+        self.last_reading_at = 0.0  # monotonic time of the last reading (0: none yet)
+        self.holding = False
+        if runtime.hold_after_s > 0:
+            self.hold_timer = self.create_timer(min(0.25, runtime.hold_after_s / 4),
+                                                self._check_readings)
         self.add_on_set_parameters_callback(reject_changes)
         self.get_logger().info(f"{self.name}: index {index}, seed {seed}, release "
                                f"{self.params.release}; waiting for the arena")
@@ -109,7 +120,32 @@ class RobotNode(Node):
             self.faults.add(kind)
             self.get_logger().warning(f"{self.name}: bad reading, sending zero: {err}")
 
+    def _check_readings(self) -> None:
+        """No reading for hold_after_s (the arena died?): send zero once and hold still."""
+        if self.holding or not self.last_reading_at:
+            return
+        silent = time.monotonic() - self.last_reading_at
+        if silent > self.runtime.hold_after_s:
+            self.holding = True
+            self.get_logger().warning(f"{self.name}: no reading for {silent:.1f} s; holding "
+                                      "still (zero command) until readings return")
+            self._send(self.last_stamp + 1, 0.0, 0.0)
+
+    def _stall(self) -> None:
+        """Test-only fault: block this callback (the process lives) until shutdown."""
+        self.get_logger().error(f"{self.name}: fault_stall_at_s reached; stalling")
+        while rclpy.ok():
+            time.sleep(0.05)
+
     def _on_reading(self, stamp: int, colour: Image, proximity: LaserScan) -> None:
+        self.last_reading_at = time.monotonic()
+        if self.holding:
+            self.holding = False
+            self.get_logger().info(f"{self.name}: readings are back")
+        stall = self.runtime.fault_stall_at_s
+        if stall > 0 and stamp >= round(stall * 1e9):
+            self._stall()
+            return
         if self.releasing:
             self._send(stamp, 0.0, 0.0)  # real-time mode only: a reading during a release
             return

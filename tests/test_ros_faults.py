@@ -1,0 +1,69 @@
+"""Faults the robot process survives: its arena going silent, and a hung callback."""
+
+from __future__ import annotations
+
+import json
+import time
+
+from colcos_interfaces_py import codec
+from colcos_interfaces_py.spec import DEFAULT_SPEC
+from conftest import BIN
+from rosprobe import FakeArena
+from test_ros_robot import STEP, good_reading
+from test_ros_system import wait_for_line, write_world
+
+
+def test_robot_holds_still_when_readings_stop_and_resumes_when_they_return(procs, ros_env):
+    robot = procs.start("robot", [str(BIN / "colcos-robot"), "--ros-args", "-r",
+                                  "__ns:=/robot_1", "-p", "hold_after_s:=0.5"])
+    arena = FakeArena("robot_1", int(ros_env["ROS_DOMAIN_ID"]))
+    try:
+        arena.wait_for_robot()
+        colour, prox = good_reading()
+        left, right = arena.send(1 * STEP, colour, prox)
+        assert abs(DEFAULT_SPEC.wheel_radius_m * (left + right) / 2 - 0.04) < 1e-12
+        # Silence: one zero command, stamped 1 ns after the last reading (it answers none).
+        assert arena.spin_until(lambda: STEP + 1 in arena.commands, 5.0)
+        assert arena.commands[STEP + 1] == (0.0, 0.0)
+        arena.spin_until(lambda: False, 1.0)
+        assert sorted(arena.commands) == [STEP, STEP + 1]  # held once, not repeatedly
+        left, right = arena.send(2 * STEP, colour, prox)  # readings return: driving again
+        assert abs(DEFAULT_SPEC.wheel_radius_m * (left + right) / 2 - 0.04) < 1e-12
+    finally:
+        arena.close()
+    log = robot.log_path.read_text()
+    assert log.count("holding still (zero command)") == 1
+    assert "readings are back" in log
+
+
+def test_bad_runtime_parameter_exits_2_naming_it(procs):
+    robot = procs.start("robot", [str(BIN / "colcos-robot"), "--ros-args", "-r",
+                                  "__ns:=/robot_1", "-p", "hold_after_s:=-1.0"])
+    assert robot.wait(timeout=30) == 2
+    assert "hold_after_s" in robot.log_path.read_text()
+
+
+def test_hung_robot_is_reported_unresponsive_while_its_process_lives(procs, tmp_path):
+    world = write_world(tmp_path, {"robots": {"count": 2}, "goals": {"grid": [2, 1]},
+                                   "trial": {"t_out_s": 300.0, "response_timeout_s": 1.0,
+                                             "seed": 2}})
+    out = tmp_path / "run"
+    arena = procs.start("arena", [str(BIN / "colcos-arena"), "--config", str(world),
+                                  "--out", str(out)])
+    robots = [procs.start(f"robot_{i}", [str(BIN / "colcos-robot"), "--config", str(world),
+                                         "--ros-args", "-r", f"__ns:=/robot_{i}",
+                                         "-p", "seed:=2", *(
+                                             ["-p", "fault_stall_at_s:=3.0"] if i == 2 else [])])
+              for i in (1, 2)]
+    wait_for_line(arena.log_path, "trial starts", 60.0)
+    started = time.monotonic()
+    assert arena.wait(timeout=120) == 0, arena.log_path.read_text()
+    record = json.loads((out / "result.json").read_text())
+    lost = record["robots"][1]
+    assert (lost["name"], lost["state"], lost["responsive"]) == ("robot_2", "unresponsive",
+                                                                 False)
+    assert lost["lost_time_s"] == 3.0  # lockstep: the step it stopped answering
+    assert record["robots"][0]["responsive"] is True
+    assert robots[1].poll() is None, "the hung robot's process must still be alive"
+    assert "fault_stall_at_s reached; stalling" in robots[1].log_path.read_text()
+    assert time.monotonic() - started < 120
