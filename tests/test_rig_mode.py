@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import BIN, Processes
+from rosprobe import FakeTracker
 
 from colcos_arena import config as world_config
 from colcos_arena import sim, world
@@ -16,8 +18,6 @@ from colcos_arena.screen import render
 from colcos_interfaces_py import codec, names
 from colcos_interfaces_py.errors import ConfigError
 from colcos_interfaces_py.spec import DEFAULT_SPEC
-from conftest import BIN, Processes
-from rosprobe import FakeTracker
 
 ROBOTS = ("robot_1", "robot_2")
 RIG_TRIAL = {"mode": "rig", "timing": "realtime", "control_rate_hz": 10.0,
