@@ -1,5 +1,6 @@
-# colcos in a container: the same scripts as on a host. NOT exercised by CI here (no Docker
-# engine on these machines); kept minimal and consistent with scripts/setup.sh.
+# colcos in a container: the same scripts as on a host (docker/compose.yaml runs the arena
+# and each robot in its own container). NOT exercised by CI here (no Docker engine on these
+# machines); tests/test_docker_files.py checks that it agrees with the scripts.
 FROM python:3.11-slim-bookworm
 RUN apt-get update && apt-get install -y --no-install-recommends procps iproute2 \
     && rm -rf /var/lib/apt/lists/*
@@ -8,8 +9,10 @@ COPY pyproject.toml README.md ./
 COPY src ./src
 COPY scripts ./scripts
 COPY config ./config
-RUN COLCOS_VENV=/opt/colcos bash -c 'source scripts/setup.sh'
-ENV COLCOS_VENV=/opt/colcos PATH=/opt/colcos/bin:$PATH
-# Containers on one compose network must discover each other: SUBNET, not LOCALHOST.
+# scripts/setup.sh makes the venv at $COLCOS_VENV; scripts/env.sh finds it there.
+ENV COLCOS_VENV=/opt/colcos
+RUN bash -c 'source scripts/setup.sh'
+ENV PATH=/opt/colcos/bin:$PATH
+# Separate containers must discover each other: SUBNET, not env.sh's LOCALHOST default.
 ENV ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET
 CMD ["scripts/arena.sh", "--out", "/runs/latest"]

@@ -1,0 +1,90 @@
+"""docker/: the Dockerfile and compose.yaml agree with the scripts (no Docker engine here)."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+
+import yaml
+from conftest import BIN, ROOT
+
+DOCKER = ROOT / "docker"
+
+
+def compose() -> dict:
+    return yaml.safe_load((DOCKER / "compose.yaml").read_text(encoding="utf-8"))
+
+
+def dockerfile() -> list[tuple[str, str]]:
+    """(instruction, arguments) of each Dockerfile line, continuation lines joined."""
+    text = (DOCKER / "Dockerfile").read_text(encoding="utf-8").replace("\\\n", " ")
+    lines = [line.strip() for line in text.splitlines()]
+    return [tuple(line.split(None, 1)) for line in lines if line and not line.startswith("#")]
+
+
+def env_of(instructions: list[tuple[str, str]]) -> dict[str, str]:
+    env = {}
+    for op, args in instructions:
+        if op == "ENV":
+            env.update(dict(pair.split("=", 1) for pair in args.split()))
+    return env
+
+
+def test_every_service_runs_an_existing_script_from_the_repository():
+    services = compose()["services"]
+    assert set(services) == {"arena"} | {f"robot_{i}" for i in range(1, 7)}
+    for name, service in services.items():
+        script = ROOT / service["command"][0]
+        assert script.parent == ROOT / "scripts" and script.is_file(), (name, script)
+        assert script.stat().st_mode & 0o111, f"{script} is not executable"
+        assert service["build"] == {"context": "..", "dockerfile": "docker/Dockerfile"}
+    for op, args in dockerfile():
+        if op == "COPY":
+            *sources, _ = args.split()
+            assert all((ROOT / s).exists() for s in sources), args
+        if op == "CMD":
+            assert (ROOT / yaml.safe_load(args)[0]).is_file(), args
+
+
+def test_robot_services_match_the_arena_count_and_seed():
+    services = compose()["services"]
+    arena = services["arena"]["command"]
+    assert arena[0] == "scripts/arena.sh"
+    # The arena's own arguments, checked by the arena itself (as deploy.sh does).
+    check = subprocess.run([str(BIN / "colcos-arena"), *arena[1:], "--check"],
+                           capture_output=True, text=True, check=True).stdout
+    facts = dict(line.split() for line in check.splitlines())
+    robots = sorted((s for s in services if s.startswith("robot_")),
+                    key=lambda s: int(s.split("_")[1]))
+    assert len(robots) == int(facts["robots"])
+    for i, name in enumerate(robots, start=1):
+        # scripts/robot.sh INDEX SEED: index = the service's number, seed = the arena's.
+        assert services[name]["command"] == ["scripts/robot.sh", str(i), facts["seed"]], name
+    assert facts["timing"] == "lockstep"
+
+
+def test_environment_agrees_with_the_scripts():
+    env_sh = (ROOT / "scripts" / "env.sh").read_text(encoding="utf-8")
+    setup_sh = (ROOT / "scripts" / "setup.sh").read_text(encoding="utf-8")
+    image_env = env_of(dockerfile())
+    # setup.sh installs into $COLCOS_VENV and env.sh looks for colcos-arena there.
+    assert 'COLCOS_VENV="${COLCOS_VENV:-' in env_sh and 'COLCOS_VENV="${COLCOS_VENV:-' in setup_sh
+    venv = image_env["COLCOS_VENV"]
+    assert image_env["PATH"].split(":")[0] == f"{venv}/bin"
+    run = [args for op, args in dockerfile() if op == "RUN" and "setup.sh" in args]
+    assert run == ["bash -c 'source scripts/setup.sh'"]
+    # The image's Python is the one setup.sh accepts (the ROS wheels are 3.11 only).
+    base = next(args for op, args in dockerfile() if op == "FROM")
+    assert re.match(r"python:3\.11-", base), base
+    assert "sys.version_info[:2] != (3, 11)" in setup_sh
+    # Containers set the discovery range; env.sh keeps a value that is already set.
+    assert ('ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"'
+            in env_sh)
+    for service in compose()["services"].values():
+        env = service["environment"]
+        assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == image_env[
+            "ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
+        assert 0 <= int(env["ROS_DOMAIN_ID"]) <= 101
+        assert env["FASTDDS_BUILTIN_TRANSPORTS"] == "UDPv4"
+        assert set(env) == {"ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE",
+                            "FASTDDS_BUILTIN_TRANSPORTS"}
