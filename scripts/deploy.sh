@@ -21,6 +21,7 @@ options:
   --config FILE       world YAML (see config/paper.yaml and docs/parameters.md)
   --grace S           seconds between SIGTERM and SIGKILL when stopping (default 3)
   --no-plot           skip the figures (trajectories.png, heatmap.png via colcos-plot)
+  --record            record the whole trial into DIR/bag (rosbag2, MCAP; colcos-bag info)
   -h, --help          show this help and exit
 
 environment: ROS_DOMAIN_ID (default 0), ROS_AUTOMATIC_DISCOVERY_RANGE (default LOCALHOST).
@@ -28,7 +29,7 @@ USAGE
 }
 
 robots="" seed="" out="" mode="" repellent=true sigma_a="" sigma_r="" config="" grace=3
-plot=true
+plot=true record=false
 need() { [ $# -ge 2 ] || { echo "deploy.sh: $1 needs a value" >&2; exit 2; }; }
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -42,6 +43,7 @@ while [ $# -gt 0 ]; do
         --config) need "$@"; config="$2"; shift 2 ;;
         --grace) need "$@"; grace="$2"; shift 2 ;;
         --no-plot) plot=false; shift ;;
+        --record) record=true; shift ;;
         -h|--help) usage; exit 0 ;;
         *) echo "deploy.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
     esac
@@ -79,6 +81,16 @@ mkdir -p "$out/logs" || exit 1
 rm -f "$out/result.json"  # never summarise an earlier run's result
 pids=()
 follower=""
+recorder=""
+# The recorder stops last, with time to close its bag (colcos-bag recover DIR/bag if killed).
+stop_recorder() {
+    [ -n "$recorder" ] || return 0
+    kill -TERM "$recorder" 2>/dev/null
+    for t in $(seq 1 100); do kill -0 "$recorder" 2>/dev/null || break; sleep 0.1; done
+    kill -KILL "$recorder" 2>/dev/null
+    wait "$recorder" 2>/dev/null
+    recorder=""
+}
 stop_all() {
     local pid alive t
     for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null; done
@@ -94,6 +106,7 @@ stop_all() {
 on_signal() {
     echo "deploy.sh: interrupted; stopping the arena and ${n} robots" >&2
     stop_all
+    stop_recorder
     kill "$follower" 2>/dev/null
     wait 2>/dev/null
     [ -f "$out/result.json" ] && colcos-summary "$out"
@@ -109,6 +122,17 @@ pids+=("$arena")
 # Progress on the terminal: follow the arena's log until the arena exits.
 tail -n +1 -F --pid="$arena" "$out/logs/arena.log" 2>/dev/null &
 follower=$!
+if $record; then
+    # Subscribed to every topic of the arena (3 + 4 per robot) before any robot starts.
+    colcos-bag record -o "$out/bag" --all --exclude '^/(rosout|parameter_events)$' \
+        > "$out/logs/bag.log" 2>&1 &
+    recorder=$!
+    for t in $(seq 1 300); do
+        [ "$(grep -c '] recording /' "$out/logs/bag.log")" -ge $((3 + 4 * n)) ] && break
+        kill -0 "$recorder" 2>/dev/null || { echo "deploy.sh: the recorder failed (see $out/logs/bag.log)" >&2; break; }
+        sleep 0.1
+    done
+fi
 for i in $(seq 1 "$n"); do
     colcos-robot "${robot_args[@]}" --ros-args -r "__ns:=/robot_${i}" -p "seed:=${seed}" \
         -p "control_period_s:=${period}" > "$out/logs/robot_${i}.log" 2>&1 &
@@ -120,10 +144,12 @@ wait "$arena"
 rc=$?
 wait "$follower" 2>/dev/null
 stop_all
+stop_recorder
 if [ "$rc" -ne 0 ]; then
     echo "deploy.sh: the arena exited with status $rc (see $out/logs/arena.log)" >&2
 fi
 [ -f "$out/result.json" ] && colcos-summary "$out"
+$record && grep -E '^(Messages|Duration):' "$out/logs/bag.log" | sed "s#^#bag $out/bag: #"
 if $plot && [ -f "$out/trajectory.csv" ]; then
     colcos-plot "$out" || echo "deploy.sh: colcos-plot failed (the run itself is complete)" >&2
 fi
