@@ -165,7 +165,7 @@ def test_robot_whose_tracked_pose_stops_is_reported_lost(procs, tmp_path, ros_en
 
 
 def test_rig_start_waits_for_every_tracked_pose(procs, tmp_path, ros_env):
-    path, _ = rig_world(tmp_path, startup_timeout_s=1.5)
+    path, _ = rig_world(tmp_path, startup_timeout_s=5.0)  # discovery: up to ~3 s
     arena = start_arena(procs, path, tmp_path / "run")
     tracker = FakeTracker(ROBOTS, int(ros_env["ROS_DOMAIN_ID"]))
     try:
@@ -173,7 +173,7 @@ def test_rig_start_waits_for_every_tracked_pose(procs, tmp_path, ros_env):
         assert tracker.spin_until(lambda: arena.poll() is not None, 20.0)
     finally:
         tracker.close()
-    assert arena.returncode == 1
+    assert arena.returncode == 1, arena.log_path.read_text()
     assert ("missing robots robot_2 (no wheel_cmd publisher or no tracked_pose yet)"
             in arena.log_path.read_text())
     assert not (tmp_path / "run" / "result.json").exists()
