@@ -82,7 +82,7 @@ rm -f "$out/result.json"  # never summarise an earlier run's result
 pids=()
 follower=""
 recorder=""
-# The recorder stops last, with time to close its bag (colcos-bag recover DIR/bag if killed).
+# The recorder gets 10 s to close its bag (colcos-bag recover DIR/bag if killed).
 stop_recorder() {
     [ -n "$recorder" ] || return 0
     kill -TERM "$recorder" 2>/dev/null
@@ -105,8 +105,8 @@ stop_all() {
 }
 on_signal() {
     echo "deploy.sh: interrupted; stopping the arena and ${n} robots" >&2
-    stop_all
     stop_recorder
+    stop_all
     kill "$follower" 2>/dev/null
     wait 2>/dev/null
     [ -f "$out/result.json" ] && colcos-summary "$out"
@@ -143,8 +143,8 @@ done
 wait "$arena"
 rc=$?
 wait "$follower" 2>/dev/null
+stop_recorder  # first: stop_all waits for every child
 stop_all
-stop_recorder
 if [ "$rc" -ne 0 ]; then
     echo "deploy.sh: the arena exited with status $rc (see $out/logs/arena.log)" >&2
 fi

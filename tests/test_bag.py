@@ -1,0 +1,356 @@
+"""colcos-bag: format (plain modules), recording, signals, recovery, replay, readers."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from mcap.reader import make_reader
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from colcos_bag import definitions, reader
+from colcos_bag.errors import BagError
+from colcos_bag.qos import INFINITE, Qos, dump_profiles, load_profiles, playback_profile
+from colcos_bag.recover import recover
+from colcos_bag.writer import BagWriter
+from colcos_interfaces_py import names, qos
+from conftest import BIN, ROOT, Processes
+from rosprobe import _Participant
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+JAZZY = get_typestore(Stores.ROS2_JAZZY)
+SHORT_WORLD = {"robots": {"count": 2}, "trial": {"t_out_s": 6.0, "seed": 3}}
+PLAIN_MODULES = ["colcos_bag.definitions", "colcos_bag.qos", "colcos_bag.writer",
+                 "colcos_bag.reader", "colcos_bag.recover", "colcos_bag.selection",
+                 "colcos_bag.report"]
+
+
+def joint_state(stamp_ns: int, left: float) -> bytes:
+    """CDR of a wheel command, as a publisher puts it on the wire."""
+    types = JAZZY.types
+    msg = types["sensor_msgs/msg/JointState"](
+        header=types["std_msgs/msg/Header"](
+            stamp=types["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9,
+                                                       nanosec=stamp_ns % 10**9),
+            frame_id=""),
+        name=["left_wheel", "right_wheel"], position=np.array([], dtype=np.float64),
+        velocity=np.array([left, -left]), effort=np.array([], dtype=np.float64))
+    return bytes(JAZZY.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
+
+
+class CommandSink(_Participant):
+    """Stands in for the arena towards one robot: takes its commands, grants its release."""
+
+    def __init__(self, robot: str, domain: int) -> None:
+        super().__init__("command_sink", domain)
+        self.raw: list[bytes] = []
+        self.sub = self.node.create_subscription(
+            JointState, names.robot_topic(robot, names.WHEEL_CMD), self.raw.append,
+            qos.COMMAND_QOS, raw=True)
+        self.srv = self.node.create_service(
+            Trigger, names.robot_topic(robot, names.RELEASE_PHEROMONE), self._on_release)
+
+    def _on_release(self, request: object, response: Trigger.Response) -> Trigger.Response:
+        response.success, response.message = True, "released"
+        return response
+
+
+# --- plain modules --------------------------------------------------------------------
+def test_plain_modules_do_not_import_rclpy():
+    code = ("import sys\n"
+            f"for m in {PLAIN_MODULES!r}: __import__(m)\n"
+            "print(sorted(k for k in sys.modules if k == 'rclpy' or k.startswith('rclpy.')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip().splitlines()[-1]
+    assert out == "[]"
+
+
+def test_definition_is_concatenated_like_rosbag2():
+    text = definitions.full_definition("sensor_msgs/msg/JointState")
+    sections = text.split("=" * 80 + "\n")
+    assert [s.splitlines()[0] for s in sections[1:]] == [
+        "MSG: std_msgs/Header", "MSG: builtin_interfaces/Time"]
+    assert sections[0] == definitions.msg_text("sensor_msgs/msg/JointState") + "\n"
+    assert "float64[] velocity" in sections[0]
+    # The hash computed from the installed .msg files is the one ROS 2 Jazzy uses.
+    assert definitions.type_hash("sensor_msgs/msg/JointState") == JAZZY.hash_rihs01(
+        "sensor_msgs/msg/JointState")
+    with pytest.raises(BagError, match="no definition of 'nope_msgs/msg/X'"):
+        definitions.full_definition("nope_msgs/msg/X")
+
+
+def test_qos_profiles_round_trip_as_rosbag2_writes_them():
+    offered = (Qos(history="unknown", depth=0, durability="transient_local"),)
+    text = dump_profiles(offered)
+    assert "history: unknown" in text and "durability: transient_local" in text
+    assert f"sec: {INFINITE[0]}" in text and f"nsec: {INFINITE[1]}" in text
+    assert load_profiles(text) == offered
+    assert load_profiles([offered[0].to_dict()]) == offered
+    # Version 8 numbers (rmw enums) read the same way.
+    v8 = {**offered[0].to_dict(), "history": 3, "reliability": 1, "durability": 1,
+          "liveliness": 1}
+    assert load_profiles([v8]) == offered
+    assert playback_profile(offered) == Qos(depth=10, durability="transient_local")
+
+
+def test_writer_reader_round_trip_and_third_party_readers(tmp_path):
+    bag = tmp_path / "bag"
+    writer = BagWriter(bag)
+    writer.add_topic("/robot_1/wheel_cmd", "sensor_msgs/msg/JointState", [Qos()])
+    writer.add_topic("/empty", "std_msgs/msg/String", [])
+    data = [joint_state(k * 200_000_000, 0.5 * k) for k in range(20)]
+    for k, cdr in enumerate(data):
+        writer.write("/robot_1/wheel_cmd", 1_000 + k, cdr)
+    writer.close()
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert (meta["version"], meta["storage_identifier"], meta["ros_distro"]) == (9, "mcap",
+                                                                               "jazzy")
+    assert meta["relative_file_paths"] == ["bag_0.mcap"] and meta["message_count"] == 20
+    assert meta["duration"] == {"nanoseconds": 19}
+    topics = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
+    assert topics["/empty"]["message_count"] == 0
+    wheel = topics["/robot_1/wheel_cmd"]["topic_metadata"]
+    assert wheel["offered_qos_profiles"] == [Qos().to_dict()]
+    assert wheel["type_description_hash"] == JAZZY.hash_rihs01("sensor_msgs/msg/JointState")
+    with (bag / "bag_0.mcap").open("rb") as stream:
+        mcap = make_reader(stream)
+        assert mcap.get_header().profile == "ros2"
+        summary = mcap.get_summary()
+        schema = next(s for s in summary.schemas.values()
+                      if s.name == "sensor_msgs/msg/JointState")
+        assert schema.encoding == "ros2msg"
+        assert schema.data.decode() == definitions.full_definition("sensor_msgs/msg/JointState")
+        channel = next(c for c in summary.channels.values() if c.topic == "/robot_1/wheel_cmd")
+        assert channel.message_encoding == "cdr"
+        assert load_profiles(channel.metadata["offered_qos_profiles"]) == (Qos(),)
+    assert [r.data for r in reader.read_raw(bag)] == data
+    decoded = list(reader.read_messages(bag))
+    assert [(t, ty, s) for t, ty, s, _ in decoded] == [
+        ("/robot_1/wheel_cmd", "sensor_msgs/msg/JointState", 1_000 + k) for k in range(20)]
+    assert [m.velocity.tolist() for *_, m in decoded] == [[0.5 * k, -0.5 * k] for k in range(20)]
+    assert_third_party_readers_agree(bag)
+
+
+def assert_third_party_readers_agree(bag: Path) -> int:
+    """rosbags AnyReader and mcap-ros2 decode every message; both equal the stored bytes."""
+    from mcap_ros2.reader import read_ros2_messages
+
+    raws = list(reader.read_raw(bag))
+    with AnyReader([bag], default_typestore=JAZZY) as anyreader:
+        ours = [(c.topic, t, anyreader.deserialize(raw, c.msgtype), raw)
+                for c, t, raw in anyreader.messages()]
+    assert [(t, s) for t, s, *_ in ours] == [(r.topic, r.log_time_ns) for r in raws]
+    for (_, _, msg, raw), stored in zip(ours, raws):
+        assert bytes(raw) == stored.data
+        # Decoding and serializing again gives the bytes that were on the wire.
+        assert bytes(JAZZY.serialize_cdr(msg, stored.type)) == stored.data
+    foxglove = list(read_ros2_messages(str(bag / reader.bag_info(bag).files[0])))
+    assert [(m.channel.topic, m.log_time_ns) for m in foxglove] == [
+        (r.topic, r.log_time_ns) for r in raws]
+    for m, stored in zip(foxglove, raws):
+        if stored.type == "sensor_msgs/msg/JointState":
+            assert list(m.ros_msg.velocity) == list(ours[raws.index(stored)][2].velocity)
+    return len(raws)
+
+
+def test_recover_keeps_every_complete_chunk(tmp_path):
+    bag = tmp_path / "bag"
+    writer = BagWriter(bag, chunk_bytes=4096)
+    writer.add_topic("/robot_1/wheel_cmd", "sensor_msgs/msg/JointState", [Qos()])
+    data = [joint_state(k, float(k)) for k in range(300)]
+    for k, cdr in enumerate(data):
+        writer.write("/robot_1/wheel_cmd", k, cdr)
+        if k == 149:
+            writer.flush()
+    size = (bag / "bag_0.mcap").stat().st_size
+    with (bag / "bag_0.mcap").open("r+b") as stream:  # a record cut in the middle, too
+        stream.truncate(size - 10)
+    with pytest.raises(BagError, match="no metadata.yaml.*recover"):
+        reader.bag_info(bag)
+    result = recover(bag)
+    kept = [r.data for r in reader.read_raw(bag)]
+    assert kept == data[:len(kept)]
+    chunk_messages = 4096 // len(data[0])
+    assert 150 <= len(kept) < 300 and len(kept) >= 300 - 2 * chunk_messages
+    assert result.messages == len(kept) == reader.bag_info(bag).message_count
+    assert result.backup.name == "bag_0.mcap.unrecovered"
+    with pytest.raises(BagError, match="closed properly"):
+        recover(bag)
+
+
+def test_cli_rejects_what_is_not_a_bag(tmp_path):
+    done = subprocess.run([str(BIN / "colcos-bag"), "info", str(tmp_path)],
+                          capture_output=True, text=True)
+    assert done.returncode == 2
+    assert "is not a rosbag2 bag: no metadata.yaml" in done.stderr
+    done = subprocess.run([str(BIN / "colcos-bag"), "play", str(tmp_path / "none")],
+                          capture_output=True, text=True)
+    assert done.returncode == 2 and "is not a directory" in done.stderr
+    done = subprocess.run([str(BIN / "colcos-bag"), "record", "-o", str(tmp_path / "b")],
+                          capture_output=True, text=True)
+    assert done.returncode == 2 and "no topics to record" in done.stderr
+    assert not (tmp_path / "b").exists()
+
+
+# --- with ROS ----------------------------------------------------------------------------
+@pytest.fixture
+def udp_only(procs, monkeypatch):
+    """UDP only: /dev/shm is shared by every network namespace (see docs/bag.md)."""
+    monkeypatch.setenv("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
+    procs.env["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"
+    return procs
+
+
+def wait_for(path: Path, text: str, timeout: float, count: int = 1) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if path.exists() and path.read_text(errors="replace").count(text) >= count:
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"{text!r} x{count} not in {path} after {timeout} s:\n"
+                         + (path.read_text(errors="replace") if path.exists() else ""))
+
+
+def publisher_script(count: int, period: float) -> str:
+    return (
+        "import sys, time, rclpy\n"
+        "from std_msgs.msg import String\n"
+        "from colcos_interfaces_py import qos\n"
+        "rclpy.init()\n"
+        "node = rclpy.create_node('talker')\n"
+        "pub = node.create_publisher(String, '/talk', qos.SENSOR_QOS)\n"
+        "while pub.get_subscription_count() < 1: time.sleep(0.01)\n"
+        "time.sleep(0.2)\n"
+        f"for k in range({count}):\n"
+        "    pub.publish(String(data=f'msg {k}'))\n"
+        f"    time.sleep({period})\n"
+        "print('published', flush=True)\n"
+        "time.sleep(30)\n")
+
+
+def talk_messages(bag: Path) -> list[str]:
+    return [m.data for t, _, _, m in reader.read_messages(bag) if t == "/talk"]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_closes_the_bag_with_every_message(udp_only, procs, tmp_path, sig):
+    bag = tmp_path / "bag"
+    rec = procs.start("rec", [str(BIN / "colcos-bag"), "record", "-o", str(bag), "/talk"])
+    talker = procs.start("talker", [sys.executable, "-c", publisher_script(50, 0.002)])
+    wait_for(talker.log_path, "published", 30.0)
+    time.sleep(0.3)
+    rec.send_signal(sig)
+    assert rec.wait(timeout=10) == 0, rec.log_path.read_text()
+    log = rec.log_path.read_text()
+    assert f"recording stopped ({sig.name})" in log and "Messages:          50" in log
+    assert talk_messages(bag) == [f"msg {k}" for k in range(50)]
+    info = reader.bag_info(bag)
+    topic = info.topic("/talk")
+    assert (topic.type, topic.message_count) == ("std_msgs/msg/String", 50)
+    assert topic.offered_qos[0].reliability == "reliable"
+
+
+def test_sigkill_then_recover_loses_at_most_the_last_flush_period(udp_only, procs, tmp_path):
+    bag = tmp_path / "bag"
+    rec = procs.start("rec", [str(BIN / "colcos-bag"), "record", "-o", str(bag), "/talk",
+                              "--flush-period", "0.5"])
+    talker = procs.start("talker", [sys.executable, "-c", publisher_script(300, 0.005)])
+    wait_for(talker.log_path, "published", 30.0)
+    rec.send_signal(signal.SIGKILL)
+    rec.wait(timeout=10)
+    done = procs.run([str(BIN / "colcos-bag"), "recover", str(bag)], 30)
+    assert done.returncode == 0, done.stderr
+    kept = talk_messages(bag)
+    assert kept == [f"msg {k}" for k in range(len(kept))]  # a prefix, nothing out of order
+    lost = 300 - len(kept)
+    print(f"SIGKILL: kept {len(kept)} of 300 messages, lost {lost}")
+    # Published at about 180/s (5 ms sleeps + overhead) and flushed every 0.5 s.
+    assert 0 <= lost <= 150, done.stdout
+    assert f"recovered {len(kept)} messages" in done.stdout
+
+
+def deploy(procs: Processes, out: Path, *args: str, timeout: float = 120.0) -> dict:
+    done = procs.run([str(ROOT / "scripts" / "deploy.sh"), "--out", str(out), "--no-plot",
+                      "--record", *args], timeout)
+    assert done.returncode == 0, done.stdout + done.stderr
+    record = json.loads((out / "result.json").read_text())
+    unresponsive = [r["name"] for r in record["robots"] if not r["responsive"]]
+    assert unresponsive == [], (
+        f"{unresponsive} marked unresponsive: see docs/bag.md, 'Known problem' (the arena's "
+        "start-up barrier counts the recorder as a robot)\n"
+        + (out / "logs" / "arena.log").read_text())
+    return record
+
+
+def expected_steps(record: dict) -> int:
+    return round(record["sim_time_s"] / record["control_period_s"]) + 1
+
+
+def assert_complete(bag: Path, record: dict) -> None:
+    """Every reading, pose, command and clock tick of every step is in the bag."""
+    info = reader.bag_info(bag)
+    counts = {t.name: t.message_count for t in info.topics}
+    steps = expected_steps(record)
+    expected = {"/clock": steps}
+    for robot in (r["name"] for r in record["robots"]):
+        for kind in ("colour_sensors", "proximity", "tracked_pose", "wheel_cmd"):
+            expected[f"/{robot}/{kind}"] = steps
+    assert {k: counts.get(k) for k in expected} == expected
+    assert counts["/arena/pheromone_image"] >= 1 and counts["/arena/status"] >= 2
+    types = {t.name: t.type for t in info.topics}
+    assert types["/clock"] == "rosgraph_msgs/msg/Clock"
+    assert types["/arena/status"] == "diagnostic_msgs/msg/DiagnosticArray"
+    assert info.topic("/arena/pheromone_image").offered_qos[0].durability == "transient_local"
+
+
+def test_recorded_deployment_is_complete_readable_and_replays_into_a_fresh_robot(
+        udp_only, procs, tmp_path, ros_env):
+    world = tmp_path / "world.yaml"
+    world.write_text(yaml.safe_dump(SHORT_WORLD))
+    out = tmp_path / "run"
+    record = deploy(procs, out, "--config", str(world))
+    bag = out / "bag"
+    assert_complete(bag, record)
+    assert_third_party_readers_agree(bag)
+    dt_ns = round(record["control_period_s"] * 1e9)
+    clocks = [m.clock.sec * 10**9 + m.clock.nanosec
+              for t, _, _, m in reader.read_messages(bag, ["/clock"])]
+    assert clocks == [k * dt_ns for k in range(expected_steps(record))]
+    recorded = [r.data for r in reader.read_raw(bag, ["/robot_1/wheel_cmd"])]
+
+    # Replay robot_1's sensors into a fresh robot_1 (same seed): the same commands.
+    sink = CommandSink("robot_1", int(ros_env["ROS_DOMAIN_ID"]))
+    try:
+        procs.start("robot", [str(BIN / "colcos-robot"), "--config", str(world), "--ros-args",
+                              "-r", "__ns:=/robot_1", "-p", "seed:=3"])
+        player = procs.start("play", [str(BIN / "colcos-bag"), "play", str(bag), "--topics",
+                                      "/robot_1/colour_sensors", "/robot_1/proximity",
+                                      "--wait-for-subscribers", "30"])
+        assert sink.spin_until(lambda: len(sink.raw) >= len(recorded), 60.0), (
+            player.log_path.read_text())
+        assert player.wait(timeout=30) == 0
+        assert sink.spin_until(lambda: False, 0.3) is False  # nothing more arrives
+        assert sink.raw == recorded
+    finally:
+        sink.close()
+
+
+def test_twelve_robots_at_full_speed_every_message_is_recorded(udp_only, procs, tmp_path):
+    world = tmp_path / "world.yaml"
+    world.write_text(yaml.safe_dump({"robots": {"count": 12}, "trial": {"t_out_s": 4.0}}))
+    out = tmp_path / "run"
+    record = deploy(procs, out, "--config", str(world), timeout=150.0)
+    assert len(record["robots"]) == 12
+    assert_complete(out / "bag", record)
+    print(f"N = 12: {expected_steps(record)} steps, "
+          f"{reader.bag_info(out / 'bag').message_count} messages, real-time factor "
+          f"{record['real_time_factor']}")
