@@ -6,6 +6,8 @@ set -euo pipefail
 cd "$(dirname "$0")"
 source scripts/setup.sh
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+# Type-check every message field rclpy sets (catches a wrong type at the line that sets it).
+export ROS_PYTHON_CHECK_FIELDS="${ROS_PYTHON_CHECK_FIELDS:-1}"
 # As root: a new network namespace; otherwise a user namespace mapping you to root in it.
 if unshare -n true 2>/dev/null; then
     isolate=(unshare -n --)

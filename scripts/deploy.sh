@@ -115,29 +115,42 @@ on_signal() {
 trap 'on_signal 130' INT
 trap 'on_signal 143' TERM
 
+start_robots() {
+    for i in $(seq 1 "$n"); do
+        colcos-robot "${robot_args[@]}" --ros-args -r "__ns:=/robot_${i}" -p "seed:=${seed}" \
+            -p "control_period_s:=${period}" > "$out/logs/robot_${i}.log" 2>&1 &
+        pids+=("$!")
+    done
+}
+# Wait until the recorder has matched $1 topics (it logs "matched /topic" for each).
+wait_recorder() {
+    for t in $(seq 1 300); do
+        [ "$(grep -c '] matched /' "$out/logs/bag.log")" -ge "$1" ] && return 0
+        kill -0 "$recorder" 2>/dev/null || { echo "deploy.sh: the recorder failed (see $out/logs/bag.log)" >&2; return 1; }
+        sleep 0.1
+    done
+    echo "deploy.sh: the recorder matched fewer than $1 topics in 30 s; going on" >&2
+}
+
 echo "deploy: arena + ${n} robots, seed ${seed}, ${mode}; run directory ${out}"
+if $record; then
+    # Recorder first, then the robots (they wait for the arena): the recorder holds every
+    # robot's wheel_cmd before the arena exists, and the arena starts the trial only once
+    # the recorder listens to all its topics (--wait-for-listener), so nothing is missed.
+    colcos-bag record -o "$out/bag" --all --exclude '^/(rosout|parameter_events)$' \
+        > "$out/logs/bag.log" 2>&1 &
+    recorder=$!
+    start_robots
+    wait_recorder "$n"
+    arena_args+=(--wait-for-listener colcos_bag_recorder)
+fi
 colcos-arena "${arena_args[@]}" > "$out/logs/arena.log" 2>&1 &
 arena=$!
 pids+=("$arena")
 # Progress on the terminal: follow the arena's log until the arena exits.
 tail -n +1 -F --pid="$arena" "$out/logs/arena.log" 2>/dev/null &
 follower=$!
-if $record; then
-    # Subscribed to every topic of the arena (3 + 4 per robot) before any robot starts.
-    colcos-bag record -o "$out/bag" --all --exclude '^/(rosout|parameter_events)$' \
-        > "$out/logs/bag.log" 2>&1 &
-    recorder=$!
-    for t in $(seq 1 300); do
-        [ "$(grep -c '] recording /' "$out/logs/bag.log")" -ge $((3 + 4 * n)) ] && break
-        kill -0 "$recorder" 2>/dev/null || { echo "deploy.sh: the recorder failed (see $out/logs/bag.log)" >&2; break; }
-        sleep 0.1
-    done
-fi
-for i in $(seq 1 "$n"); do
-    colcos-robot "${robot_args[@]}" --ros-args -r "__ns:=/robot_${i}" -p "seed:=${seed}" \
-        -p "control_period_s:=${period}" > "$out/logs/robot_${i}.log" 2>&1 &
-    pids+=("$!")
-done
+$record || start_robots
 
 # Wait for the arena; a robot dying first is reported (the arena marks it unresponsive).
 wait "$arena"

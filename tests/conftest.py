@@ -123,6 +123,9 @@ def ros_env() -> dict[str, str]:
     env.update({
         "ROS_DOMAIN_ID": str(next(_DOMAINS)),
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        # UDP only: Fast DDS shared memory lives in /dev/shm, which network namespaces do
+        # not isolate, so two test runs with the same domain id could otherwise meet.
+        "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4",
         "PYTHONUNBUFFERED": "1",
         "RCUTILS_CONSOLE_OUTPUT_FORMAT": "[{severity}] [{name}]: {message}",
         "PATH": f"{BIN}:{env.get('PATH', '')}",

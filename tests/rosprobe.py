@@ -130,11 +130,16 @@ class FakeArena(_Participant):
         """Publish one reading pair at ``stamp`` and return the command answering it."""
         colour.header.stamp = codec.time_msg(stamp)
         proximity.header.stamp = codec.time_msg(stamp)
-        self.colour_pub.publish(colour)
-        self.prox_pub.publish(proximity)
-        if not self.spin_until(lambda: stamp in self.commands, timeout):
-            raise AssertionError(f"no wheel_cmd answered the reading at {stamp} ns")
-        return self.commands[stamp]
+        # Re-sent until answered: the robot may not have matched our publisher yet when it
+        # already shows as a subscriber to us (discovery is not symmetric in time), and it
+        # answers each stamp once, so repeats are harmless.
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self.colour_pub.publish(colour)
+            self.prox_pub.publish(proximity)
+            if self.spin_until(lambda: stamp in self.commands, 0.5):
+                return self.commands[stamp]
+        raise AssertionError(f"no wheel_cmd answered the reading at {stamp} ns")
 
 
 class FakeTracker(_Participant):

@@ -230,9 +230,6 @@ def test_batch_sizes_must_agree() -> None:
         within(np.zeros((2, 3, 2)), np.zeros((1, 3, 2)), 1.0)
 
 
-@pytest.mark.xfail(strict=True, reason="bug: cell keys floor((xy - low) / reach) can round two "
-                   "points exactly `reach` apart into cells two apart, so the 3 x 3 cells miss "
-                   "a pair that all pairs keep (0.3 / 0.1 -> 2.99.., 0.4 / 0.1 -> 4.00..)")
 def test_cells_keep_a_pair_exactly_at_reach_with_rounding(monkeypatch: pytest.MonkeyPatch) -> None:
     xy = np.array([[[-0.3, 0.0], [0.0, 0.0], [0.1, 0.0]]])
     assert (0.1 - 0.0) ** 2 <= 0.1 * 0.1  # the pair (1, 2) is within reach as d2 is defined
@@ -243,9 +240,6 @@ def test_cells_keep_a_pair_exactly_at_reach_with_rounding(monkeypatch: pytest.Mo
     assert_same_pairs(within(xy, xy, 0.1, skip_self=True), by_pairs)
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError, reason="bug: an empty batch (B = 0) whose "
-                   "P * S is above CELLS_ABOVE goes to the cells, whose min() over no points "
-                   "raises 'zero-size array to reduction operation minimum'")
 def test_empty_batch_with_many_candidates() -> None:
     got = within(np.zeros((0, 65, 2)), np.zeros((0, 65, 2)), 0.5)  # 65 * 65 > 4096
     assert got.compact().item.size == 0

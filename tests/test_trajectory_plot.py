@@ -111,18 +111,12 @@ def test_read_rejects_malformed_files(tmp_path: Path, text: str, message: str) -
         assert str(path) in str(err.value)  # the message names the file
 
 
-@pytest.mark.xfail(strict=True, raises=TypeError, reason="bug: a CSV row with fewer fields "
-                   "than the header gets None values from DictReader and float(None) raises "
-                   "a TypeError that names neither the file nor the row (colcos-plot, which "
-                   "catches OSError/ValueError, then dies with a traceback instead of exit 2)")
 def test_read_rejects_a_short_row(tmp_path: Path) -> None:
     path = _write_csv(tmp_path, HEADER + "0.0,robot_1,0.1,0.2,0.3,0\n0.2,robot_1,0.1\n")
     with pytest.raises(ValueError, match="trajectory.csv"):
         trajectory.read(path)
 
 
-@pytest.mark.xfail(strict=True, reason="bug: a CSV row with more fields than the header is "
-                   "read without complaint (DictReader files the extras under the key None)")
 def test_read_rejects_a_long_row(tmp_path: Path) -> None:
     path = _write_csv(tmp_path, HEADER + "0.0,robot_1,0.1,0.2,0.3,0,7.5\n")
     with pytest.raises(ValueError, match="trajectory.csv"):

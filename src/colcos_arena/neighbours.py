@@ -66,11 +66,14 @@ def _cell_pairs(items: np.ndarray, others: np.ndarray, reach: float, skip_self: 
     s = others.shape[1]
     both = np.concatenate([items.reshape(-1, 2), others.reshape(-1, 2)])
     low = both.min(axis=0)
-    span = np.floor((both.max(axis=0) - low) / reach).astype(np.int64) + 3
+    # Cells a little wider than the reach: rounding in (xy - low) / side can then never put
+    # two points within reach of each other more than one cell apart.
+    side = reach * (1.0 + 1e-6)
+    span = np.floor((both.max(axis=0) - low) / side).astype(np.int64) + 3
     cells = batch * span[0] * span[1]
 
     def keys(xy: np.ndarray) -> np.ndarray:  # cell (cx, cy) of trial b, one cell of margin
-        c = np.floor((xy - low) / reach).astype(np.int64) + 1
+        c = np.floor((xy - low) / side).astype(np.int64) + 1
         trial = np.arange(xy.shape[0])[:, None]
         return ((trial * span[0] + c[..., 0]) * span[1] + c[..., 1]).ravel()
 
@@ -111,7 +114,7 @@ def within(items: np.ndarray, others: np.ndarray, reach: float, skip_self: bool 
         raise ValueError(f"items {items.shape} and others {others.shape}: batch sizes differ")
     active = None if other_active is None else np.asarray(other_active, dtype=bool).ravel()
     sparse = active is not None and 2 * np.count_nonzero(active) < active.size
-    if np.isfinite(reach) and (p * s > CELLS_ABOVE or sparse):
+    if np.isfinite(reach) and batch * p * s > 0 and (p * s > CELLS_ABOVE or sparse):
         item, other = _cell_pairs(items, others, reach, skip_self, active)
         flat_items, flat_others = items.reshape(-1, 2), others.reshape(-1, 2)
         dx = flat_items[item, 0] - flat_others[other, 0]

@@ -53,6 +53,8 @@ KNOBS = [
     Knob("startup_timeout_s", ("trial.startup_timeout_s",)),
 ]
 _WATCHDOG_S = 0.02
+_RESEND_S = 0.25  # lockstep: unanswered readings are sent again this often
+_LISTENER_GRACE_S = 3.0  # start-up: how long to wait for other listeners to be matched
 _INTERRUPTED = 130
 _LINGER_S = 0.3  # after the end: let the last responses and the final status go out
 
@@ -60,7 +62,8 @@ _LINGER_S = 0.3  # after the end: let the last responses and the final status go
 class ArenaNode(Node):
     """The arena of one trial, lockstep or real-time."""
 
-    def __init__(self, config: WorldConfig, out_dir: Path) -> None:
+    def __init__(self, config: WorldConfig, out_dir: Path,
+                 wait_for: tuple[str, ...] = ()) -> None:
         super().__init__(names.ARENA_NODE)
         self.config = world_config.with_overrides(config, declare_knobs(self, config, KNOBS))
         self.out_dir = Path(self.declare_parameter("out_dir", str(out_dir)).value)
@@ -104,6 +107,12 @@ class ArenaNode(Node):
 
         self.commands = np.zeros((1, n, 2))
         self.answered = np.zeros(n, dtype=bool)
+        self.sent: list[Any] = [None] * n  # this step's (colour, proximity) per robot
+        self.resent = 0  # times this step's readings were sent again
+        self.resends = 0  # readings sent again over the whole trial
+        self.ever_answered = np.zeros(n, dtype=bool)
+        self.robots_ready_at = 0.0
+        self.wait_for = wait_for  # nodes that must listen to everything before the start
         self.last_command_at = np.zeros(n)  # wall time of each robot's last good command
         self.stamp = 0
         self.image_version = -1
@@ -130,7 +139,8 @@ class ArenaNode(Node):
 
     # --- start-up barrier -------------------------------------------------------------
     def missing_robots(self) -> list[str]:
-        """Robots whose sensor subscriptions or command publisher are not matched yet.
+        """Robots not ready: the node publishing the robot's wheel_cmd must subscribe to its
+        colour_sensors and proximity (other listeners, e.g. a recorder, do not count).
 
         Rig mode: robots without a wheel_cmd publisher or without a tracked pose yet.
         """
@@ -139,13 +149,46 @@ class ArenaNode(Node):
                     if self.cmd_subs[i].get_publisher_count() < 1
                     or not np.isfinite(self.tracked_at[i])]
         return [r for i, r in enumerate(self.robots)
-                if self.colour_pubs[i].get_subscription_count() < 1
-                or self.prox_pubs[i].get_subscription_count() < 1
-                or self.cmd_subs[i].get_publisher_count() < 1]
+                if not self._commander_listens(i, self.colour_pubs[i])
+                or not self._commander_listens(i, self.prox_pubs[i])]
+
+    def _commander_listens(self, i: int, pub: Any) -> bool:
+        """A node publishing robot i's wheel_cmd subscribes to ``pub`` (not just any
+        listener, e.g. a bag recorder), and ``pub`` has matched every listed subscriber."""
+        commanders = {(e.node_name, e.node_namespace) for e in
+                      self.get_publishers_info_by_topic(self.cmd_subs[i].topic_name)}
+        listeners = self.get_subscriptions_info_by_topic(pub.topic_name)
+        return (any((e.node_name, e.node_namespace) in commanders for e in listeners)
+                and pub.get_subscription_count() >= len(listeners))
+
+    def _unmatched_listeners(self) -> list[str]:
+        """Topics of ours with a listener in the graph that our publisher has not matched
+        yet (e.g. a recorder still in discovery: it would miss the first messages), or
+        without a subscription of every ``--wait-for-listener`` node."""
+        pubs = [self.clock_pub, self.image_pub, self.status_pub, *self.pose_pubs,
+                *self.colour_pubs, *self.prox_pubs]
+        unmatched = []
+        for pub in pubs:
+            listeners = self.get_subscriptions_info_by_topic(pub.topic_name)
+            present = {e.node_name for e in listeners}
+            if pub.get_subscription_count() < len(listeners) or not present.issuperset(
+                    self.wait_for):
+                unmatched.append(pub.topic_name)
+        return unmatched
 
     def _check_startup(self) -> None:
         missing = self.missing_robots()
         if not missing:
+            if not self.robots_ready_at:
+                self.robots_ready_at = time.monotonic()
+            unmatched = self._unmatched_listeners()
+            grace = self.config.trial.startup_timeout_s if self.wait_for else _LISTENER_GRACE_S
+            if unmatched and time.monotonic() - self.robots_ready_at < grace:
+                return  # a moment for other listeners' discovery, so they miss nothing
+            if unmatched:
+                self.get_logger().warning(f"starting although listeners of {unmatched[0]} "
+                                          f"(and {len(unmatched) - 1} more topics) are not "
+                                          "matched: they may miss the first messages")
             self.startup_timer.cancel()
             self._start()
             return
@@ -197,10 +240,12 @@ class ArenaNode(Node):
             x, y, heading = self.sim.poses[0, i]
             self.pose_pubs[i].publish(codec.encode_pose(x, y, heading, self.stamp))
             if self.sim.responsive[0, i]:
-                self.colour_pubs[i].publish(codec.encode_colour_sensors(raw[0, i], self.stamp,
-                                                                        robot))
-                self.prox_pubs[i].publish(codec.encode_proximity(ranges[0, i], self.stamp,
-                                                                 robot, self.spec))
+                self.sent[i] = (codec.encode_colour_sensors(raw[0, i], self.stamp, robot),
+                                codec.encode_proximity(ranges[0, i], self.stamp, robot,
+                                                       self.spec))
+                self.colour_pubs[i].publish(self.sent[i][0])
+                self.prox_pubs[i].publish(self.sent[i][1])
+        self.resent = 0
         self.published_at = time.monotonic()
 
     def _on_wheel_cmd(self, i: int, msg: JointState) -> None:
@@ -238,8 +283,23 @@ class ArenaNode(Node):
         self.tracked[0, i] = pose
         self.tracked_at[i] = time.monotonic()
 
+    def _resend(self) -> None:
+        """Publish this step's readings again to robots that have never answered yet.
+
+        A reading written just before the robot's subscriber matched our publisher is lost
+        (volatile durability): only the first readings can be. Once matched, the reliable
+        QoS delivers every one. The robot answers each stamp once, so repeats are harmless.
+        """
+        self.resent += 1
+        for i in np.flatnonzero(~self.answered & ~self.ever_answered):
+            colour, proximity = self.sent[i]
+            self.colour_pubs[i].publish(colour)
+            self.prox_pubs[i].publish(proximity)
+            self.resends += 1
+
     def _answer(self, i: int) -> None:
         self.answered[i] = True
+        self.ever_answered[i] = True
         if self.answered.all() and not self.finished.done():
             self._finish_step()
 
@@ -250,17 +310,31 @@ class ArenaNode(Node):
         self.rejected[kind] = self.rejected.get(kind, 0) + 1
 
     def _check_deadline(self) -> None:
+        """Lockstep: resend first readings, and mark robots that stopped answering.
+
+        A robot that answered before has ``response_timeout_s`` for each reading; one that
+        has never answered (its subscriber may still be matching) has ``startup_timeout_s``.
+        """
         if not self.running or self.finished.done():
             return
-        if time.monotonic() - self.published_at <= self.config.trial.response_timeout_s:
+        waited = time.monotonic() - self.published_at
+        first = ~self.answered & ~self.ever_answered
+        if first.any() and waited >= (self.resent + 1) * _RESEND_S:
+            self._resend()
+        trial = self.config.trial
+        if waited <= trial.response_timeout_s:
             return
-        for i in np.flatnonzero(~self.answered):
+        lost = ~self.answered & (self.ever_answered | (waited > trial.startup_timeout_s))
+        for i in np.flatnonzero(lost):
+            limit = trial.response_timeout_s if self.ever_answered[i] else trial.startup_timeout_s
             self.get_logger().error(
                 f"{self.robots[i]} did not answer t = {self.stamp / 1e9:.3f} s within "
-                f"{self.config.trial.response_timeout_s} s: marked unresponsive")
+                f"{limit} s: marked unresponsive")
             self.sim.mark_unresponsive(0, int(i))
             self.commands[0, i] = 0.0
-        self._finish_step()
+            self.answered[i] = True
+        if self.answered.all():
+            self._finish_step()
 
     def _on_tick(self) -> None:
         """Real-time mode: apply each robot's latest command, whatever it answered."""
@@ -366,7 +440,7 @@ class ArenaNode(Node):
         wall = time.monotonic() - self.started_at if self.started_at else 0.0
         record = result.trial_record(self.sim, 0, interrupted=interrupted, extra={
             "wall_time_s": round(wall, 3), "real_time_factor": round(self._rtf(), 3),
-            "late_commands": self.late_commands,
+            "late_commands": self.late_commands, "resent_readings": self.resends,
             "rejected_messages": dict(sorted(self.rejected.items())),
             **(self._tracking_record() if self.rig else {}),
         })
@@ -413,6 +487,9 @@ def _parse(argv: list[str]) -> argparse.Namespace:
                         "print the robot count and control period, and exit")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a world key, e.g. --set trial.seed=3 (YAML value)")
+    parser.add_argument("--wait-for-listener", action="append", default=[], metavar="NODE",
+                        help="do not start the trial before node NODE (e.g. a recorder) "
+                        "subscribes to every topic the arena publishes (repeatable)")
     return parser.parse_args(argv)
 
 
@@ -445,7 +522,7 @@ def main(argv: list[str] | None = None) -> int:
     code = 1
     interrupted = False
     try:
-        node = ArenaNode(config, args.out)
+        node = ArenaNode(config, args.out, tuple(args.wait_for_listener))
         rclpy.spin_until_future_complete(node, node.finished)
         interrupted = not node.finished.done()  # the context was shut down by a signal
         if not interrupted:

@@ -12,7 +12,8 @@ from colcos_interfaces_py.names import robot_name
 from colcos_interfaces_py.settings import to_plain
 
 # Fields that depend on the wall clock or the machine, left out of reproducibility checks.
-WALL_CLOCK_FIELDS = ("wall_time_s", "real_time_factor", "late_commands", "rejected_messages")
+WALL_CLOCK_FIELDS = ("wall_time_s", "real_time_factor", "late_commands", "rejected_messages",
+                     "resent_readings")
 
 
 def _time(step: int, dt: float) -> float | None:

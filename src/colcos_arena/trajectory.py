@@ -96,6 +96,10 @@ def read(path: Path) -> Trajectory:
         if tuple(reader.fieldnames or ()) != COLUMNS:
             raise ValueError(f"{path}: columns {reader.fieldnames}, expected {list(COLUMNS)}")
         rows = list(reader)
+    for line, row in enumerate(rows, start=2):
+        if None in row or None in row.values():
+            raise ValueError(f"{path}, line {line}: {len(COLUMNS)} fields expected "
+                             f"({', '.join(COLUMNS)})")
     if not rows:
         raise ValueError(f"{path}: no rows")
     robots = sorted({robot_index(r["robot"]) for r in rows})

@@ -14,8 +14,10 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import time
 from pathlib import Path
 from types import FrameType
+from typing import Any
 
 from colcos_bag import errors
 from colcos_bag.report import format_info, format_recovery
@@ -42,6 +44,9 @@ def _parser() -> argparse.ArgumentParser:
     rec.add_argument("--flush-period", type=float, default=1.0, metavar="S",
                      help="write the chunk in progress to disk at least this often "
                           "(default 1 s; bounds what a SIGKILL loses)")
+    rec.add_argument("--drain", type=float, default=5.0, metavar="S",
+                     help="after SIGINT/SIGTERM, keep taking delivered messages until none "
+                          "arrives for 0.3 s, for at most S seconds (default 5)")
     play = sub.add_parser("play", help="republish a bag's messages with their timing")
     play.add_argument("bag", type=Path)
     play.add_argument("-r", "--rate", type=float, default=1.0, help="speed factor (default 1)")
@@ -63,6 +68,18 @@ def _parser() -> argparse.ArgumentParser:
 def _positive(value: float, what: str) -> None:
     if not value > 0:
         raise errors.BagError(f"{what} {value!r} must be > 0")
+
+
+def _drain(executor: Any, writer: Any, seconds: float) -> None:
+    """After the stop signal: take what DDS has already delivered, until nothing arrives
+    for 0.3 s (at most ``seconds``). A recorder that lags a fast lockstep run by a moment
+    would otherwise close the bag without the trial's last messages."""
+    deadline = time.monotonic() + seconds
+    quiet_since, count = time.monotonic(), writer.summary.message_count
+    while time.monotonic() < deadline and time.monotonic() - quiet_since < 0.3:
+        executor.spin_once(timeout_sec=0.05)
+        if writer.summary.message_count != count:
+            quiet_since, count = time.monotonic(), writer.summary.message_count
 
 
 def _record(args: argparse.Namespace, argv: list[str]) -> int:
@@ -95,6 +112,7 @@ def _record(args: argparse.Namespace, argv: list[str]) -> int:
         executor.add_node(node)
         while not stop["signal"]:
             executor.spin_once(timeout_sec=0.1)
+        _drain(executor, writer, args.drain)
         node.finish()
     finally:
         path = writer.close()

@@ -23,8 +23,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from colcos_bag import rosqos
 from colcos_bag.selection import TopicSelection
 from colcos_bag.writer import BagWriter
+from colcos_interfaces_py import names
 
-RECORDER_NODE = "colcos_bag_recorder"
+RECORDER_NODE = names.BAG_RECORDER_NODE
 QUEUE_DEPTH = 1000
 
 
@@ -45,6 +46,7 @@ class RecorderNode(Node):
         self.writer = writer
         self.selection = selection
         self.subs: dict[str, Any] = {}
+        self.matched: set[str] = set()  # subscriptions matched with every publisher
         self.types: dict[str, str] = {}
         self.skipped: set[str] = set()
         self.clock = self.get_clock()
@@ -57,7 +59,12 @@ class RecorderNode(Node):
         self.discover()
 
     def discover(self) -> None:
-        """Subscribe to the wanted topics that are not recorded yet."""
+        """Subscribe to the wanted topics that are not recorded yet; report matches."""
+        for name, sub in self.subs.items():
+            if name not in self.matched and sub.get_publisher_count() >= max(1, len(
+                    self.get_publishers_info_by_topic(name))):
+                self.matched.add(name)
+                self.get_logger().info(f"matched {name}")
         for name, types in self.get_topic_names_and_types():
             if name in self.subs or name in self.skipped or not self.selection.wants(name):
                 continue

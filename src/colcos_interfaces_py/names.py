@@ -22,6 +22,7 @@ WHEEL_JOINTS = (LEFT_WHEEL, RIGHT_WHEEL)
 
 ARENA_NODE = "arena"
 ROBOT_NODE = "robot"
+BAG_RECORDER_NODE = "colcos_bag_recorder"  # colcos-bag record
 
 # Rig drivers (colcos_rig). Each publishes its status on the node's private topic, so a
 # renamed node (``-r __node:=serial_bridge_2``) gets its own (``/serial_bridge_2/status``).

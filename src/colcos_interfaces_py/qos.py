@@ -11,21 +11,18 @@ PHEROMONE_IMAGE_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
-# Readings and commands: every one counts in lockstep, so reliable with room for bursts.
+# Readings, commands and poses: every one counts in lockstep, so reliable, with a history
+# deep enough (100 steps) that a listener lagging behind is re-sent what it missed.
 SENSOR_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=10,
+    depth=100,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
 COMMAND_QOS = SENSOR_QOS
 POSE_QOS = SENSOR_QOS
-CLOCK_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+# /clock: once per control step, like the readings.
+CLOCK_QOS = SENSOR_QOS
 STATUS_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1,
