@@ -336,7 +336,7 @@ def test_no_release_params_stop_directly_and_never_request() -> None:
 
 @pytest.mark.parametrize("beam, sign", [(2, -1.0), (0, 1.0)])  # left beam: turn right
 def test_avoidance_turns_away_then_runs_straight_then_wanders(beam: int, sign: float) -> None:
-    params = ControllerParams(avoid_straight_s=0.6)
+    params = ControllerParams(avoid_straight_s=0.6, avoid_turn_max_rad=math.pi)
     ranges = CLEAR.copy()
     ranges[beam] = 0.02  # within avoid_range_m = 0.03
     u = np.array([0.99, 0.5, 0.5, 0.5])  # avoid angle pi/2 + 0.5 * pi/2 = 3 pi / 4
@@ -393,8 +393,11 @@ def test_straight_run_lasts_avoid_straight_s_rounded_up_to_steps(seconds: float,
 
 def test_avoidance_straight_ahead_picks_a_side_from_u3() -> None:
     ranges = np.array([np.inf, 0.01, np.inf])
-    left, _, _ = _step(_single(Mode.WANDER), _levels(), ranges, np.array([0.99, 0.0, 0.0, 0.7]))
-    right, _, _ = _step(_single(Mode.WANDER), _levels(), ranges, np.array([0.99, 0.0, 0.2, 0.3]))
+    params = ControllerParams(avoid_turn_max_rad=math.pi)
+    left, _, _ = _step(_single(Mode.WANDER), _levels(), ranges, np.array([0.99, 0.0, 0.0, 0.7]),
+                       params)
+    right, _, _ = _step(_single(Mode.WANDER), _levels(), ranges,
+                        np.array([0.99, 0.0, 0.2, 0.3]), params)
     # Turn = avoid_turn_min + u2 * (max - min); u3 >= 0.5: left, else right.
     assert float(left.turn_left_rad) == pytest.approx(math.pi / 2 - 0.6, abs=1e-12)
     assert float(right.turn_left_rad) == pytest.approx(-(math.pi / 2 + 0.1 * math.pi) + 0.6,

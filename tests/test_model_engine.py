@@ -112,15 +112,15 @@ def test_trajectories_obey_the_physics(batch: engine.BatchRun, config: WorldConf
 
 
 def test_batch_with_contacts_equals_each_trial_alone() -> None:
-    # 12 robots: seeds 9 and 10 have robots pushing each other in the first 16 s.
-    cfg = load(None, {"robots.count": 12, "trial.t_out_s": 16.0})
-    batch = engine.run(cfg, [9, 10, 1], record=True)
+    # 12 robots: seeds 7 and 18 have robots pushing each other in the first 40 s.
+    cfg = load(None, {"robots.count": 12, "trial.t_out_s": 40.0})
+    batch = engine.run(cfg, [7, 18, 1], record=True)
     assert batch.trajectory is not None
     xy = batch.trajectory[..., :2]
     d = np.linalg.norm(xy[..., :, None, :] - xy[..., None, :, :], axis=-1) + np.eye(12)
     touching = (d < 2 * DEFAULT_SPEC.radius_m + 1e-6).any(axis=(0, 2, 3))
     assert touching.tolist()[:2] == [True, True]
-    for t, seed in enumerate((9, 10, 1)):
+    for t, seed in enumerate((7, 18, 1)):
         alone = engine.run(cfg, [seed], record=True)
         _assert_same_final_state(batch, t, alone, 0)
         assert alone.trajectory is not None

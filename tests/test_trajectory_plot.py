@@ -133,7 +133,7 @@ def config() -> WorldConfig:
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory,
             config: WorldConfig) -> tuple[Path, engine.BatchRun]:
-    run = engine.run(config, [1], record=True)
+    run = engine.run(config, [6], record=True)
     assert run.trajectory is not None
     out = tmp_path_factory.mktemp("run")
     result.write(result.trial_record(run.sim, 0), out)
@@ -155,7 +155,7 @@ def test_load_run_reads_the_world_and_the_path(run_dir: tuple[Path, engine.Batch
     end = int(run.sim.finish_step[0])
     assert view.path.times.tolist() == [round(k * config.dt, 9) for k in range(end + 1)]
     np.testing.assert_array_equal(view.path.released[-1], run.sim.released[0])
-    assert view.title == f"seed 1, 2 robots: success, T_f = {end * config.dt:.1f} s"
+    assert view.title == f"seed 6, 2 robots: success, T_f = {end * config.dt:.1f} s"
 
 
 def test_releases_at_gives_where_each_robot_was_when_released(

@@ -69,20 +69,25 @@ class ControllerParams:
                                     source="chosen (CALIBRATION.md)")
     wander_turn_max_rad: float = setting(math.pi / 3, "wander turn theta_w ~ U(-max, max)",
                                          lo=0.0, hi=math.pi, source="chosen (CALIBRATION.md)")
-    wander_interval_s: float = setting(3.0, "mean of the exponential time between wander "
+    wander_interval_s: float = setting(8.0, "mean of the exponential time between wander "
                                        "turns", lo=0.0, hi=1e6, lo_open=True,
-                                       source="chosen (CALIBRATION.md)")
+                                       source="calibrated (docs/calibration.md; prior "
+                                       "study: 3)")
     avoid_range_m: float = setting(0.03, "proximity range (surface to surface) that "
                                    "triggers avoidance", lo=0.0, hi=1.0,
                                    source="chosen (CALIBRATION.md)")
     avoid_turn_min_rad: float = setting(math.pi / 2, "avoidance turn ~ U(min, max) away "
                                         "from the obstacle", lo=0.0, hi=2 * math.pi,
                                         source="chosen (CALIBRATION.md)")
-    avoid_turn_max_rad: float = setting(math.pi, "see avoid_turn_min_rad", lo=0.0,
-                                        hi=2 * math.pi, source="chosen (CALIBRATION.md)")
-    avoid_straight_s: float = setting(0.5, "straight run after the avoidance turn, "
-                                      "ignoring pheromones", lo=0.0, hi=60.0,
-                                      source="chosen (CALIBRATION.md)")
+    avoid_turn_max_rad: float = setting(2.356, "see avoid_turn_min_rad (2.356 rad = 135 deg)",
+                                        lo=0.0, hi=2 * math.pi,
+                                        source="calibrated (docs/calibration.md; prior "
+                                        "study: pi)")
+    avoid_straight_s: float = setting(0.3, "straight run after the avoidance turn, "
+                                      "ignoring pheromones (runs ceil(s / dt) steps: 2 at "
+                                      "5 Hz)", lo=0.0, hi=60.0,
+                                      source="calibrated (docs/calibration.md; prior "
+                                      "study: 0.5)")
     release: bool = setting(True, "release repellent when stopped (false: the paper's "
                             "single-pheromone ablation)", source="paper IV-B")
     attractive_channel: Channel = setting(Channel.BLUE, "screen channel of the attractive "
