@@ -1,0 +1,197 @@
+"""Cost of the ROS system: transport floor, lockstep step time and real-time factor, memory.
+
+    .venv/bin/python bench/bench_ros.py          # N = 1, 6, 12 (about 2 min)
+    .venv/bin/python bench/bench_ros.py --full   # also N = 24, 48
+
+It runs itself inside a loopback-only network namespace (``unshare -n``, as ./test.sh) with
+discovery on localhost. Every figure is also printed as a ratio to a baseline measured in
+the same run (the ping-pong round trip between two rclpy processes). Results: bench/README.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+
+_ECHO = """
+import rclpy
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from colcos_interfaces_py import qos
+rclpy.init()
+node = Node("echo")
+pub = node.create_publisher(JointState, "/pong", qos.COMMAND_QOS)
+node.create_subscription(JointState, "/ping", pub.publish, qos.COMMAND_QOS)
+try:
+    rclpy.spin(node)
+except BaseException:
+    pass
+"""
+
+
+def _isolated() -> bool:
+    names = [line.split(":")[0].strip()
+             for line in Path("/proc/self/net/dev").read_text().splitlines()[2:]]
+    return names == ["lo"]
+
+
+def ping_pong(env: dict[str, str], rounds: int = 400) -> list[float]:
+    """Round trips (s) of a JointState to an echo process and back."""
+    import rclpy
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    from colcos_interfaces_py import qos
+
+    echo = subprocess.Popen([sys.executable, "-c", _ECHO], env=env)
+    rclpy.init()
+    node = Node("pinger")
+    got: list[float] = []
+    pub = node.create_publisher(JointState, "/ping", qos.COMMAND_QOS)
+    node.create_subscription(JointState, "/pong", lambda m: got.append(time.perf_counter()),
+                             qos.COMMAND_QOS)
+    try:
+        deadline = time.monotonic() + 30
+        while (pub.get_subscription_count() < 1 or not node.count_publishers("/pong")) and \
+                time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        time.sleep(0.5)
+        trips = []
+        for k in range(rounds + 20):
+            got.clear()
+            sent = time.perf_counter()
+            pub.publish(JointState(name=["l", "r"], velocity=[0.0, float(k)]))
+            while not got and time.perf_counter() - sent < 1.0:
+                rclpy.spin_once(node, timeout_sec=0.0)
+            if got and k >= 20:
+                trips.append(got[0] - sent)
+        return trips
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+        echo.terminate()
+        echo.wait(timeout=10)
+
+
+def _world(robots: int, rate_hz: float, t_out: float) -> dict:
+    spacing = min(0.22, 1.3 / robots)
+    return {"robots": {"count": robots}, "goals": {"grid": [robots, 1],
+                                                   "spacing_m": [spacing, 0.22]},
+            "trial": {"control_rate_hz": rate_hz, "t_out_s": t_out, "seed": 1}}
+
+
+def _rss_mb(pid: int) -> float:
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return 0.0
+
+
+def deployment(env: dict[str, str], robots: int, rate_hz: float, t_out: float,
+               tmp: Path) -> tuple[dict, dict[str, float]]:
+    """One lockstep deployment; (result.json, peak resident MB of the arena and a robot)."""
+    import yaml
+
+    world = tmp / f"world-{robots}.yaml"
+    world.write_text(yaml.safe_dump(_world(robots, rate_hz, t_out)))
+    out = tmp / f"run-{robots}"
+    proc = subprocess.Popen([str(ROOT / "scripts" / "deploy.sh"), "--config", str(world),
+                             "--out", str(out), "--no-plot"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    peak = {"arena": 0.0, "robot": 0.0}
+
+    mine = f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}".encode()
+
+    def sample() -> None:  # peak resident memory of this deployment's processes
+        while proc.poll() is None:
+            for entry in Path("/proc").iterdir():
+                try:
+                    cmd = (entry / "cmdline").read_bytes()
+                    ours = mine in (entry / "environ").read_bytes().split(b"\0")
+                except OSError:
+                    continue
+                kind = "arena" if b"colcos-arena" in cmd else "robot" if \
+                    b"colcos-robot" in cmd else None
+                if kind and ours:
+                    peak[kind] = max(peak[kind], _rss_mb(int(entry.name)))
+            time.sleep(0.2)
+    watcher = threading.Thread(target=sample, daemon=True)
+    watcher.start()
+    proc.wait(timeout=600)
+    watcher.join(timeout=5)
+    return json.loads((out / "result.json").read_text()), peak
+
+
+def release_to_image_ms(repeats: int = 5) -> float:
+    """The arena's own work from a release to the encoded 1920x1080 image (median ms)."""
+    from colcos_arena import config as world_config
+    from colcos_arena.sim import Simulation
+    from colcos_interfaces_py import codec
+    from colcos_interfaces_py.spec import DEFAULT_SPEC
+
+    cfg = world_config.load(None)
+    times = []
+    for k in range(repeats):
+        sim = Simulation(cfg, [k + 1], DEFAULT_SPEC)
+        sim.image(0)  # the goals' layer is cached after the first image, as in a run
+        for i in range(k % 5):
+            sim.release(0, i)
+        start = time.perf_counter()
+        sim.release(0, 5)
+        codec.encode_rgb_image(sim.image(0), 0)
+        times.append(time.perf_counter() - start)
+    return 1e3 * statistics.median(times)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--full", action="store_true", help="also N = 24 and 48")
+    args = parser.parse_args()
+    if not _isolated():
+        script = ('ip link set lo up && exec "$0" "$@"')
+        return subprocess.call(["unshare", "-n", "bash", "-c", script, sys.executable,
+                                *sys.argv])
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="42",
+               PATH=f"{BIN}:{os.environ.get('PATH', '')}", PYTHONUNBUFFERED="1")
+    os.environ.update(env)
+    print(f"machine: {os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f}; "
+          "loopback-only network namespace")
+    trips = ping_pong(env)
+    floor = statistics.median(trips)
+    trips.sort()
+    p99 = trips[int(0.99 * (len(trips) - 1))]
+    print(f"\n1. Transport floor: rclpy ping-pong between two processes, {len(trips)} round "
+          f"trips: p50 {floor * 1e3:.2f} ms, p99 {p99 * 1e3:.2f} ms (= 1.0x)")
+
+    print("\n2. Lockstep deployments (20 Hz control, 30 s of sim time)")
+    sizes = [1, 6, 12] + ([24, 48] if args.full else [])
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in sizes:
+            record, peak = deployment(env, n, 20.0, 30.0, Path(tmp))
+            steps = round(record["sim_time_s"] / record["control_period_s"]) + 1
+            step_s = record["wall_time_s"] / steps
+            print(f"   N = {n:2d}: real-time factor {record['real_time_factor']:6.1f}x, "
+                  f"step {step_s * 1e3:6.2f} ms = {step_s / floor:5.1f}x the ping-pong, "
+                  f"resident memory arena {peak['arena']:5.0f} MB, robot {peak['robot']:4.0f} MB")
+    image = release_to_image_ms()
+    print(f"\n3. Release to the encoded 1920x1080 image, in the arena process: {image:.1f} ms "
+          f"(= {image / (floor * 1e3):.0f}x the ping-pong; publishing it adds the transport)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
