@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.task import Future
@@ -59,6 +60,15 @@ _INTERRUPTED = 130
 _LINGER_S = 0.3  # after the end: let the last responses and the final status go out
 
 
+def _refuse_unknown_parameters(node: Node) -> None:
+    """A ``-p`` or ``--params-file`` key this node does not declare is an error, not ignored."""
+    # rclpy keeps the overrides given for this node; undeclared ones would be dropped silently.
+    unknown = sorted(set(node._parameter_overrides) - set(node._parameters))
+    if unknown:
+        raise ConfigError(f"unknown parameter {unknown[0]!r} of node {node.get_name()!r}; "
+                          f"valid: {', '.join(sorted(node._parameters))}")
+
+
 class ArenaNode(Node):
     """The arena of one trial, lockstep or real-time."""
 
@@ -66,7 +76,10 @@ class ArenaNode(Node):
                  wait_for: tuple[str, ...] = ()) -> None:
         super().__init__(names.ARENA_NODE)
         self.config = world_config.with_overrides(config, declare_knobs(self, config, KNOBS))
-        self.out_dir = Path(self.declare_parameter("out_dir", str(out_dir)).value)
+        self.out_dir = Path(self.declare_parameter("out_dir", str(out_dir), ParameterDescriptor(
+            name="out_dir", type=ParameterType.PARAMETER_STRING, read_only=True,
+            description="run directory for result.json and trajectory.csv (--out)")).value)
+        _refuse_unknown_parameters(self)
         self.spec = DEFAULT_SPEC
         self.rig = self.config.trial.mode is Mode.RIG
         self.sim = (TrackedSimulation if self.rig else Simulation)(

@@ -37,6 +37,15 @@ _ALREADY_RELEASED = "already released"
 _KEEP_READINGS = 8
 
 
+def _refuse_unknown_parameters(node: Node) -> None:
+    """A ``-p`` or ``--params-file`` key this node does not declare is an error, not ignored."""
+    # rclpy keeps the overrides given for this node; undeclared ones would be dropped silently.
+    unknown = sorted(set(node._parameter_overrides) - set(node._parameters))
+    if unknown:
+        raise ConfigError(f"unknown parameter {unknown[0]!r} of node {node.get_name()!r}; "
+                          f"valid: {', '.join(sorted(node._parameters))}")
+
+
 class RobotNode(Node):
     """The controller of one robot, driven by its sensor readings."""
 
@@ -50,6 +59,7 @@ class RobotNode(Node):
         for path, value in declare_knobs(self, runtime, RUNTIME_KNOBS).items():
             runtime = replace_path(runtime, path, value, "robot")
         self.runtime = runtime
+        _refuse_unknown_parameters(self)
         self.dt = runtime.control_period_s
         seed, index = runtime.seed, runtime.index
         self.name = self.get_namespace().strip("/")
