@@ -226,7 +226,7 @@ def test_every_parameter_is_typed_ranged_and_refused_at_run_time(procs, tmp_path
             descs = _describe(part, node)
             unranged = sorted(n for n, d in descs.items() if d.type in NUMERIC
                               and not (d.integer_range or d.floating_point_range))
-            assert unranged == ["seed"], node  # seed: test below (xfail)
+            assert unranged == [], node
             for name, (lo, hi) in expected.items():
                 rng = (descs[name].integer_range or descs[name].floating_point_range)[0]
                 assert (rng.from_value, rng.to_value) == (lo, hi), (node, name)
@@ -245,9 +245,6 @@ def test_every_parameter_is_typed_ranged_and_refused_at_run_time(procs, tmp_path
         part.close()
 
 
-@pytest.mark.xfail(strict=True, reason="ros_params._descriptor gives integer knobs no range "
-                   "when hi >= 2**62, so seed (0 .. 2**63-1) has none; the fix belongs in "
-                   "colcos_interfaces_py/ros_params.py, outside this change")
 def test_seed_parameter_has_its_range(procs, tmp_path, ros_env):
     _live_nodes(procs, tmp_path)
     part = _Participant("param_probe", int(ros_env["ROS_DOMAIN_ID"]))

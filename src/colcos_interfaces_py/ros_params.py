@@ -49,7 +49,7 @@ def _descriptor(knob: Knob, field: dataclasses.Field[Any], hint: Any) -> Paramet
                 from_value=float(limits.lo), to_value=float(limits.hi), step=0.0)]
     elif hint is int:
         desc.type = ParameterType.PARAMETER_INTEGER
-        if limits.lo is not None and limits.hi is not None and limits.hi < 2 ** 62:
+        if limits.lo is not None and limits.hi is not None and limits.hi < 2 ** 63:
             desc.integer_range = [IntegerRange(from_value=int(limits.lo),
                                                to_value=int(limits.hi), step=1)]
     elif hint is bool:
