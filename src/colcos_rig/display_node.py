@@ -13,9 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
@@ -24,6 +22,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from colcos_interfaces_py import codec, names, qos
 from colcos_interfaces_py.errors import InterfaceError, MessageFormatError
+from colcos_interfaces_py.rosmain import spin_node
 from colcos_rig import tracking
 from colcos_rig.screen_out import Screen, compose
 
@@ -134,19 +133,8 @@ def main(argv: list[str] | None = None) -> int:
     except InterfaceError as err:
         print(f"colcos-display: {err}", file=sys.stderr)
         return 2
-    rclpy.init(args=argv)
-    node = None
-    try:
-        node = DisplayNode(config)
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node("colcos-display", lambda: DisplayNode(config), argv,
+                     close=lambda node: node.close())
 
 
 if __name__ == "__main__":

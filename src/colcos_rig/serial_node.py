@@ -16,17 +16,16 @@ from collections import deque
 from pathlib import Path
 from typing import Any
 
-import rclpy
 import serial
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import Image, JointState, LaserScan
 
 from colcos_interfaces_py import codec, names, qos
 from colcos_interfaces_py.errors import InterfaceError, MessageFormatError
+from colcos_interfaces_py.rosmain import spin_node
 from colcos_rig.bridge import Bridge, BridgeConfig, load_config, parse_assignment
 from colcos_rig.errors import ConfigError, FrameError, RigError
 
@@ -197,25 +196,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"colcos-serial-bridge: cannot open serial port {config.settings.port!r}: {err}",
               file=sys.stderr)
         return 1
-    rclpy.init(args=argv)
-    node = None
-    code = 0
-    try:
-        node = SerialBridgeNode(config, port)
-        rclpy.spin(node)
-    except RigError as err:
-        print(f"colcos-serial-bridge: {err}", file=sys.stderr)
-        code = 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.shutdown()
-            node.destroy_node()
-        else:
-            port.close()
-        rclpy.try_shutdown()
-    return code
+    return spin_node("colcos-serial-bridge", lambda: SerialBridgeNode(config, port), argv,
+                     fatal=(RigError,), fatal_code=1, close=lambda node: node.shutdown(),
+                     no_node=port.close)
 
 
 if __name__ == "__main__":

@@ -14,11 +14,9 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
@@ -27,6 +25,7 @@ from sensor_msgs.msg import Image
 from colcos_interfaces_py import codec, names, qos
 from colcos_interfaces_py.errors import InterfaceError, MessageFormatError
 from colcos_interfaces_py.ros_params import reject_changes
+from colcos_interfaces_py.rosmain import spin_node
 from colcos_rig import tracking
 from colcos_rig.errors import CalibrationError, ConfigError
 
@@ -192,22 +191,8 @@ def main(argv: list[str] | None = None) -> int:
     except InterfaceError as err:
         print(f"colcos-tracker: {err}", file=sys.stderr)
         return 2
-    rclpy.init(args=argv)
-    node = None
-    code = 0
-    try:
-        node = TrackerNode(config, calibration)
-        rclpy.spin(node)
-    except InterfaceError as err:
-        print(f"colcos-tracker: {err}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return spin_node("colcos-tracker", lambda: TrackerNode(config, calibration), argv,
+                     fatal=(InterfaceError,))
 
 
 if __name__ == "__main__":

@@ -15,7 +15,6 @@ from typing import Any
 
 import rclpy
 import yaml
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import Image, JointState, LaserScan
@@ -24,6 +23,7 @@ from std_srvs.srv import Trigger
 from colcos_interfaces_py import codec, names, qos
 from colcos_interfaces_py.errors import ConfigError, InterfaceError, MessageFormatError
 from colcos_interfaces_py.ros_params import Knob, declare_knobs, reject_changes
+from colcos_interfaces_py.rosmain import spin_node
 from colcos_interfaces_py.seeding import robot_rng
 from colcos_interfaces_py.settings import from_mapping, replace_path
 from colcos_interfaces_py.spec import DEFAULT_SPEC
@@ -241,22 +241,8 @@ def main(argv: list[str] | None = None) -> int:
     except (InterfaceError, ValueError, TypeError) as err:
         print(f"colcos-robot: {err}", file=sys.stderr)
         return 2
-    rclpy.init(args=argv)
-    node = None
-    code = 0
-    try:
-        node = RobotNode(params, dt)
-        rclpy.spin(node)
-    except InterfaceError as err:
-        print(f"colcos-robot: {err}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return spin_node("colcos-robot", lambda: RobotNode(params, dt), argv,
+                     fatal=(InterfaceError,))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,42 @@
+"""The tail of every node's ``main``: init, spin until a signal, clean up, exit code."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+
+
+def spin_node(prog: str, make_node: Callable[[], Any], argv: list[str], *,
+              fatal: tuple[type[Exception], ...] = (), fatal_code: int = 2,
+              close: Callable[[Any], None] | None = None,
+              no_node: Callable[[], None] | None = None) -> int:
+    """Run the node ``make_node()`` builds until SIGINT/SIGTERM; returns the exit code.
+
+    An exception of a ``fatal`` type (from building or spinning) is printed as
+    ``prog: message`` and gives ``fatal_code``. ``close(node)`` runs before the node is
+    destroyed; ``no_node()`` runs instead when the node was never built.
+    """
+    rclpy.init(args=argv)
+    node = None
+    code = 0
+    try:
+        node = make_node()
+        rclpy.spin(node)
+    except fatal as err:
+        print(f"{prog}: {err}", file=sys.stderr)
+        code = fatal_code
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            if close is not None:
+                close(node)
+            node.destroy_node()
+        elif no_node is not None:
+            no_node()
+        rclpy.try_shutdown()
+    return code
