@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -24,7 +25,6 @@ from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, JointState, LaserScan
-from geometry_msgs.msg import PoseStamped
 from std_srvs.srv import Trigger
 
 from colcos_arena import config as world_config
@@ -33,7 +33,12 @@ from colcos_arena.config import Mode, Timing, WorldConfig
 from colcos_arena.sim import Simulation, TrackedSimulation
 from colcos_interfaces_py import codec, names, qos
 from colcos_interfaces_py.errors import ConfigError, InterfaceError, MessageFormatError
-from colcos_interfaces_py.ros_params import Knob, declare_knobs, reject_changes
+from colcos_interfaces_py.ros_params import (
+    Knob,
+    declare_knobs,
+    refuse_unknown_parameters,
+    reject_changes,
+)
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 
 KNOBS = [
@@ -60,15 +65,6 @@ _INTERRUPTED = 130
 _LINGER_S = 0.3  # after the end: let the last responses and the final status go out
 
 
-def _refuse_unknown_parameters(node: Node) -> None:
-    """A ``-p`` or ``--params-file`` key this node does not declare is an error, not ignored."""
-    # rclpy keeps the overrides given for this node; undeclared ones would be dropped silently.
-    unknown = sorted(set(node._parameter_overrides) - set(node._parameters))
-    if unknown:
-        raise ConfigError(f"unknown parameter {unknown[0]!r} of node {node.get_name()!r}; "
-                          f"valid: {', '.join(sorted(node._parameters))}")
-
-
 class ArenaNode(Node):
     """The arena of one trial, lockstep or real-time."""
 
@@ -79,7 +75,7 @@ class ArenaNode(Node):
         self.out_dir = Path(self.declare_parameter("out_dir", str(out_dir), ParameterDescriptor(
             name="out_dir", type=ParameterType.PARAMETER_STRING, read_only=True,
             description="run directory for result.json and trajectory.csv (--out)")).value)
-        _refuse_unknown_parameters(self)
+        refuse_unknown_parameters(self)
         self.spec = DEFAULT_SPEC
         self.rig = self.config.trial.mode is Mode.RIG
         self.sim = (TrackedSimulation if self.rig else Simulation)(

@@ -8,8 +8,13 @@ import typing
 from dataclasses import dataclass
 from typing import Any
 
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                ParameterType, SetParametersResult)
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
@@ -92,4 +97,20 @@ def reject_changes(params: list[Any]) -> SetParametersResult:
                                reason=f"{names}: read-only while the node runs; restart it")
 
 
-__all__ = ["ConfigError", "Knob", "declare_knobs", "reject_changes"]
+def refuse_unknown_parameters(node: Node) -> None:
+    """A ``-p`` or ``--params-file`` key the node does not declare is an error, not ignored.
+
+    Call it after the node's last ``declare_parameter``.
+
+    Raises:
+        ConfigError: naming the first unknown key and the valid ones.
+    """
+    # rclpy keeps the overrides given for this node; undeclared ones would be dropped silently.
+    unknown = sorted(set(node._parameter_overrides) - set(node._parameters))
+    if unknown:
+        raise ConfigError(f"unknown parameter {unknown[0]!r} of node {node.get_name()!r}; "
+                          f"valid: {', '.join(sorted(node._parameters))}")
+
+
+__all__ = ["ConfigError", "Knob", "declare_knobs", "refuse_unknown_parameters",
+           "reject_changes"]

@@ -22,7 +22,12 @@ from std_srvs.srv import Trigger
 
 from colcos_interfaces_py import codec, names, qos
 from colcos_interfaces_py.errors import ConfigError, InterfaceError, MessageFormatError
-from colcos_interfaces_py.ros_params import Knob, declare_knobs, reject_changes
+from colcos_interfaces_py.ros_params import (
+    Knob,
+    declare_knobs,
+    refuse_unknown_parameters,
+    reject_changes,
+)
 from colcos_interfaces_py.rosmain import spin_node
 from colcos_interfaces_py.seeding import robot_rng
 from colcos_interfaces_py.settings import from_mapping, replace_path
@@ -35,15 +40,6 @@ KNOBS = [Knob(f.name, (f.name,)) for f in ControllerParams.__dataclass_fields__.
 RUNTIME_KNOBS = [Knob(f.name, (f.name,)) for f in RobotRuntime.__dataclass_fields__.values()]
 _ALREADY_RELEASED = "already released"
 _KEEP_READINGS = 8
-
-
-def _refuse_unknown_parameters(node: Node) -> None:
-    """A ``-p`` or ``--params-file`` key this node does not declare is an error, not ignored."""
-    # rclpy keeps the overrides given for this node; undeclared ones would be dropped silently.
-    unknown = sorted(set(node._parameter_overrides) - set(node._parameters))
-    if unknown:
-        raise ConfigError(f"unknown parameter {unknown[0]!r} of node {node.get_name()!r}; "
-                          f"valid: {', '.join(sorted(node._parameters))}")
 
 
 class RobotNode(Node):
@@ -59,7 +55,7 @@ class RobotNode(Node):
         for path, value in declare_knobs(self, runtime, RUNTIME_KNOBS).items():
             runtime = replace_path(runtime, path, value, "robot")
         self.runtime = runtime
-        _refuse_unknown_parameters(self)
+        refuse_unknown_parameters(self)
         self.dt = runtime.control_period_s
         seed, index = runtime.seed, runtime.index
         self.name = self.get_namespace().strip("/")
