@@ -53,7 +53,7 @@ def draw(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path) -> list
         ax.set_title(f"Ablation, N = 6, {ablation[0]['trials']} trials each")
         for i, v in enumerate(sr):
             ax.text(i, v + 0.03, f"{v:.2f}", ha="center")
-        written.append(_save(fig, out / "ablation.png"))
+        written.append(save(fig, out / "ablation.png"))
     for name, key, xlabel, scale in (("swarm-size", "robots", "number of robots N", 1.0),
                                      ("diffusion", "sigma_a_m", "sigma_A (cm)", 100.0)):
         points = _points(summary, name)
@@ -64,11 +64,12 @@ def draw(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path) -> list
         xs = [p["params"][key] * scale for p in points]
         _sr_tf(ax_sr, ax_tf, xs, points, rows, key, xlabel)
         ax_sr.set_title(f"{name}: {points[0]['trials']} trials per point")
-        written.append(_save(fig, out / f"{name}.png"))
+        written.append(save(fig, out / f"{name}.png"))
     return written
 
 
-def _save(fig: Any, path: Path) -> Path:
+def save(fig: Any, path: Path) -> Path:
+    """Write ``fig`` as a PNG (tight layout, 120 dpi) and close it."""
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

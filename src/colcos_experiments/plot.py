@@ -26,6 +26,7 @@ from colcos_arena.config import ArenaConfig, PheromoneConfig
 from colcos_arena.screen import render
 from colcos_arena.sensors import sensor_points
 from colcos_arena.trajectory import Trajectory
+from colcos_experiments.figures import save
 from colcos_interfaces_py.settings import from_mapping
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 
@@ -122,11 +123,7 @@ def draw_trajectories(view: RunView, out: Path) -> Path:
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     ax.set_title(f"{view.title}: trajectories (o start, arrows every {ARROW_EVERY_S:.0f} s, "
                  "dashed: repellent half-width)", fontsize=9)
-    fig.tight_layout()
-    path = out / "trajectories.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save(fig, out / "trajectories.png")
 
 
 def draw_heatmap(view: RunView, out: Path, at_s: float | None = None) -> Path:
@@ -152,11 +149,7 @@ def draw_heatmap(view: RunView, out: Path, at_s: float | None = None) -> Path:
                     ha="center", va="center")
     ax.set_title(f"{view.title}: screen at t = {times[index]:.1f} s (blue attractive, "
                  "red repellent; yellow: colour sensors)", fontsize=9)
-    fig.tight_layout()
-    path = out / "heatmap.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save(fig, out / "heatmap.png")
 
 
 def main(argv: list[str] | None = None) -> int:
