@@ -5,12 +5,11 @@ from __future__ import annotations
 import json
 import time
 
-from colcos_interfaces_py import codec
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from conftest import BIN
 from rosprobe import FakeArena
 from test_ros_robot import STEP, good_reading
-from test_ros_system import wait_for_line, write_world
+from test_ros_system import start_two_robots
 
 
 def test_robot_holds_still_when_readings_stop_and_resumes_when_they_return(procs, ros_env):
@@ -44,18 +43,7 @@ def test_bad_runtime_parameter_exits_2_naming_it(procs):
 
 
 def test_hung_robot_is_reported_unresponsive_while_its_process_lives(procs, tmp_path):
-    world = write_world(tmp_path, {"robots": {"count": 2}, "goals": {"grid": [2, 1]},
-                                   "trial": {"t_out_s": 300.0, "response_timeout_s": 1.0,
-                                             "seed": 2}})
-    out = tmp_path / "run"
-    arena = procs.start("arena", [str(BIN / "colcos-arena"), "--config", str(world),
-                                  "--out", str(out)])
-    robots = [procs.start(f"robot_{i}", [str(BIN / "colcos-robot"), "--config", str(world),
-                                         "--ros-args", "-r", f"__ns:=/robot_{i}",
-                                         "-p", "seed:=2", *(
-                                             ["-p", "fault_stall_at_s:=3.0"] if i == 2 else [])])
-              for i in (1, 2)]
-    wait_for_line(arena.log_path, "trial starts", 60.0)
+    arena, robots, out = start_two_robots(procs, tmp_path, ("-p", "fault_stall_at_s:=3.0"))
     started = time.monotonic()
     assert arena.wait(timeout=120) == 0, arena.log_path.read_text()
     record = json.loads((out / "result.json").read_text())

@@ -137,7 +137,10 @@ def test_release_service_rejects_a_moving_robot_with_its_reason(procs, tmp_path,
         robot.close()
 
 
-def test_robot_killed_mid_trial_is_reported_unresponsive(procs, tmp_path):
+def start_two_robots(procs: Processes, tmp_path: Path, robot_2_args: tuple[str, ...] = ()
+                     ) -> tuple[subprocess.Popen, list[subprocess.Popen], Path]:
+    """Arena and two robot processes (seed 2, T_out 300 s, response timeout 1 s), started
+    by hand; returns once the trial has started: (arena, robots, run directory)."""
     world = write_world(tmp_path, {"robots": {"count": 2}, "goals": {"grid": [2, 1]},
                                    "trial": {"t_out_s": 300.0, "response_timeout_s": 1.0,
                                              "seed": 2}})
@@ -146,8 +149,14 @@ def test_robot_killed_mid_trial_is_reported_unresponsive(procs, tmp_path):
                                   "--out", str(out)])
     robots = [procs.start(f"robot_{i}", [str(BIN / "colcos-robot"), "--config", str(world),
                                          "--ros-args", "-r", f"__ns:=/robot_{i}",
-                                         "-p", "seed:=2"]) for i in (1, 2)]
+                                         "-p", "seed:=2", *(robot_2_args if i == 2 else ())])
+              for i in (1, 2)]
     wait_for_line(arena.log_path, "trial starts", 60.0)
+    return arena, robots, out
+
+
+def test_robot_killed_mid_trial_is_reported_unresponsive(procs, tmp_path):
+    arena, robots, out = start_two_robots(procs, tmp_path)
     time.sleep(0.3)
     robots[1].send_signal(signal.SIGKILL)
     assert arena.wait(timeout=120) == 0, arena.log_path.read_text()
