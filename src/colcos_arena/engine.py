@@ -7,6 +7,7 @@ It calls exactly the functions the ROS nodes call (``Simulation`` for the arena 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -25,10 +26,12 @@ _BLOCK = 512  # steps of uniforms drawn at once per robot (same stream as one st
 class RobotStreams:
     """Every robot's uniforms, ``[B, N, 4]`` per step, from ``robot_rng(seed, index)``."""
 
-    def __init__(self, seeds: Sequence[int], robots: int) -> None:
+    def __init__(self, seeds: Sequence[int], robots: int, steps: int | None = None) -> None:
+        """``steps``: how many draws are expected at most (blocks stop there; more still work)."""
         self._rngs = [[robot_rng(s, i + 1) for i in range(robots)] for s in seeds]
         self._block = np.zeros((len(seeds), robots, 0, controller.UNIFORMS_PER_STEP))
         self._next = 0
+        self._left = steps
 
     def subset(self, keep: np.ndarray) -> None:
         """Keep only the trials where ``keep`` (``[B]`` bool) is true."""
@@ -37,9 +40,12 @@ class RobotStreams:
 
     def draw(self) -> np.ndarray:
         if self._next >= self._block.shape[2]:
-            self._block = np.array([[rng.random((_BLOCK, controller.UNIFORMS_PER_STEP))
+            size = _BLOCK if self._left is None or self._left <= 0 else min(_BLOCK, self._left)
+            self._block = np.array([[rng.random((size, controller.UNIFORMS_PER_STEP))
                                      for rng in row] for row in self._rngs])
             self._next = 0
+            if self._left is not None:
+                self._left -= size
         u = self._block[:, :, self._next]
         self._next += 1
         return u
@@ -66,7 +72,7 @@ def run(config: WorldConfig, seeds: Sequence[int], spec: RobotSpec = DEFAULT_SPE
     sim = result
     n = config.robots.count
     live = np.arange(len(sim.seeds))
-    streams = RobotStreams(sim.seeds, n)
+    streams = RobotStreams(sim.seeds, n, math.ceil(config.trial.t_out_s / config.dt) + 1)
     state = controller.ControllerState.initial((len(sim.seeds), n))
     beams = np.asarray(spec.proximity_angles_rad)
     trajectory = [sim.poses.copy()] if record else None

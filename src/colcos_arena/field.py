@@ -13,6 +13,8 @@ import numpy as np
 from colcos_arena import neighbours
 from colcos_arena.config import PheromoneConfig
 
+FEW_SOURCES = 16  # up to this many sources a trial, every point meets every source (no search)
+
 
 def gaussian(dx: np.ndarray, dy: np.ndarray, spec: PheromoneConfig) -> np.ndarray:
     """Eq. 1 at offsets (dx, dy) from a source; with rho = 0 and sigma_x = sigma_y, eq. 2.
@@ -77,6 +79,8 @@ def field(points: np.ndarray, sources: np.ndarray, active: np.ndarray,
     flat_points = np.broadcast_to(points, lead + (p, 2)).reshape(-1, p, 2)
     flat_sources = np.broadcast_to(sources, lead + (s, 2)).reshape(-1, s, 2)
     flat_active = np.broadcast_to(active, lead + (s,)).reshape(-1, s)
+    if s <= FEW_SOURCES:
+        return _sum_by_source(flat_points, flat_sources, flat_active, spec).reshape(lead + (p,))
     pairs = neighbours.within(flat_points, flat_sources, cutoff_m(spec),
                               other_active=flat_active)
     if pairs.keep is not None and 2 * np.count_nonzero(pairs.keep) < pairs.keep.size:
@@ -84,6 +88,22 @@ def field(points: np.ndarray, sources: np.ndarray, active: np.ndarray,
     total = neighbours.sum_over(pairs, gaussian(pairs.dx, pairs.dy, spec),
                                 flat_points.shape[0] * p)
     return total.reshape(lead + (p,))
+
+
+def _sum_by_source(points: np.ndarray, sources: np.ndarray, active: np.ndarray,
+                   spec: PheromoneConfig) -> np.ndarray:
+    """Eq. 3 for few sources (``[B, P, 2]``, ``[B, S, 2]``, ``[B, S]``), without a search.
+
+    Every point meets every active source of its trial; the terms within the cut-off are
+    added per point in source order, as the sum over neighbour pairs adds them.
+    """
+    batch, p = points.shape[:2]
+    trial, source = np.nonzero(active)  # in (trial, source) order
+    dx = points[trial, :, 0] - sources[trial, source, 0][:, None]  # [active, P]
+    dy = points[trial, :, 1] - sources[trial, source, 1][:, None]
+    term = np.where(in_reach(dx * dx + dy * dy, spec), gaussian(dx, dy, spec), 0.0)
+    item = (trial[:, None] * p + np.arange(p)).ravel()
+    return np.bincount(item, weights=term.ravel(), minlength=batch * p).reshape(batch, p)
 
 
 def levels(field_values: np.ndarray) -> np.ndarray:

@@ -65,11 +65,12 @@ def _cell_pairs(items: np.ndarray, others: np.ndarray, reach: float, skip_self: 
     batch, p = items.shape[:2]
     s = others.shape[1]
     both = np.concatenate([items.reshape(-1, 2), others.reshape(-1, 2)])
-    low = both.min(axis=0)
+    ends = both.T  # min and max per coordinate (fast along the long axis)
+    low = ends.min(axis=1)
     # Cells a little wider than the reach: rounding in (xy - low) / side can then never put
     # two points within reach of each other more than one cell apart.
     side = reach * (1.0 + 1e-6)
-    span = np.floor((both.max(axis=0) - low) / side).astype(np.int64) + 3
+    span = np.floor((ends.max(axis=1) - low) / side).astype(np.int64) + 3
     cells = batch * span[0] * span[1]
 
     def keys(xy: np.ndarray) -> np.ndarray:  # cell (cx, cy) of trial b, one cell of margin

@@ -19,8 +19,8 @@ import numpy as np
 
 from colcos_arena import collisions, kinematics, referee, sensors, world
 from colcos_arena.config import WorldConfig
+from colcos_arena.field import FEW_SOURCES
 from colcos_arena.screen import render
-from colcos_interfaces_py.settings import replace_path
 from colcos_interfaces_py.spec import RobotSpec
 
 ALREADY_RELEASED = "already released"
@@ -49,7 +49,7 @@ class Simulation:
         self.goals = np.broadcast_to(world.goal_positions(config), (b,) + (
             len(world.goal_positions(config)), 2)).copy()
         self.poses = np.stack([
-            world.initial_poses(replace_path(config, "trial.seed", s, "world"), spec)
+            world.initial_poses(config, spec, seed=s)
             for s in self.seeds])
         if self.poses.shape != (b, n, 3):
             raise ValueError(f"initial poses {self.poses.shape}, expected {(b, n, 3)}")
@@ -65,6 +65,7 @@ class Simulation:
         self.finish_step = np.full(b, -1, dtype=np.int64)
         self.step = 0
         self.field_version = 0  # bumped whenever the screen image changes
+        self._sensed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # last sensed
 
     def subset(self, trials: np.ndarray) -> Simulation:
         """A simulation of only ``trials`` (indices), at the same step; shares nothing."""
@@ -72,6 +73,7 @@ class Simulation:
         for name in _PER_TRIAL:
             setattr(sub, name, getattr(self, name)[trials])
         sub.seeds = tuple(self.seeds[int(t)] for t in trials)
+        sub._sensed = None
         return sub
 
     def update(self, trials: np.ndarray, sub: Simulation) -> None:
@@ -80,6 +82,7 @@ class Simulation:
             getattr(self, name)[trials] = getattr(sub, name)
         self.step = sub.step
         self.field_version = sub.field_version  # sub started from ours and only counts up
+        self._sensed = None
 
     @property
     def time_s(self) -> float:
@@ -106,13 +109,38 @@ class Simulation:
 
     def readings(self) -> tuple[np.ndarray, np.ndarray]:
         """(counts ``[B, N, 4, 4]`` uint16, proximity ranges ``[B, N, K]``) at t_k."""
+        return self._colour_counts(), sensors.proximity(self.poses, self.spec,
+                                                        self.config.arena)
+
+    def _colour_counts(self) -> np.ndarray:
+        """Colour counts ``[B, N, 4, 4]``, computed afresh only for the robots that moved
+        or whose trial's field changed since the last call (the others read the same)."""
+        few = max(self.goals.shape[1], self.released.shape[1]) <= FEW_SOURCES
+        last = self._sensed
+        if last is None or not few or last[0].shape != self.poses.shape:
+            raw = self._counts_at(self.poses, self.goals, self.release_xy, self.released)
+        else:
+            poses, released, raw = last
+            stale = (self.poses != poses).any(axis=-1) | (
+                self.released != released).any(axis=-1, keepdims=True)
+            b, i = np.nonzero(stale)
+            if b.size == stale.size:
+                raw = self._counts_at(self.poses, self.goals, self.release_xy, self.released)
+            elif b.size:
+                raw = raw.copy()
+                raw[b, i] = self._counts_at(self.poses[b, i][:, None], self.goals[b],
+                                            self.release_xy[b], self.released[b])[:, 0]
+        self._sensed = (self.poses.copy(), self.released.copy(), raw)
+        return raw
+
+    def _counts_at(self, poses: np.ndarray, goals: np.ndarray, release_xy: np.ndarray,
+                   released: np.ndarray) -> np.ndarray:
+        """Colour counts of robots at ``poses[B', R, 3]`` in trials with these sources."""
         cfg = self.config
-        points = sensors.sensor_points(self.poses, self.spec)
-        colour = sensors.colour_levels(points, self.goals, self.release_xy, self.released,
-                                       cfg.attractive, cfg.repellent, cfg.arena,
-                                       cfg.trial.sensing, self.spec)
-        return sensors.counts(colour, self.spec), sensors.proximity(self.poses, self.spec,
-                                                                    cfg.arena)
+        points = sensors.sensor_points(poses, self.spec)
+        colour = sensors.colour_levels(points, goals, release_xy, released, cfg.attractive,
+                                       cfg.repellent, cfg.arena, cfg.trial.sensing, self.spec)
+        return sensors.counts(colour, self.spec)
 
     def release(self, trial: int, robot: int) -> tuple[bool, str]:
         """Write repellent at robot ``robot`` (0-based)'s tracked pose, if it may release."""
@@ -126,7 +154,7 @@ class Simulation:
             return False, UNRESPONSIVE
         if self.released[trial, robot]:
             return False, ALREADY_RELEASED
-        if not self.zero[trial, robot]:
+        if np.any(self.wheels[trial, robot] != 0.0):
             return False, MOVING
         self.released[trial, robot] = True
         self.release_xy[trial, robot] = self.poses[trial, robot, :2]

@@ -36,19 +36,21 @@ def goal_positions(config: WorldConfig) -> np.ndarray:
     return goals
 
 
-def initial_poses(config: WorldConfig, spec: RobotSpec) -> np.ndarray:
+def initial_poses(config: WorldConfig, spec: RobotSpec, seed: int | None = None) -> np.ndarray:
     """Start poses ``[N, 3]`` (x, y, heading): explicit, or drawn from the trial's seed.
 
     Rejection sampling, robot by robot: uniform in the arena at least ``wall_clearance``
     from the walls (robot edge), ``gap`` from every placed robot (edge to edge) and
     ``goal_clearance`` from every goal (centre to centre); heading uniform in [-pi, pi).
+    Each attempt takes three uniforms of the stream (x, y, heading). ``seed`` stands for
+    ``config.trial.seed`` when given.
     """
     if config.robots.poses is not None:
         return np.array(config.robots.poses, dtype=np.float64).reshape(-1, 3)
     rules = config.robots.placement
     arena = config.arena
     goals = goal_positions(config)
-    rng = placement_rng(config.trial.seed)
+    rng = placement_rng(config.trial.seed if seed is None else seed)
     margin = spec.radius_m + rules.wall_clearance_m
     lo = np.array([margin, margin])
     hi = np.array([arena.width_m - margin, arena.height_m - margin])
@@ -57,6 +59,8 @@ def initial_poses(config: WorldConfig, spec: RobotSpec) -> np.ndarray:
                              f"the {arena.width_m} x {arena.height_m} m arena")
     poses = np.zeros((config.robots.count, 3))
     attempts = 0
+    spacing = 2 * spec.radius_m + rules.gap_m
+    block = _Attempts(rng, lo, hi, goals, rules.goal_clearance_m)
     for i in range(config.robots.count):
         while True:
             attempts += 1
@@ -65,13 +69,37 @@ def initial_poses(config: WorldConfig, spec: RobotSpec) -> np.ndarray:
                     f"placed {i} of {config.robots.count} robots in {rules.max_attempts} "
                     "attempts: the placement rules (gap_m, goal_clearance_m, "
                     "wall_clearance_m) leave too little room")
-            xy = lo + rng.random(2) * (hi - lo)
-            heading = rng.uniform(-np.pi, np.pi)
-            if np.any(np.hypot(*(goals - xy).T) < rules.goal_clearance_m):
+            xy, heading, clear = block.next()
+            if not clear:
                 continue
-            if i and np.any(np.hypot(*(poses[:i, :2] - xy).T)
-                            < 2 * spec.radius_m + rules.gap_m):
+            if i and np.any(np.hypot(*(poses[:i, :2] - xy).T) < spacing):
                 continue
             poses[i] = (xy[0], xy[1], heading)
             break
     return poses
+
+
+class _Attempts:
+    """Placement attempts drawn in blocks: the same uniforms, in the same order, as one
+    ``rng.random(2)`` (x, y) and one ``rng.uniform(-pi, pi)`` (heading) per attempt."""
+
+    _SIZE = 64
+
+    def __init__(self, rng: np.random.Generator, lo: np.ndarray, hi: np.ndarray,
+                 goals: np.ndarray, clearance: float) -> None:
+        self.rng, self.lo, self.hi, self.goals, self.clearance = rng, lo, hi, goals, clearance
+        self.k = self._SIZE
+
+    def next(self) -> tuple[np.ndarray, float, bool]:
+        """(x, y), heading, and whether the point keeps clear of every goal."""
+        if self.k == self._SIZE:
+            u = self.rng.random((self._SIZE, 3))
+            self.xy = self.lo + u[:, :2] * (self.hi - self.lo)
+            self.heading = -np.pi + (np.pi - -np.pi) * u[:, 2]
+            d = np.hypot(self.goals[None, :, 0] - self.xy[:, None, 0],
+                         self.goals[None, :, 1] - self.xy[:, None, 1])
+            self.clear = ~np.any(d < self.clearance, axis=1)
+            self.k = 0
+        k = self.k
+        self.k += 1
+        return self.xy[k], float(self.heading[k]), bool(self.clear[k])

@@ -126,6 +126,10 @@ def _table(*modes: Mode) -> np.ndarray:
 
 _MOVING = _table(Mode.START, Mode.WANDER, Mode.GUIDED, Mode.AVOID_STRAIGHT)  # wheels turning
 _SEEKING = _table(Mode.START, Mode.WANDER, Mode.GUIDED)  # looking for a goal
+_STILL = ~_table(Mode.START, Mode.WANDER, Mode.GUIDED, Mode.AVOID_TURN, Mode.AVOID_STRAIGHT)
+# Next mode when no condition fires: seeking robots wander, the others keep their mode.
+_NEXT = np.array([Mode.WANDER, Mode.WANDER, Mode.WANDER, Mode.AVOID_TURN, Mode.AVOID_STRAIGHT,
+                  Mode.STOPPED, Mode.STOPPED], dtype=np.int8)
 
 
 @dataclass(frozen=True)
@@ -198,65 +202,77 @@ def step(state: ControllerState, levels: np.ndarray, beam_angles: np.ndarray,
     Returns:
         ``(new state, wheel speeds [..., 2] (left, right) in rad/s, release request [...])``.
     """
-    mode = state.mode
-    attractive = levels[..., params.attractive_channel.index]
-    repellent = levels[..., params.repellent_channel.index]
+    lead = state.mode.shape
+    k = ranges.shape[-1]
+    mode = state.mode.reshape(-1)
+    colours = levels.reshape(-1, 4, levels.shape[-1])
+    attractive = colours[..., params.attractive_channel.index]
     a_mean = attractive.mean(axis=-1)
-    turn_left = state.turn_left_rad.copy()
-    timer = state.timer_s.copy()
-    new_mode = mode.copy()
-    v_b = params.base_speed_m_s
+    u = u.reshape(-1, UNIFORMS_PER_STEP)
+    turn_left = state.turn_left_rad.reshape(-1).copy()
+    timer = state.timer_s.reshape(-1).copy()
 
-    moving = _MOVING[mode]
+    # The conditions of Fig. 3 as masks, each robot in exactly one branch (stop_now is
+    # within seeking, seeking within moving, guide_threshold <= stop_threshold).
     seeking = _SEEKING[mode]
     stop_now = seeking & (a_mean >= params.stop_threshold)
-    nearest = np.argmin(ranges, axis=-1)
-    near = moving & ~stop_now & (np.min(ranges, axis=-1) <= params.avoid_range_m)
-    side = np.sign(np.take_along_axis(beam_angles, nearest[..., None], axis=-1)[..., 0])
-    side = np.where(side == 0, np.where(u[..., _AVOID_SIDE] < 0.5, 1.0, -1.0), side)
-    avoid_angle = params.avoid_turn_min_rad + u[..., _AVOID_ANGLE] * (
-        params.avoid_turn_max_rad - params.avoid_turn_min_rad)
-    straight = (mode == Mode.AVOID_STRAIGHT) & ~near
-    guided = seeking & ~stop_now & ~near & (a_mean >= params.guide_threshold)
-    wander = seeking & ~stop_now & ~near & ~guided
-
-    # Stop: stand still now, release at the next reading (or never, in the ablation).
-    new_mode = np.where(stop_now, Mode.STOPPING if params.release else Mode.STOPPED, new_mode)
+    near = (_MOVING[mode] ^ stop_now) & (ranges.reshape(-1, k).min(axis=-1)
+                                         <= params.avoid_range_m)
+    free = seeking & ~(stop_now | near)
+    guided = free & (a_mean >= params.guide_threshold)
+    wander = free ^ guided
     release = mode == Mode.STOPPING
-    new_mode = np.where(release, Mode.STOPPED, new_mode)
+    new_mode = _NEXT[mode]
+    new_mode[guided] = Mode.GUIDED
+    new_mode[stop_now] = Mode.STOPPING if params.release else Mode.STOPPED
 
     # Avoidance: a sharp turn away from the obstacle, on the spot, then a straight run.
-    turn_left = np.where(near, -side * avoid_angle, turn_left)
-    new_mode = np.where(near, Mode.AVOID_TURN, new_mode)
-    turning = (mode == Mode.AVOID_TURN) | near
-    rate = np.sign(turn_left) * np.minimum(params.max_turn_rate_rad_s, np.abs(turn_left) / dt)
-    half = rate * spec.wheel_base_m / 2.0
-    turn_wheels = np.stack([-half, half], axis=-1)
-    turn_done = turning & (np.abs(turn_left - rate * dt) <= 1e-9)
-    new_mode = np.where(turn_done, Mode.AVOID_STRAIGHT, new_mode)
-    timer = np.where(turn_done, params.avoid_straight_s, timer)
-
-    timer = np.where(straight, timer - dt, timer)
-    new_mode = np.where(straight & (timer <= 1e-9), Mode.WANDER, new_mode)
+    hit = np.flatnonzero(near)
+    if hit.size:
+        nearest = np.argmin(ranges.reshape(-1, k)[hit], axis=-1)
+        beams = np.broadcast_to(beam_angles, ranges.shape).reshape(-1, k)
+        side = np.sign(beams[hit, nearest])
+        u_hit = u[hit]
+        side = np.where(side == 0, np.where(u_hit[:, _AVOID_SIDE] < 0.5, 1.0, -1.0), side)
+        avoid_angle = params.avoid_turn_min_rad + u_hit[:, _AVOID_ANGLE] * (
+            params.avoid_turn_max_rad - params.avoid_turn_min_rad)
+        turn_left[hit] = -side * avoid_angle
+        new_mode[hit] = Mode.AVOID_TURN
+    turning = np.flatnonzero((mode == Mode.AVOID_TURN) | near)
+    if turning.size:
+        left = turn_left[turning]
+        rate = np.sign(left) * np.minimum(params.max_turn_rate_rad_s, np.abs(left) / dt)
+        half = rate * spec.wheel_base_m / 2.0
+        left = left - rate * dt
+        turn_done = turning[np.abs(left) <= 1e-9]
+        new_mode[turn_done] = Mode.AVOID_STRAIGHT
+        timer[turn_done] = params.avoid_straight_s
+    straight = np.flatnonzero((mode == Mode.AVOID_STRAIGHT) & ~near)
+    if straight.size:
+        timer[straight] -= dt
+        new_mode[straight[timer[straight] <= 1e-9]] = Mode.WANDER
 
     # Wandering: a random turn theta_w at exponential intervals, steered like eq. 9-10.
     p_turn = -math.expm1(-dt / params.wander_interval_s)
-    draw = wander & (u[..., _WANDER_DRAW] < p_turn)
-    turn_left = np.where(wander & (mode == Mode.GUIDED), 0.0, turn_left)
-    turn_left = np.where(draw, (2.0 * u[..., _WANDER_ANGLE] - 1.0) * params.wander_turn_max_rad,
-                         turn_left)
+    turn_left[wander & (mode == Mode.GUIDED)] = 0.0
+    draw = np.flatnonzero(wander & (u[:, _WANDER_DRAW] < p_turn))
+    turn_left[draw] = (2.0 * u[draw, _WANDER_ANGLE] - 1.0) * params.wander_turn_max_rad
     # Pheromone-guided motion: steer to the fused heading of eq. 4-5.
-    error = np.where(guided, fused_heading(attractive, repellent), turn_left)
-    error = np.where(straight, 0.0, error)
-    steer_wheels, steer_rate = steer(error, v_b, params, spec)
-    new_mode = np.where(guided, Mode.GUIDED, new_mode)
-    new_mode = np.where(wander, Mode.WANDER, new_mode)
-
-    turn_left = np.where(turning, turn_left - rate * dt, turn_left)
-    turn_left = np.where(wander, turn_left - steer_rate * dt, turn_left)
-
-    wheels = np.where((turning | near)[..., None], turn_wheels, steer_wheels)
-    still = ~(moving | (mode == Mode.AVOID_TURN)) | stop_now
-    wheels = np.where(still[..., None], 0.0, wheels)
-    new_state = ControllerState(new_mode.astype(np.int8), turn_left, timer)
-    return new_state, wheels / spec.wheel_radius_m, release
+    error = turn_left.copy()
+    error[straight] = 0.0
+    steered = np.flatnonzero(guided)
+    if steered.size:
+        picked = colours[steered]
+        error[steered] = fused_heading(picked[..., params.attractive_channel.index],
+                                       picked[..., params.repellent_channel.index])
+    wheels, steer_rate = steer(error, params.base_speed_m_s, params, spec)
+    turn_left[wander] -= steer_rate[wander] * dt
+    if turning.size:
+        turn_left[turning] = left
+        wheels[turning, 0] = -half
+        wheels[turning, 1] = half
+    wheels[_STILL[mode] | stop_now] = 0.0
+    wheels /= spec.wheel_radius_m
+    new_state = ControllerState(new_mode.reshape(lead), turn_left.reshape(lead),
+                                timer.reshape(lead))
+    return new_state, wheels.reshape(lead + (2,)), release.reshape(lead)
