@@ -11,8 +11,10 @@ _SLACK = 1e-10  # each robot of a pushed pair moves this much beyond touching
 
 def clamp_to_arena(xy: np.ndarray, radius: float, width: float, height: float) -> np.ndarray:
     """Positions ``[..., 2]`` moved inside the walls by the robot radius."""
-    return np.stack([np.clip(xy[..., 0], radius, width - radius),
-                     np.clip(xy[..., 1], radius, height - radius)], axis=-1)
+    inside = np.empty(np.shape(xy))
+    np.minimum(np.maximum(xy[..., 0], radius), width - radius, out=inside[..., 0])
+    np.minimum(np.maximum(xy[..., 1], radius), height - radius, out=inside[..., 1])
+    return inside
 
 
 def overlaps(xy: np.ndarray, radius: float) -> np.ndarray:
@@ -49,24 +51,28 @@ def resolve(previous: np.ndarray, proposed: np.ndarray, radius: float, width: fl
         fixed = np.zeros(lead + (n,), dtype=bool)
     fixed = np.broadcast_to(fixed, lead + (n,)).reshape(-1)
     margin = 2.0 * radius
-    pairs, built = None, xy
+    pairs, built, share = None, xy, None
     for _ in range(iterations):
         if pairs is None or np.max(np.abs(xy - built)) > margin / 2.0:
             pairs = neighbours.within(xy, xy, 2.0 * radius + margin, skip_self=True).compact()
-            built = xy
+            built, share = xy, None
             i, j = pairs.item, pairs.other
+            dx, dy, d2 = pairs.dx, pairs.dy, pairs.d2  # the same differences as below
+        else:
+            flat = xy.reshape(-1, 2)
+            dx, dy = flat[i, 0] - flat[j, 0], flat[i, 1] - flat[j, 1]
+            d2 = dx * dx + dy * dy
+        dist = np.sqrt(d2)
+        overlap = 2.0 * radius - dist
+        hit = overlap > 0.0
+        if not hit.any():
+            return xy.reshape(lead + (n, 2))
+        if share is None:
             free_i = ~fixed[i]
             # Share of the overlap robot i takes in pair (i, j): 1/2, all of it or none.
             share = np.where(free_i & fixed[j], 1.0, np.where(free_i, 0.5, 0.0))
             # Coincident centres: push along x, lower index to the left (deterministic).
             order = np.sign((j % n) - (i % n)).astype(np.float64)
-        flat = xy.reshape(-1, 2)
-        dx, dy = flat[i, 0] - flat[j, 0], flat[i, 1] - flat[j, 1]
-        dist = np.sqrt(dx * dx + dy * dy)
-        overlap = 2.0 * radius - dist
-        hit = overlap > 0.0
-        if not hit.any():
-            return xy.reshape(lead + (n, 2))
         coincident = dist < 1e-15
         safe = np.where(coincident, 1.0, dist)
         ux = np.where(coincident, -order, dx / safe)

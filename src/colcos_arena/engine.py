@@ -91,7 +91,7 @@ def run(config: WorldConfig, seeds: Sequence[int], spec: RobotSpec = DEFAULT_SPE
                 keep[b, i] = True
                 new_state = _keep(new_state, state, keep)
         state = new_state
-        sim.apply(np.where(sim.finished[:, None, None], 0.0, wheels))
+        sim.apply(wheels)  # finished trials keep their last command
         sim.judge()
         if progress is not None:
             progress(sim)

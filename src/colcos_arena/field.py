@@ -70,17 +70,19 @@ def field(points: np.ndarray, sources: np.ndarray, active: np.ndarray,
     if active.shape != sources.shape[:-1]:
         raise ValueError(f"active {active.shape} must match sources {sources.shape[:-1]}")
     lead = np.broadcast_shapes(points.shape[:-2], sources.shape[:-2])
+    p = points.shape[-2]
+    if sources.shape[-2] <= FEW_SOURCES:
+        return _sum_by_source(_flat(points, lead), _flat(sources, lead),
+                              _flat(active[..., None], lead)[..., 0], spec).reshape(lead + (p,))
     if not active.all():  # sources inactive everywhere add nothing: leave them out
         used = np.flatnonzero(active.reshape(-1, active.shape[-1]).any(axis=0))
         sources, active = sources[..., used, :], active[..., used]
-    p, s = points.shape[-2], sources.shape[-2]
+    s = sources.shape[-2]
     if s == 0:
         return np.zeros(lead + (p,))
-    flat_points = np.broadcast_to(points, lead + (p, 2)).reshape(-1, p, 2)
-    flat_sources = np.broadcast_to(sources, lead + (s, 2)).reshape(-1, s, 2)
-    flat_active = np.broadcast_to(active, lead + (s,)).reshape(-1, s)
-    if s <= FEW_SOURCES:
-        return _sum_by_source(flat_points, flat_sources, flat_active, spec).reshape(lead + (p,))
+    flat_points = _flat(points, lead)
+    flat_sources = _flat(sources, lead)
+    flat_active = _flat(active[..., None], lead)[..., 0]
     pairs = neighbours.within(flat_points, flat_sources, cutoff_m(spec),
                               other_active=flat_active)
     if pairs.keep is not None and 2 * np.count_nonzero(pairs.keep) < pairs.keep.size:
@@ -88,6 +90,13 @@ def field(points: np.ndarray, sources: np.ndarray, active: np.ndarray,
     total = neighbours.sum_over(pairs, gaussian(pairs.dx, pairs.dy, spec),
                                 flat_points.shape[0] * p)
     return total.reshape(lead + (p,))
+
+
+def _flat(a: np.ndarray, lead: tuple[int, ...]) -> np.ndarray:
+    """``a[..., M, C]`` broadcast to the leading shape ``lead``, as ``[prod(lead), M, C]``."""
+    if a.shape[:-2] != lead:
+        a = np.broadcast_to(a, lead + a.shape[-2:])
+    return a.reshape((-1,) + a.shape[-2:])
 
 
 def _sum_by_source(points: np.ndarray, sources: np.ndarray, active: np.ndarray,

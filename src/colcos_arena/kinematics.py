@@ -15,8 +15,13 @@ def body_velocity(wheels_rad_s: np.ndarray, spec: RobotSpec) -> tuple[np.ndarray
 
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
     """Angle(s) wrapped into [-pi, pi)."""
-    wrapped = (angle + np.pi) % (2.0 * np.pi) - np.pi
-    return np.where(wrapped >= np.pi, wrapped - 2.0 * np.pi, wrapped)  # rounding can give +pi
+    wrapped = np.add(angle, np.pi, out=np.empty(np.shape(angle)))
+    np.remainder(wrapped, 2.0 * np.pi, out=wrapped)
+    wrapped -= np.pi
+    over = wrapped >= np.pi  # rounding can give +pi
+    if over.any():
+        wrapped[over] -= 2.0 * np.pi
+    return wrapped
 
 
 def integrate(poses: np.ndarray, speed: np.ndarray, rate: np.ndarray, dt: float) -> np.ndarray:
@@ -25,7 +30,11 @@ def integrate(poses: np.ndarray, speed: np.ndarray, rate: np.ndarray, dt: float)
     th_new = th + rate * dt
     turning = np.abs(rate) > 1e-12
     safe = np.where(turning, rate, 1.0)
-    dx = np.where(turning, speed / safe * (np.sin(th_new) - np.sin(th)), speed * dt * np.cos(th))
-    dy = np.where(turning, -speed / safe * (np.cos(th_new) - np.cos(th)),
-                  speed * dt * np.sin(th))
-    return np.stack([x + dx, y + dy, wrap_angle(th_new)], axis=-1)
+    sin, cos = np.sin(th), np.cos(th)
+    dx = np.where(turning, speed / safe * (np.sin(th_new) - sin), speed * dt * cos)
+    dy = np.where(turning, -speed / safe * (np.cos(th_new) - cos), speed * dt * sin)
+    moved = np.empty(np.shape(th_new) + (3,))
+    np.add(x, dx, out=moved[..., 0])
+    np.add(y, dy, out=moved[..., 1])
+    moved[..., 2] = wrap_angle(th_new)
+    return moved

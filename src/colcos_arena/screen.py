@@ -18,18 +18,22 @@ def pixel_of(points: np.ndarray, arena: ArenaConfig) -> tuple[np.ndarray, np.nda
     """(row, column) of the pixel under each point ``[..., 2]``, clipped to the screen."""
     px = arena.width_m / arena.pixels_x
     py = arena.height_m / arena.pixels_y
-    col = np.clip(np.floor(points[..., 0] / px), 0, arena.pixels_x - 1).astype(np.int64)
-    row = np.clip(np.floor((arena.height_m - points[..., 1]) / py), 0,
-                  arena.pixels_y - 1).astype(np.int64)
-    return row, col
+    col = np.floor(points[..., 0] / px)
+    row = np.floor((arena.height_m - points[..., 1]) / py)
+    col = np.minimum(np.maximum(col, 0), arena.pixels_x - 1)
+    row = np.minimum(np.maximum(row, 0), arena.pixels_y - 1)
+    return row.astype(np.int64), col.astype(np.int64)
 
 
 def pixel_centre(row: np.ndarray, col: np.ndarray, arena: ArenaConfig) -> np.ndarray:
     """Arena position ``[..., 2]`` of pixel centres."""
     px = arena.width_m / arena.pixels_x
     py = arena.height_m / arena.pixels_y
-    x, y = np.broadcast_arrays((col + 0.5) * px, arena.height_m - (row + 0.5) * py)
-    return np.stack([x, y], axis=-1)
+    x, y = (col + 0.5) * px, arena.height_m - (row + 0.5) * py
+    centres = np.empty(np.broadcast_shapes(x.shape, y.shape) + (2,))
+    centres[..., 0] = x
+    centres[..., 1] = y
+    return centres
 
 
 def snap_to_pixels(points: np.ndarray, arena: ArenaConfig) -> np.ndarray:

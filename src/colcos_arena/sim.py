@@ -167,14 +167,19 @@ class Simulation:
         if wheels.shape != self.wheels.shape:
             raise ValueError(f"wheel commands {wheels.shape}, expected {self.wheels.shape}")
         limit = self.spec.max_wheel_speed_rad_s
-        wheels = np.where(self.responsive[..., None], np.clip(wheels, -limit, limit), 0.0)
-        active = ~self.finished[:, None]
-        self.wheels = np.where(active[..., None], wheels, self.wheels)
+        wheels = np.minimum(np.maximum(wheels, -limit), limit)
+        if not self.responsive.all():
+            wheels[~self.responsive] = 0.0
+        if self.finished.any():
+            wheels[self.finished] = self.wheels[self.finished]
+        self.wheels = wheels
         zero = self.zero
+        active = ~self.finished[:, None]
         # stop_step: the step at which the robot's current run of zero commands began.
-        self.stop_step = np.where(active & zero & (self.stop_step < 0), self.step,
-                                  self.stop_step)
-        self.stop_step = np.where(active & ~zero, -1, self.stop_step)
+        stop_step = self.stop_step.copy()
+        stop_step[active & zero & (stop_step < 0)] = self.step
+        stop_step[active & ~zero] = -1
+        self.stop_step = stop_step
 
     def mark_unresponsive(self, trial: int, robot: int) -> None:
         """Treat a robot that stopped answering as stopped with zero speed."""
@@ -213,8 +218,10 @@ class Simulation:
         arena = self.config.arena
         xy = collisions.resolve(self.poses[..., :2], moved[..., :2], self.spec.radius_m,
                                 arena.width_m, arena.height_m, fixed=self.zero)
-        new = np.concatenate([xy, moved[..., 2:]], axis=-1)
-        self.poses = np.where(self.finished[:, None, None], self.poses, new)
+        moved[..., :2] = xy
+        if self.finished.any():
+            moved[self.finished] = self.poses[self.finished]
+        self.poses = moved
         self.step += 1
 
     def image(self, trial: int = 0) -> np.ndarray:

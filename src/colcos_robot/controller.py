@@ -128,6 +128,9 @@ _MOVING = _table(Mode.START, Mode.WANDER, Mode.GUIDED, Mode.AVOID_STRAIGHT)  # w
 _SEEKING = _table(Mode.START, Mode.WANDER, Mode.GUIDED)  # looking for a goal
 _STILL = ~_table(Mode.START, Mode.WANDER, Mode.GUIDED, Mode.AVOID_TURN, Mode.AVOID_STRAIGHT)
 # Next mode when no condition fires: seeking robots wander, the others keep their mode.
+_WANDER, _GUIDED, _AVOID_TURN, _AVOID_STRAIGHT, _STOPPING, _STOPPED = (
+    int(m) for m in (Mode.WANDER, Mode.GUIDED, Mode.AVOID_TURN, Mode.AVOID_STRAIGHT,
+                     Mode.STOPPING, Mode.STOPPED))  # plain ints: enum look-ups are slow
 _NEXT = np.array([Mode.WANDER, Mode.WANDER, Mode.WANDER, Mode.AVOID_TURN, Mode.AVOID_STRAIGHT,
                   Mode.STOPPED, Mode.STOPPED], dtype=np.int8)
 
@@ -180,9 +183,10 @@ def steer(heading_error: np.ndarray, speed: np.ndarray | float, params: Controll
     Returns ``(wheels[..., 2] (left, right) in m/s, turn rate in rad/s)``.
     """
     cap = params.max_turn_rate_rad_s * spec.wheel_base_m / 2.0
-    diff = np.clip(params.turn_gain_m_s_rad * heading_error, -cap, cap)
-    speed = np.broadcast_to(speed, np.shape(diff))
-    wheels = np.stack([speed - diff, speed + diff], axis=-1)
+    diff = np.minimum(np.maximum(params.turn_gain_m_s_rad * heading_error, -cap), cap)
+    wheels = np.empty(np.broadcast_shapes(np.shape(diff), np.shape(speed)) + (2,))
+    np.subtract(speed, diff, out=wheels[..., 0])
+    np.add(speed, diff, out=wheels[..., 1])
     return wheels, 2.0 * diff / spec.wheel_base_m
 
 
@@ -221,13 +225,13 @@ def step(state: ControllerState, levels: np.ndarray, beam_angles: np.ndarray,
     free = seeking & ~(stop_now | near)
     guided = free & (a_mean >= params.guide_threshold)
     wander = free ^ guided
-    release = mode == Mode.STOPPING
+    release = mode == _STOPPING
     new_mode = _NEXT[mode]
-    new_mode[guided] = Mode.GUIDED
-    new_mode[stop_now] = Mode.STOPPING if params.release else Mode.STOPPED
+    new_mode[guided] = _GUIDED
+    new_mode[stop_now] = _STOPPING if params.release else _STOPPED
 
     # Avoidance: a sharp turn away from the obstacle, on the spot, then a straight run.
-    hit = np.flatnonzero(near)
+    hit = near.nonzero()[0]
     if hit.size:
         nearest = np.argmin(ranges.reshape(-1, k)[hit], axis=-1)
         beams = np.broadcast_to(beam_angles, ranges.shape).reshape(-1, k)
@@ -237,30 +241,30 @@ def step(state: ControllerState, levels: np.ndarray, beam_angles: np.ndarray,
         avoid_angle = params.avoid_turn_min_rad + u_hit[:, _AVOID_ANGLE] * (
             params.avoid_turn_max_rad - params.avoid_turn_min_rad)
         turn_left[hit] = -side * avoid_angle
-        new_mode[hit] = Mode.AVOID_TURN
-    turning = np.flatnonzero((mode == Mode.AVOID_TURN) | near)
+        new_mode[hit] = _AVOID_TURN
+    turning = ((mode == _AVOID_TURN) | near).nonzero()[0]
     if turning.size:
         left = turn_left[turning]
         rate = np.sign(left) * np.minimum(params.max_turn_rate_rad_s, np.abs(left) / dt)
         half = rate * spec.wheel_base_m / 2.0
         left = left - rate * dt
         turn_done = turning[np.abs(left) <= 1e-9]
-        new_mode[turn_done] = Mode.AVOID_STRAIGHT
+        new_mode[turn_done] = _AVOID_STRAIGHT
         timer[turn_done] = params.avoid_straight_s
-    straight = np.flatnonzero((mode == Mode.AVOID_STRAIGHT) & ~near)
+    straight = ((mode == _AVOID_STRAIGHT) & ~near).nonzero()[0]
     if straight.size:
         timer[straight] -= dt
-        new_mode[straight[timer[straight] <= 1e-9]] = Mode.WANDER
+        new_mode[straight[timer[straight] <= 1e-9]] = _WANDER
 
     # Wandering: a random turn theta_w at exponential intervals, steered like eq. 9-10.
     p_turn = -math.expm1(-dt / params.wander_interval_s)
-    turn_left[wander & (mode == Mode.GUIDED)] = 0.0
-    draw = np.flatnonzero(wander & (u[:, _WANDER_DRAW] < p_turn))
+    turn_left[wander & (mode == _GUIDED)] = 0.0
+    draw = (wander & (u[:, _WANDER_DRAW] < p_turn)).nonzero()[0]
     turn_left[draw] = (2.0 * u[draw, _WANDER_ANGLE] - 1.0) * params.wander_turn_max_rad
     # Pheromone-guided motion: steer to the fused heading of eq. 4-5.
     error = turn_left.copy()
     error[straight] = 0.0
-    steered = np.flatnonzero(guided)
+    steered = guided.nonzero()[0]
     if steered.size:
         picked = colours[steered]
         error[steered] = fused_heading(picked[..., params.attractive_channel.index],
