@@ -32,6 +32,7 @@ class RobotStreams:
         self._block = np.zeros((len(seeds), robots, 0, controller.UNIFORMS_PER_STEP))
         self._next = 0
         self._left = steps
+        self._robots = robots
 
     def subset(self, keep: np.ndarray) -> None:
         """Keep only the trials where ``keep`` (``[B]`` bool) is true."""
@@ -41,8 +42,11 @@ class RobotStreams:
     def draw(self) -> np.ndarray:
         if self._next >= self._block.shape[2]:
             size = _BLOCK if self._left is None or self._left <= 0 else min(_BLOCK, self._left)
-            self._block = np.array([[rng.random((size, controller.UNIFORMS_PER_STEP))
-                                     for rng in row] for row in self._rngs])
+            drawn = np.empty((len(self._rngs), self._robots, size, controller.UNIFORMS_PER_STEP))
+            for b, row in enumerate(self._rngs):
+                for i, rng in enumerate(row):
+                    rng.random(out=drawn[b, i])  # as rng.random((size, 4))
+            self._block = drawn
             self._next = 0
             if self._left is not None:
                 self._left -= size
@@ -84,11 +88,12 @@ def run(config: WorldConfig, seeds: Sequence[int], spec: RobotSpec = DEFAULT_SPE
             np.broadcast_to(beams, raw.shape[:2] + beams.shape), ranges, u, config.dt,
             config.controller, spec)
         # A refused release leaves the robot in its old state, as the robot node does.
-        for b, i in zip(*np.nonzero(release & ~sim.finished[:, None])):
-            ok, _ = sim.release(int(b), int(i))
-            if not ok:
+        asked = np.nonzero(release & ~sim.finished[:, None])
+        if asked[0].size:
+            refused = np.array([bool(why) for why in sim.release_all(*asked)])
+            if refused.any():
                 keep = np.zeros_like(release)
-                keep[b, i] = True
+                keep[asked[0][refused], asked[1][refused]] = True
                 new_state = _keep(new_state, state, keep)
         state = new_state
         sim.apply(wheels)  # finished trials keep their last command

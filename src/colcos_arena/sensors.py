@@ -102,6 +102,13 @@ def proximity(poses: np.ndarray, spec: RobotSpec, arena: ArenaConfig) -> np.ndar
         off = np.maximum(np.abs(wrap_angle(rel_normal[:, None] - beams)) - hw, 0.0)  # [walls, K]
         facing = off < np.pi / 2
         ray = dist[robot, wall][:, None] / np.where(facing, np.cos(off), 1.0)
-        np.minimum.at(ranges, robot, np.where(facing, np.maximum(ray - r, 0.0), np.inf))
+        seen = np.where(facing, np.maximum(ray - r, 0.0), np.inf)  # [walls, K]
+        # A robot sees at most a few walls: its first one (rows in robot order), then the rest.
+        first = np.ones(robot.size, dtype=bool)
+        first[1:] = robot[1:] != robot[:-1]
+        at = robot[first]
+        ranges[at] = np.minimum(ranges[at], seen[first])
+        if not first.all():
+            np.minimum.at(ranges, robot[~first], seen[~first])
     ranges[ranges > spec.proximity_range_m] = np.inf
     return ranges.reshape(batch, n, beams.size)

@@ -4,7 +4,8 @@ The arena node runs a batch of one; the batch engine runs many. Both drive it th
 once per control step k (time t_k = k * dt):
 
     counts, ranges = sim.readings()        # what the robots sense at t_k
-    ok, why = sim.release(b, i)            # a stopped robot's release request (any order)
+    ok, why = sim.release(b, i)            # a stopped robot's release request (any order;
+                                           # release_all: many at once)
     sim.apply(wheels)                      # the robots' commands answering t_k
     sim.judge()                            # referee at t_k; finished trials stop here
     sim.advance()                          # integrate to t_k+1 (unfinished trials)
@@ -31,6 +32,8 @@ FINISHED = "trial already finished"
 DISABLED = "repellent disabled in this world"
 POSE_LOST = "pose lost: no tracked pose within trial.pose_timeout_s"
 
+
+_REFUSALS = ("", UNKNOWN, DISABLED, FINISHED, UNRESPONSIVE, ALREADY_RELEASED, MOVING)
 
 # Per-trial state: arrays with a leading batch axis (what ``subset`` and ``update`` move).
 _PER_TRIAL = ("goals", "poses", "wheels", "released", "release_xy", "stop_step",
@@ -96,7 +99,7 @@ class Simulation:
     @property
     def zero(self) -> np.ndarray:
         """``[B, N]`` whether the last applied command was zero (the robot stands still)."""
-        return ~np.any(self.wheels != 0.0, axis=-1)
+        return (self.wheels[..., 0] == 0.0) & (self.wheels[..., 1] == 0.0)
 
     @property
     def done(self) -> np.ndarray:
@@ -121,8 +124,9 @@ class Simulation:
             raw = self._counts_at(self.poses, self.goals, self.release_xy, self.released)
         else:
             poses, released, raw = last
-            stale = (self.poses != poses).any(axis=-1) | (
-                self.released != released).any(axis=-1, keepdims=True)
+            stale = ((self.poses[..., 0] != poses[..., 0]) | (self.poses[..., 1] != poses[..., 1])
+                     | (self.poses[..., 2] != poses[..., 2])
+                     | (self.released != released).any(axis=-1, keepdims=True))
             b, i = np.nonzero(stale)
             if b.size == stale.size:
                 raw = self._counts_at(self.poses, self.goals, self.release_xy, self.released)
@@ -144,23 +148,32 @@ class Simulation:
 
     def release(self, trial: int, robot: int) -> tuple[bool, str]:
         """Write repellent at robot ``robot`` (0-based)'s tracked pose, if it may release."""
-        if not (0 <= trial < len(self.seeds) and 0 <= robot < self.config.robots.count):
-            return False, UNKNOWN
+        refused = self.release_all(np.array([trial]), np.array([robot]))[0]
+        return (False, refused) if refused else (True, "released")
+
+    def release_all(self, trials: np.ndarray, robots: np.ndarray) -> list[str]:
+        """:meth:`release` for many requests (distinct robots) at once: each one's refusal,
+        or "" where it released (a request's outcome does not depend on the others)."""
+        b, n = len(self.seeds), self.config.robots.count
+        known = (trials >= 0) & (trials < b) & (robots >= 0) & (robots < n)
+        t, r = np.where(known, trials, 0), np.where(known, robots, 0)
+        refusal = np.zeros(trials.shape, dtype=np.int64)  # index into _REFUSALS, 0: none
+        # In reverse order of precedence, so that the first reason that applies stands.
+        refusal[np.any(self.wheels[t, r] != 0.0, axis=-1)] = 6
+        refusal[self.released[t, r]] = 5
+        refusal[~self.responsive[t, r]] = 4
+        refusal[self.finished[t]] = 3
         if not self.config.repellent.enabled:
-            return False, DISABLED
-        if self.finished[trial]:
-            return False, FINISHED
-        if not self.responsive[trial, robot]:
-            return False, UNRESPONSIVE
-        if self.released[trial, robot]:
-            return False, ALREADY_RELEASED
-        if np.any(self.wheels[trial, robot] != 0.0):
-            return False, MOVING
-        self.released[trial, robot] = True
-        self.release_xy[trial, robot] = self.poses[trial, robot, :2]
-        self.release_step[trial, robot] = self.step
-        self.field_version += 1
-        return True, "released"
+            refusal[:] = 2
+        refusal[~known] = 1
+        ok = refusal == 0
+        if ok.any():
+            t, r = t[ok], r[ok]
+            self.released[t, r] = True
+            self.release_xy[t, r] = self.poses[t, r, :2]
+            self.release_step[t, r] = self.step
+            self.field_version += int(ok.sum())
+        return [_REFUSALS[k] for k in refusal]
 
     def apply(self, wheels: np.ndarray) -> None:
         """Take the commands ``[B, N, 2]`` (rad/s) that answer t_k; lost robots stand still."""

@@ -220,8 +220,11 @@ def step(state: ControllerState, levels: np.ndarray, beam_angles: np.ndarray,
     # within seeking, seeking within moving, guide_threshold <= stop_threshold).
     seeking = _SEEKING[mode]
     stop_now = seeking & (a_mean >= params.stop_threshold)
-    near = (_MOVING[mode] ^ stop_now) & (ranges.reshape(-1, k).min(axis=-1)
-                                         <= params.avoid_range_m)
+    beam_ranges = ranges.reshape(-1, k)
+    nearest_range = beam_ranges[:, 0]
+    for beam in range(1, k):  # the nearest of the beams (a minimum over a short axis is slow)
+        nearest_range = np.minimum(nearest_range, beam_ranges[:, beam])
+    near = (_MOVING[mode] ^ stop_now) & (nearest_range <= params.avoid_range_m)
     free = seeking & ~(stop_now | near)
     guided = free & (a_mean >= params.guide_threshold)
     wander = free ^ guided
@@ -233,7 +236,7 @@ def step(state: ControllerState, levels: np.ndarray, beam_angles: np.ndarray,
     # Avoidance: a sharp turn away from the obstacle, on the spot, then a straight run.
     hit = near.nonzero()[0]
     if hit.size:
-        nearest = np.argmin(ranges.reshape(-1, k)[hit], axis=-1)
+        nearest = np.argmin(beam_ranges[hit], axis=-1)
         beams = np.broadcast_to(beam_angles, ranges.shape).reshape(-1, k)
         side = np.sign(beams[hit, nearest])
         u_hit = u[hit]
