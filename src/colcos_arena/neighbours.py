@@ -65,12 +65,12 @@ def _cell_pairs(items: np.ndarray, others: np.ndarray, reach: float, skip_self: 
     batch, p = items.shape[:2]
     s = others.shape[1]
     both = np.concatenate([items.reshape(-1, 2), others.reshape(-1, 2)])
-    ends = both.T  # min and max per coordinate (fast along the long axis)
-    low = ends.min(axis=1)
+    x, y = both[:, 0], both[:, 1]  # min and max per coordinate (a 1-D reduction is fast)
+    low = np.array([x.min(), y.min()])
     # Cells a little wider than the reach: rounding in (xy - low) / side can then never put
     # two points within reach of each other more than one cell apart.
     side = reach * (1.0 + 1e-6)
-    span = np.floor((ends.max(axis=1) - low) / side).astype(np.int64) + 3
+    span = np.floor((np.array([x.max(), y.max()]) - low) / side).astype(np.int64) + 3
     cells = batch * span[0] * span[1]
 
     def keys(xy: np.ndarray) -> np.ndarray:  # cell (cx, cy) of trial b, one cell of margin
@@ -82,9 +82,11 @@ def _cell_pairs(items: np.ndarray, others: np.ndarray, reach: float, skip_self: 
     present = np.arange(batch * s) if active is None else np.flatnonzero(active)
     listed_in = (keys(others)[present][:, None] + offsets).ravel()  # [present * 9] cells
     listed = np.repeat(present, 9)
-    order = np.lexsort((listed, listed_in))
+    # By cell, then by index: listed is in index order already, so a stable sort by cell.
+    order = np.argsort(listed_in, kind="stable")
     listed = listed[order]
-    start = np.searchsorted(listed_in[order], np.arange(cells + 1))
+    start = np.zeros(cells + 1, dtype=np.int64)
+    np.cumsum(np.bincount(listed_in, minlength=cells), out=start[1:])
     cell = keys(items)
     count = start[cell + 1] - start[cell]
     total = int(count.sum())
