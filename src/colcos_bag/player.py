@@ -1,9 +1,12 @@
 """The player node: republishes a bag's serialized messages with their recorded timing.
 
 Message k is published at ``start + (t_k - t_0) / rate`` on the steady clock, with each
-topic's recorded QoS (:func:`colcos_bag.qos.playback_profile`). With ``clock_hz`` it also
-publishes ``/clock`` with the playback time (the bag's log time) at that rate, and the bag's
-own /clock messages are left out. Between messages the node is spun, so it stays responsive.
+topic's recorded QoS (:func:`colcos_bag.qos.playback_profile`); ``t_0`` is the first played
+message's log time. With ``clock_hz`` it also publishes ``/clock`` with the playback time
+(the bag's log time): tick j carries ``t_0 + j * rate / clock_hz`` and goes out when the
+playback reaches it, before any message due at the same moment, up to the last message; the
+bag's own /clock messages are left out. Each pass of ``loop`` starts again at ``t_0``.
+Between messages the node is spun, so it stays responsive.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from colcos_bag.recorder import message_class
 
 PLAYER_NODE = "colcos_bag_player"
 CLOCK_TOPIC = "/clock"
+CLOCK_DEPTH = 10
 
 
 @dataclass(frozen=True)
@@ -55,9 +59,12 @@ class PlayerNode(Node):
             t.name: self.create_publisher(message_class(t.type), t.name,
                                           rosqos.to_rclpy(playback_profile(t.offered_qos)))
             for t in chosen}
-        self.clock_pub = (self.create_publisher(Clock, CLOCK_TOPIC, rosqos.to_rclpy(Qos(depth=1)))
-                          if options.clock_hz is not None else None)
+        # Depth 10 as the played topics: a subscriber that the publisher has matched but
+        # that has not matched it yet gets the first ticks again once it has.
+        self.clock_pub = (self.create_publisher(Clock, CLOCK_TOPIC, rosqos.to_rclpy(
+            Qos(depth=CLOCK_DEPTH))) if options.clock_hz is not None else None)
         self.published = 0
+        self.to_play = sum(t.message_count for t in chosen)
         for topic in chosen:
             self.get_logger().info(f"playing {topic.name} [{topic.type}] "
                                    f"({topic.message_count} messages)")
@@ -72,53 +79,65 @@ class PlayerNode(Node):
                 return
             rclpy.spin_once(self, timeout_sec=min(left, 0.05))
 
+    def _lonely(self) -> list[str]:
+        pubs = dict(self.publishers_by_topic)
+        if self.clock_pub is not None:
+            pubs[CLOCK_TOPIC] = self.clock_pub
+        return [t for t, p in pubs.items() if p.get_subscription_count() < 1]
+
     def wait_for_subscribers(self) -> None:
-        """Wait until every played topic has a subscriber (or the time is up: a warning)."""
+        """Wait until every played topic (and /clock, with ``clock_hz``) has a subscriber
+        (or the time is up: a warning)."""
         deadline = time.monotonic() + self.options.wait_for_subscribers_s
         while time.monotonic() < deadline:
-            lonely = [t for t, p in self.publishers_by_topic.items()
-                      if p.get_subscription_count() < 1]
-            if not lonely:
+            if not self._lonely():
                 return
             self._spin_for(0.02)
-        lonely = [t for t, p in self.publishers_by_topic.items() if p.get_subscription_count() < 1]
+        lonely = self._lonely()
         if lonely:
             self.get_logger().warning(f"playing without subscribers on {', '.join(lonely)}")
 
     def play(self) -> None:
-        """Publish the messages with their timing (scaled by ``rate``)."""
+        """Publish the messages with their timing (scaled by ``rate``).
+
+        With ``loop`` and no message to play, it plays once (nothing) and says so: a loop
+        over nothing would spin without ever waiting, deaf to SIGINT and SIGTERM.
+        """
         if self.options.wait_for_subscribers_s > 0:
             self.wait_for_subscribers()
+        if self.options.loop and self.to_play == 0:
+            self.get_logger().warning("no message to play: not looping")
         while True:
             self._play_once()
-            if not self.options.loop:
+            if not self.options.loop or self.to_play == 0:
                 return
 
     def _play_once(self) -> None:
         rate = self.options.rate
-        period = 1.0 / self.options.clock_hz if self.options.clock_hz else None
+        tick_ns = round(1e9 * rate / self.options.clock_hz) if self.options.clock_hz else None
         start = time.monotonic()
         first: int | None = None
-        next_clock = start
+        tick = 0
         for message in reader.read_raw(self.bag, list(self.publishers_by_topic)):
             if first is None:
                 first = message.log_time_ns
-            due = start + (message.log_time_ns - first) / 1e9 / rate
+            due_ns = message.log_time_ns - first
             while True:
-                now = time.monotonic()
-                if period is not None and now >= next_clock:
-                    self._publish_clock(first, start, now, rate)
-                    next_clock += period
-                if now >= due:
+                played_ns = (time.monotonic() - start) * rate * 1e9  # bag time since t_0
+                if tick_ns is not None:
+                    # Every tick due by now, in time order: none later than this message.
+                    while tick * tick_ns <= min(played_ns, due_ns):
+                        self._publish_clock(first + tick * tick_ns)
+                        tick += 1
+                if played_ns >= due_ns:
                     break
-                wake = due if period is None else min(due, next_clock)
-                self._spin_for(min(wake - now, 0.05))
+                wake_ns = due_ns if tick_ns is None else min(due_ns, tick * tick_ns)
+                self._spin_for(min((wake_ns - played_ns) / rate / 1e9, 0.05))
             self.publishers_by_topic[message.topic].publish(message.data)
             self.published += 1
 
-    def _publish_clock(self, first: int, start: float, now: float, rate: float) -> None:
+    def _publish_clock(self, stamp_ns: int) -> None:
         assert self.clock_pub is not None
-        stamp = first + int((now - start) * rate * 1e9)
         msg = Clock()
-        msg.clock.sec, msg.clock.nanosec = divmod(stamp, 1_000_000_000)
+        msg.clock.sec, msg.clock.nanosec = divmod(stamp_ns, 1_000_000_000)
         self.clock_pub.publish(msg)

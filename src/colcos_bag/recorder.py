@@ -7,6 +7,12 @@ transient local only when every publisher offers it; reliable/volatile while a t
 publisher yet), with a deep keep-last queue so that a busy recorder never slows a
 publisher. A topic's offered QoS is what its publishers offer when its first message
 arrives (or when the bag is closed, for topics that stayed silent).
+
+With ``use_sim_time`` a message's log time is the node's ROS time (rclpy's time source, a
+best-effort depth-1 /clock reader), but never earlier than the latest /clock message the
+recording subscription has taken, and a recorded /clock message is logged at its own time:
+two readers of one /clock sample take it at different moments, so a message published
+right after a tick was otherwise sometimes logged with the tick before.
 """
 
 from __future__ import annotations
@@ -16,9 +22,12 @@ from collections.abc import Callable
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
+from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock as ClockMsg
 
 from colcos_bag import rosqos
 from colcos_bag.selection import TopicSelection
@@ -40,8 +49,9 @@ class RecorderNode(Node):
 
     def __init__(self, writer: BagWriter, selection: TopicSelection, *,
                  use_sim_time: bool = False, discovery_period_s: float = 0.05,
-                 flush_period_s: float = 1.0, report_period_s: float = 5.0) -> None:
-        super().__init__(RECORDER_NODE, parameter_overrides=[
+                 flush_period_s: float = 1.0, report_period_s: float = 5.0,
+                 context: Context | None = None) -> None:
+        super().__init__(RECORDER_NODE, context=context, parameter_overrides=[
             Parameter("use_sim_time", Parameter.Type.BOOL, use_sim_time)])
         self.writer = writer
         self.selection = selection
@@ -50,6 +60,8 @@ class RecorderNode(Node):
         self.types: dict[str, str] = {}
         self.skipped: set[str] = set()
         self.clock = self.get_clock()
+        self.use_sim_time = use_sim_time
+        self.last_clock_ns = 0  # the latest recorded /clock message's time (sim time)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.discovery_timer = self.create_timer(discovery_period_s, self.discover, clock=steady)
         self.flush_timer = self.create_timer(flush_period_s, self.writer.flush, clock=steady)
@@ -95,14 +107,25 @@ class RecorderNode(Node):
             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
+    def log_time_ns(self) -> int:
+        """The log time of a message received now (see the module docstring)."""
+        now = self.clock.now().nanoseconds
+        return max(now, self.last_clock_ns) if self.use_sim_time else now
+
     def _callback(self, topic: str) -> Callable[[bytes], None]:
         write = self.writer.write
-        clock = self.clock
+        sim_clock = (self.use_sim_time and topic == names.CLOCK
+                     and self.types[topic] == "rosgraph_msgs/msg/Clock")
 
         def on_message(data: bytes) -> None:
             if topic not in self.writer.topics:
                 self._add_topic(topic)
-            write(topic, clock.now().nanoseconds, data)
+            if sim_clock:
+                tick = deserialize_message(data, ClockMsg).clock
+                self.last_clock_ns = tick.sec * 1_000_000_000 + tick.nanosec
+                write(topic, self.last_clock_ns, data)
+            else:
+                write(topic, self.log_time_ns(), data)
         return on_message
 
     def _add_topic(self, topic: str) -> None:
