@@ -16,17 +16,20 @@ from colcos_arena.config import PheromoneConfig
 FEW_SOURCES = 16  # up to this many sources a trial, every point meets every source (no search)
 
 
-def gaussian(dx: np.ndarray, dy: np.ndarray, spec: PheromoneConfig) -> np.ndarray:
+def gaussian(dx: np.ndarray, dy: np.ndarray, spec: PheromoneConfig,
+             squares: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Eq. 1 at offsets (dx, dy) from a source; with rho = 0 and sigma_x = sigma_y, eq. 2.
 
     With rho = 0 the two factors are evaluated separately, so that a grid of pixels can pass
     ``dx[1, W]`` and ``dy[H, 1]`` and get exactly the values of a point-wise call.
+    ``squares``: ``(dx * dx, dy * dy)`` when the caller has them already.
     """
     sx, sy, rho = spec.sigma_x_m, spec.sigma_y_m, spec.rho
     norm = spec.k / (2.0 * math.pi * sx * sy * math.sqrt(1.0 - rho * rho))
-    if rho == 0.0:
-        return norm * np.exp(-(dx * dx) / (2.0 * sx * sx)) * np.exp(-(dy * dy) / (2.0 * sy * sy))
-    q = (dx * dx) / (sx * sx) + (dy * dy) / (sy * sy) - 2.0 * rho * dx * dy / (sx * sy)
+    dx2, dy2 = (dx * dx, dy * dy) if squares is None else squares
+    if rho == 0.0:  # exp(-dx^2 / (2 sx^2)), the sign moved to the divisor (the same value)
+        return norm * np.exp(dx2 / -(2.0 * sx * sx)) * np.exp(dy2 / -(2.0 * sy * sy))
+    q = dx2 / (sx * sx) + dy2 / (sy * sy) - 2.0 * rho * dx * dy / (sx * sy)
     return norm * np.exp(-q / (2.0 * (1.0 - rho * rho)))
 
 
@@ -108,9 +111,13 @@ def _sum_by_source(points: np.ndarray, sources: np.ndarray, active: np.ndarray,
     """
     batch, p = points.shape[:2]
     trial, source = np.nonzero(active)  # in (trial, source) order
-    dx = points[trial, :, 0] - sources[trial, source, 0][:, None]  # [active, P]
-    dy = points[trial, :, 1] - sources[trial, source, 1][:, None]
-    term = np.where(in_reach(dx * dx + dy * dy, spec), gaussian(dx, dy, spec), 0.0)
+    dx = points[trial, :, 0]  # [active, P], then minus the source
+    dx -= sources[trial, source, 0][:, None]
+    dy = points[trial, :, 1]
+    dy -= sources[trial, source, 1][:, None]
+    squares = dx * dx, dy * dy
+    term = gaussian(dx, dy, spec, squares)
+    term *= in_reach(squares[0] + squares[1], spec)  # terms beyond the cut-off: exactly 0
     item = (trial[:, None] * p + np.arange(p)).ravel()
     return np.bincount(item, weights=term.ravel(), minlength=batch * p).reshape(batch, p)
 

@@ -49,11 +49,10 @@ class Simulation:
         self.seeds = tuple(int(s) for s in seeds)
         b = len(self.seeds)
         n = config.robots.count
-        self.goals = np.broadcast_to(world.goal_positions(config), (b,) + (
-            len(world.goal_positions(config)), 2)).copy()
-        self.poses = np.stack([
-            world.initial_poses(config, spec, seed=s)
-            for s in self.seeds])
+        goals = world.goal_positions(config)
+        self.goals = np.broadcast_to(goals, (b,) + goals.shape).copy()
+        self.poses = np.stack([world.initial_poses(config, spec, seed=s, goals=goals)
+                               for s in self.seeds])
         if self.poses.shape != (b, n, 3):
             raise ValueError(f"initial poses {self.poses.shape}, expected {(b, n, 3)}")
         self.wheels = np.zeros((b, n, 2))

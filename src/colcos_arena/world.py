@@ -36,20 +36,21 @@ def goal_positions(config: WorldConfig) -> np.ndarray:
     return goals
 
 
-def initial_poses(config: WorldConfig, spec: RobotSpec, seed: int | None = None) -> np.ndarray:
+def initial_poses(config: WorldConfig, spec: RobotSpec, seed: int | None = None,
+                  goals: np.ndarray | None = None) -> np.ndarray:
     """Start poses ``[N, 3]`` (x, y, heading): explicit, or drawn from the trial's seed.
 
     Rejection sampling, robot by robot: uniform in the arena at least ``wall_clearance``
     from the walls (robot edge), ``gap`` from every placed robot (edge to edge) and
     ``goal_clearance`` from every goal (centre to centre); heading uniform in [-pi, pi).
     Each attempt takes three uniforms of the stream (x, y, heading). ``seed`` stands for
-    ``config.trial.seed`` when given.
+    ``config.trial.seed`` when given, ``goals`` for ``goal_positions(config)``.
     """
     if config.robots.poses is not None:
         return np.array(config.robots.poses, dtype=np.float64).reshape(-1, 3)
     rules = config.robots.placement
     arena = config.arena
-    goals = goal_positions(config)
+    goals = goal_positions(config) if goals is None else goals
     rng = placement_rng(config.trial.seed if seed is None else seed)
     margin = spec.radius_m + rules.wall_clearance_m
     lo = np.array([margin, margin])
