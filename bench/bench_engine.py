@@ -1,10 +1,10 @@
 """Batch-engine benchmark: speed against the per-robot loop, scaling with N, the paper sweep.
 
-    .venv/bin/python bench/bench_engine.py            # loop ratio and scaling curve (~1 min)
-    .venv/bin/python bench/bench_engine.py --sweep    # also the whole paper sweep (~1 min more)
+    .venv/bin/python bench/bench_engine.py            # loop ratio and scaling curve (~2 min)
+    .venv/bin/python bench/bench_engine.py --sweep    # also the whole paper sweep (~30 s more)
 
 Timings on a shared machine mean little alone, so every figure is printed as a ratio
-against a baseline measured in the same run. Results: bench/README.md.
+against a baseline measured in the same run, and every timing is the best of three runs. Results: bench/README.md.
 """
 
 from __future__ import annotations
@@ -37,13 +37,19 @@ def robot_steps(run: engine.BatchRun) -> int:
     return int(((sim.finish_step + 1) * sim.config.robots.count).sum())
 
 
+REPEATS = 3  # every timing is the best of this many runs (the machine is shared)
+
+
 def loop_rate(config: world_config.WorldConfig, seed: int, steps: int) -> tuple[float, float]:
     """(robot-steps per second of the per-robot loop, max |pose - engine| after ``steps``)."""
-    loop = LoopWorld(config, seed, DEFAULT_SPEC)
-    start = time.perf_counter()
-    for _ in range(steps):
-        loop.step()
-    rate = steps * config.robots.count / (time.perf_counter() - start)
+    best = float("inf")
+    for _ in range(REPEATS):
+        loop = LoopWorld(config, seed, DEFAULT_SPEC)
+        start = time.perf_counter()
+        for _ in range(steps):
+            loop.step()
+        best = min(best, time.perf_counter() - start)
+    rate = steps * config.robots.count / best
     reference = engine.run(replace_path(config, "trial.t_out_s", steps * config.dt, "world"),
                            [seed], record=True).trajectory
     gap = float(np.abs(loop.poses()[:, :2] - reference[steps, 0, :, :2]).max()) if \
@@ -52,10 +58,20 @@ def loop_rate(config: world_config.WorldConfig, seed: int, steps: int) -> tuple[
 
 
 def engine_rate(config: world_config.WorldConfig, trials: int, steps: int) -> float:
+    """Robot-steps per second of ``engine.run`` (set-up included) on ``trials`` trials."""
     cfg = replace_path(config, "trial.t_out_s", steps * config.dt, "world")
-    start = time.perf_counter()
-    run = engine.run(cfg, list(range(1, trials + 1)))
-    return robot_steps(run) / (time.perf_counter() - start)
+    best = float("inf")
+    for _ in range(REPEATS):
+        start = time.perf_counter()
+        run = engine.run(cfg, list(range(1, trials + 1)))
+        best = min(best, time.perf_counter() - start)
+    return robot_steps(run) / best
+
+
+def _cpu_s() -> float:
+    """CPU seconds used so far by this process and its finished children (the workers)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
 
 
 def main() -> int:
@@ -73,9 +89,9 @@ def main() -> int:
     loop, gap = loop_rate(base, 1, args.steps)
     print(f"   per-robot loop, 1 trial:       {loop:12.0f} robot-steps/s   (1.0x; its poses "
           f"differ from the engine's by {gap:.1e} m after {args.steps} steps)")
-    for trials in (1, 10, 100, 400):
+    for trials in (1, 10, 100, 400, 1000):
         rate = engine_rate(base, trials, args.steps)
-        print(f"   batch engine, {trials:3d} trials:     {rate:12.0f} robot-steps/s   "
+        print(f"   batch engine, {trials:4d} trials:    {rate:12.0f} robot-steps/s   "
               f"({rate / loop:6.1f}x)")
 
     print("\n2. Scaling: N robots and N goals, arena grown by sqrt(N/10), ~1000 robots a step "
@@ -94,9 +110,9 @@ def main() -> int:
         from colcos_experiments import cli
         print("\n3. The whole paper sweep (100 trials a point), default workers")
         with tempfile.TemporaryDirectory() as out:
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), _cpu_s()
             cli.main(["paper", "--out", out, "--no-figures"])
-            wall = time.perf_counter() - start
+            wall, cpu = time.perf_counter() - start, _cpu_s() - cpu
             with open(Path(out) / "trials.csv", newline="") as f:
                 rows = list(csv.DictReader(f))
         # Each trial ran until it ended: T_f if it succeeded, else (about) T_out.
@@ -104,8 +120,9 @@ def main() -> int:
                     * (float(r["finishing_time_s"] or base.trial.t_out_s) / base.dt + 1)
                     for r in rows)
         print(f"   {len(rows)} trial rows, about {steps:.3g} robot-steps, in {wall:.1f} s wall "
-              f"({steps / wall:.0f} robot-steps/s, {steps / wall / loop:.0f}x the loop's "
-              f"rate; the loop would need about {steps / loop / 3600:.1f} h)")
+              f"and {cpu:.1f} s of CPU ({steps / wall:.0f} robot-steps/s, "
+              f"{steps / wall / loop:.0f}x the loop's rate; the loop would need about "
+              f"{steps / loop / 3600:.1f} h)")
     return 0
 
 

@@ -9,7 +9,14 @@ from colcos_arena.config import ArenaConfig, PheromoneConfig, Sensing
 from colcos_arena.field import field, levels, screen_value
 from colcos_arena.kinematics import wrap_angle
 from colcos_arena.screen import pixel_centre, pixel_of, static_layer
-from colcos_interfaces_py.spec import ADC_MAX, BLUE, GREEN, RED, SENSOR_ANGLES_RAD, RobotSpec
+from colcos_interfaces_py.spec import (
+    ADC_MAX,
+    BLUE,
+    GREEN,
+    RED,
+    SENSOR_ANGLES_RAD,
+    RobotSpec,
+)
 
 _SENSOR_ANGLES = np.array(SENSOR_ANGLES_RAD)
 _WALL_NORMALS = np.array([np.pi, 0.0, -np.pi / 2, np.pi / 2])  # walls x=0, x=W, y=0, y=H

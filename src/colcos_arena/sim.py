@@ -127,7 +127,7 @@ class Simulation:
                      | (self.poses[..., 2] != poses[..., 2])
                      | (self.released != released).any(axis=-1, keepdims=True))
             b, i = np.nonzero(stale)
-            if b.size == stale.size:
+            if 2 * b.size > stale.size:  # most moved: one pass over all is cheaper
                 raw = self._counts_at(self.poses, self.goals, self.release_xy, self.released)
             elif b.size:
                 raw = raw.copy()

@@ -73,7 +73,7 @@ def initial_poses(config: WorldConfig, spec: RobotSpec, seed: int | None = None,
             xy, heading, clear = block.next()
             if not clear:
                 continue
-            if i and np.any(np.hypot(*(poses[:i, :2] - xy).T) < spacing):
+            if i and (np.hypot(*(poses[:i, :2] - xy).T) < spacing).any():
                 continue
             poses[i] = (xy[0], xy[1], heading)
             break
