@@ -44,8 +44,8 @@ def loop_rate(config: world_config.WorldConfig, seed: int, steps: int) -> tuple[
     """(robot-steps per second of the per-robot loop, max |pose - engine| after ``steps``)."""
     best = float("inf")
     for _ in range(REPEATS):
+        start = time.perf_counter()  # set-up included, as in engine_rate
         loop = LoopWorld(config, seed, DEFAULT_SPEC)
-        start = time.perf_counter()
         for _ in range(steps):
             loop.step()
         best = min(best, time.perf_counter() - start)
@@ -57,15 +57,31 @@ def loop_rate(config: world_config.WorldConfig, seed: int, steps: int) -> tuple[
     return rate, gap
 
 
-def engine_rate(config: world_config.WorldConfig, trials: int, steps: int) -> float:
-    """Robot-steps per second of ``engine.run`` (set-up included) on ``trials`` trials."""
+class _FirstStep:
+    """Progress callback that notes when the first step ended."""
+
+    def __init__(self) -> None:
+        self.at = float("nan")
+
+    def __call__(self, _sim: object) -> None:
+        if self.at != self.at:
+            self.at = time.perf_counter()
+
+
+def engine_rate(config: world_config.WorldConfig, trials: int,
+                steps: int) -> tuple[float, float]:
+    """Robot-steps per second of ``engine.run`` on ``trials`` trials: set-up included (the
+    placements and every robot's random generator), and from the end of the first step on."""
     cfg = replace_path(config, "trial.t_out_s", steps * config.dt, "world")
-    best = float("inf")
+    best = best_steps = float("inf")
     for _ in range(REPEATS):
+        first = _FirstStep()
         start = time.perf_counter()
-        run = engine.run(cfg, list(range(1, trials + 1)))
-        best = min(best, time.perf_counter() - start)
-    return robot_steps(run) / best
+        run = engine.run(cfg, list(range(1, trials + 1)), progress=first)
+        end = time.perf_counter()
+        best, best_steps = min(best, end - start), min(best_steps, end - first.at)
+    total = robot_steps(run)
+    return total / best, (total - trials * cfg.robots.count) / best_steps
 
 
 def _cpu_s() -> float:
@@ -90,16 +106,16 @@ def main() -> int:
     print(f"   per-robot loop, 1 trial:       {loop:12.0f} robot-steps/s   (1.0x; its poses "
           f"differ from the engine's by {gap:.1e} m after {args.steps} steps)")
     for trials in (1, 10, 100, 400, 1000):
-        rate = engine_rate(base, trials, args.steps)
+        rate, stepping = engine_rate(base, trials, args.steps)
         print(f"   batch engine, {trials:4d} trials:    {rate:12.0f} robot-steps/s   "
-              f"({rate / loop:6.1f}x)")
+              f"({rate / loop:6.1f}x; {stepping / loop:6.1f}x without the set-up)")
 
     print("\n2. Scaling: N robots and N goals, arena grown by sqrt(N/10), ~1000 robots a step "
           "(trials = 1000 / N), analytic sensing")
     first = None
     for n in (10, 30, 100, 300, 1000):
         cfg = scaled_world(n, base)
-        rate = engine_rate(cfg, max(1, 1000 // n), min(args.steps, 100))
+        rate, _ = engine_rate(cfg, max(1, 1000 // n), min(args.steps, 100))
         cost = 1e6 / rate
         first = first or cost
         print(f"   N = {n:4d}  grid {cfg.goals.grid[0]:2d} x {cfg.goals.grid[1]:2d}  arena "
