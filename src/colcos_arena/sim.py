@@ -209,19 +209,21 @@ class Simulation:
         """Referee at t_k: success, everyone finished, or time-out ends a trial."""
         live = ~self.finished
         goal_count = self.goals.shape[1]
+        done = self.done
         # Success needs at least as many done robots as goals: only such trials are refereed.
         ok = np.zeros_like(live)
-        candidates = np.flatnonzero(live & (self.done.sum(axis=-1) >= goal_count))
+        candidates = np.flatnonzero(live & (done.sum(axis=-1) >= goal_count))
         if candidates.size:
             ok[candidates] = referee.deployed(referee.assign_goals(
-                self.poses[candidates, :, :2], self.done[candidates], self.goals[candidates],
+                self.poses[candidates, :, :2], done[candidates], self.goals[candidates],
                 self.config.trial.success_tolerance_m), goal_count)
-        settled = (self.done | ~self.responsive).all(axis=-1)
+        settled = (done | ~self.responsive).all(axis=-1)
         timed_out = self.time_s >= self.config.trial.t_out_s
         ending = live & (ok | settled | timed_out)
-        self.success = np.where(ending, ok, self.success)
-        self.finish_step = np.where(ending, self.step, self.finish_step)
-        self.finished = self.finished | ending
+        if ending.any():
+            self.success = np.where(ending, ok, self.success)
+            self.finish_step = np.where(ending, self.step, self.finish_step)
+            self.finished = self.finished | ending
 
     def advance(self) -> None:
         """Integrate the unfinished trials over one control step, with contacts."""

@@ -157,11 +157,22 @@ def uphill_angle(values: np.ndarray) -> np.ndarray:
     return np.arctan2(values[..., 0] - values[..., 2], values[..., 1] - values[..., 3])
 
 
-def _unit_gradient(values: np.ndarray) -> np.ndarray:
+def _mean4(values: np.ndarray) -> np.ndarray:
+    """Mean of the four sensors ``values[..., 4]``, added in sensor order (as ``mean`` adds
+    four values; written out, it saves the reduction's set-up on small batches)."""
+    return (((values[..., 0] + values[..., 1]) + values[..., 2]) + values[..., 3]) / 4.0
+
+
+def _unit_gradient(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit vector (x, y) up the gradient; zero where the four values are level."""
-    g = np.stack([values[..., 1] - values[..., 3], values[..., 0] - values[..., 2]], axis=-1)
-    norm = np.hypot(g[..., 0], g[..., 1])[..., None]
-    return np.divide(g, norm, out=np.zeros_like(g), where=norm > 0)
+    gx = values[..., 1] - values[..., 3]
+    gy = values[..., 0] - values[..., 2]
+    norm = np.hypot(gx, gy)
+    slope = norm > 0
+    if slope.all():
+        return gx / norm, gy / norm
+    return (np.divide(gx, norm, out=np.zeros_like(gx), where=slope),
+            np.divide(gy, norm, out=np.zeros_like(gy), where=slope))
 
 
 def fused_heading(attractive: np.ndarray, repellent: np.ndarray) -> np.ndarray:
@@ -171,9 +182,10 @@ def fused_heading(attractive: np.ndarray, repellent: np.ndarray) -> np.ndarray:
     length and points downhill (theta_r + pi). Both are fused on the 0-255 screen-level
     scale (erratum 4). Where M is zero the robot keeps straight on (0 rad).
     """
-    m = (attractive.mean(axis=-1)[..., None] * _unit_gradient(attractive)
-         - repellent.mean(axis=-1)[..., None] * _unit_gradient(repellent))
-    return np.arctan2(m[..., 1], m[..., 0])
+    a_mean, r_mean = _mean4(attractive), _mean4(repellent)
+    ax, ay = _unit_gradient(attractive)
+    rx, ry = _unit_gradient(repellent)
+    return np.arctan2(a_mean * ay - r_mean * ry, a_mean * ax - r_mean * rx)
 
 
 def steer(heading_error: np.ndarray, speed: np.ndarray | float, params: ControllerParams,
@@ -211,7 +223,7 @@ def step(state: ControllerState, levels: np.ndarray, beam_angles: np.ndarray,
     mode = state.mode.reshape(-1)
     colours = levels.reshape(-1, 4, levels.shape[-1])
     attractive = colours[..., params.attractive_channel.index]
-    a_mean = attractive.mean(axis=-1)
+    a_mean = _mean4(attractive)
     u = u.reshape(-1, UNIFORMS_PER_STEP)
     turn_left = state.turn_left_rad.reshape(-1).copy()
     timer = state.timer_s.reshape(-1).copy()
