@@ -66,3 +66,23 @@ def test_robot_on_a_goal_stops_then_releases_once(procs, ros_env):
         assert arena.releases == 1
     finally:
         arena.close()
+
+
+def test_robot_answers_again_after_a_far_future_stamp_and_a_new_trial(procs, ros_env):
+    """Bug (issue 6): one reading stamped far ahead made the robot ignore all later ones."""
+    robot = procs.start("robot", [str(BIN / "colcos-robot"), "--ros-args", "-r",
+                                  "__ns:=/robot_1", "-p", "seed:=5"])
+    arena = FakeArena("robot_1", int(ros_env["ROS_DOMAIN_ID"]))
+    try:
+        arena.wait_for_robot()
+        colour, prox = good_reading()
+        stamps = [STEP, 10**18, 2 * STEP, 3 * STEP, 0, STEP]  # ..., then a new trial from 0
+        for stamp in stamps[:4]:
+            arena.send(stamp, colour, prox)
+        arena.commands.clear()  # the new trial's stamps repeat the old ones'
+        for stamp in stamps[4:]:
+            arena.send(stamp, colour, prox)
+        assert sorted(arena.commands) == [0, STEP]
+    finally:
+        arena.close()
+    assert robot.log_path.read_text().count("reading stamps went back to") == 2

@@ -34,12 +34,12 @@ from colcos_interfaces_py.settings import from_mapping, replace_path
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_robot import controller
 from colcos_robot.controller import ControllerParams, ControllerState
+from colcos_robot.readings import ReadingPairer
 from colcos_robot.runtime import RobotRuntime
 
 KNOBS = [Knob(f.name, (f.name,)) for f in ControllerParams.__dataclass_fields__.values()]
 RUNTIME_KNOBS = [Knob(f.name, (f.name,)) for f in RobotRuntime.__dataclass_fields__.values()]
 _ALREADY_RELEASED = "already released"
-_KEEP_READINGS = 8
 
 
 class RobotNode(Node):
@@ -68,8 +68,7 @@ class RobotNode(Node):
         self.index = index
         self.rng = robot_rng(seed, index)
         self.state = ControllerState.initial(())
-        self.pending: dict[int, dict[str, Any]] = {}
-        self.last_stamp = -1
+        self.readings = ReadingPairer()
         self.releasing = False
         self.faults: set[str] = set()
         self.cmd_pub = self.create_publisher(JointState, names.WHEEL_CMD, qos.COMMAND_QOS)
@@ -107,18 +106,14 @@ class RobotNode(Node):
         self._pair(codec.stamp_ns(msg.header.stamp), "proximity", msg)
 
     def _pair(self, stamp: int, kind: str, msg: Any) -> None:
-        if stamp <= self.last_stamp:
+        jumps = self.readings.clock_jumps
+        reading = self.readings.add(stamp, kind, msg)
+        if reading is None:
             return
-        slot = self.pending.setdefault(stamp, {})
-        slot[kind] = msg
-        if len(slot) == 2:
-            del self.pending[stamp]
-            for old in [s for s in self.pending if s < stamp]:
-                del self.pending[old]
-            self.last_stamp = stamp
-            self._on_reading(stamp, slot["colour"], slot["proximity"])
-        elif len(self.pending) > _KEEP_READINGS:
-            del self.pending[min(self.pending)]
+        if self.readings.clock_jumps > jumps:
+            self.get_logger().warning(f"{self.name}: reading stamps went back to {stamp} ns; "
+                                      "following the new stamps")
+        self._on_reading(stamp, reading[1]["colour"], reading[1]["proximity"])
 
     def _fault(self, err: MessageFormatError) -> None:
         kind = f"{err.kind} {err.detail.split(' ')[0]}"  # e.g. "colour_sensors encoding"
@@ -135,7 +130,7 @@ class RobotNode(Node):
             self.holding = True
             self.get_logger().warning(f"{self.name}: no reading for {silent:.1f} s; holding "
                                       "still (zero command) until readings return")
-            self._send(self.last_stamp + 1, 0.0, 0.0)
+            self._send(self.readings.last + 1, 0.0, 0.0)
 
     def _stall(self) -> None:
         """Test-only fault: block this callback (the process lives) until shutdown."""
