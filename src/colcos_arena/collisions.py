@@ -60,7 +60,8 @@ def resolve(previous: np.ndarray, proposed: np.ndarray, radius: float, width: fl
             dx, dy, d2 = pairs.dx, pairs.dy, pairs.d2  # the same differences as below
         else:
             flat = xy.reshape(-1, 2)
-            dx, dy = flat[i, 0] - flat[j, 0], flat[i, 1] - flat[j, 1]
+            x, y = flat[:, 0], flat[:, 1]
+            dx, dy = x.take(i) - x.take(j), y.take(i) - y.take(j)
             d2 = dx * dx + dy * dy
         dist = np.sqrt(d2)
         overlap = 2.0 * radius - dist

@@ -111,9 +111,9 @@ def _sum_by_source(points: np.ndarray, sources: np.ndarray, active: np.ndarray,
     """
     batch, p = points.shape[:2]
     trial, source = np.nonzero(active)  # in (trial, source) order
-    dx = points[trial, :, 0]  # [active, P], then minus the source
+    dx = points[..., 0].take(trial, axis=0)  # [active, P], then minus the source
     dx -= sources[trial, source, 0][:, None]
-    dy = points[trial, :, 1]
+    dy = points[..., 1].take(trial, axis=0)
     dy -= sources[trial, source, 1][:, None]
     squares = dx * dx, dy * dy
     term = gaussian(dx, dy, spec, squares)

@@ -83,15 +83,18 @@ def _cell_pairs(items: np.ndarray, others: np.ndarray, reach: float, skip_self: 
     listed_in = (keys(others)[present][:, None] + offsets).ravel()  # [present * 9] cells
     listed = np.repeat(present, 9)
     # By cell, then by index: listed is in index order already, so a stable sort by cell.
-    order = np.argsort(listed_in, kind="stable")
+    # (16-bit keys sort by radix, several times faster; the order is the same)
+    order = np.argsort(listed_in.astype(np.uint16) if cells <= 1 << 16 else listed_in,
+                       kind="stable")
     listed = listed[order]
     start = np.zeros(cells + 1, dtype=np.int64)
     np.cumsum(np.bincount(listed_in, minlength=cells), out=start[1:])
     cell = keys(items)
     count = start[cell + 1] - start[cell]
     total = int(count.sum())
-    first = np.repeat(np.cumsum(count) - count, count)
-    other = listed[np.repeat(start[cell], count) + np.arange(total) - first]
+    # Candidate k of item i is listed[start[cell_i] + (k - first candidate of i)].
+    shift = start[cell] - (np.cumsum(count) - count)
+    other = listed.take(np.repeat(shift, count) + np.arange(total))
     item = np.repeat(np.arange(batch * p), count)
     if skip_self:
         keep = (item % p) != (other % s)
@@ -120,11 +123,13 @@ def within(items: np.ndarray, others: np.ndarray, reach: float, skip_self: bool 
     if np.isfinite(reach) and batch * p * s > 0 and (p * s > CELLS_ABOVE or sparse):
         item, other = _cell_pairs(items, others, reach, skip_self, active)
         flat_items, flat_others = items.reshape(-1, 2), others.reshape(-1, 2)
-        dx = flat_items[item, 0] - flat_others[other, 0]
-        dy = flat_items[item, 1] - flat_others[other, 1]
+        # take on one column is much faster than indexing [pairs, column] of a 2-D array.
+        dx = flat_items[:, 0].take(item) - flat_others[:, 0].take(other)
+        dy = flat_items[:, 1].take(item) - flat_others[:, 1].take(other)
         d2 = dx * dx + dy * dy
-        near = d2 <= reach * reach
-        return Pairs(item[near], other[near], dx[near], dy[near], d2[near])
+        near = np.flatnonzero(d2 <= reach * reach)
+        return Pairs(item.take(near), other.take(near), dx.take(near), dy.take(near),
+                     d2.take(near))
     item, other, same = _all_pairs(batch, p, s)
     dx = (items[:, :, None, 0] - others[:, None, :, 0]).ravel()
     dy = (items[:, :, None, 1] - others[:, None, :, 1]).ravel()
