@@ -54,7 +54,8 @@ def colour_levels(points: np.ndarray, attractive: np.ndarray, repellent: np.ndar
         where = pixel_centre(row, col, arena)  # the centre of the pixel under each sensor
         if (attractive == attractive[:1]).all():
             # The goals' layer is static: read the sensors' pixels straight off it.
-            out[..., BLUE] = static_layer(attractive[0], attractive_spec, arena)[row, col]
+            layer = static_layer(attractive[0], attractive_spec, arena)
+            out[..., BLUE] = layer.reshape(-1).take(row * layer.shape[1] + col)
             channels = channels[1:]
     flat = where.reshape(batch, robots * 4, 2)
     for channel, sources, active, pspec in channels:
