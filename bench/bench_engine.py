@@ -1,7 +1,7 @@
 """Batch-engine benchmark: speed against the per-robot loop, scaling with N, the paper sweep.
 
-    .venv/bin/python bench/bench_engine.py            # loop ratio and scaling curve (~2 min)
-    .venv/bin/python bench/bench_engine.py --sweep    # also the whole paper sweep (~30 s more)
+    .venv/bin/python bench/bench_engine.py            # loop ratio and scaling curve (~1 min)
+    .venv/bin/python bench/bench_engine.py --sweep    # also the whole paper sweep (~25 s more)
 
 Timings on a shared machine mean little alone, so every figure is printed as a ratio
 against a baseline measured in the same run, and every timing is the best of three runs. Results: bench/README.md.
