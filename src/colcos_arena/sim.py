@@ -154,20 +154,22 @@ class Simulation:
         """:meth:`release` for many requests (distinct robots) at once: each one's refusal,
         or "" where it released (a request's outcome does not depend on the others)."""
         b, n = len(self.seeds), self.config.robots.count
-        known = (trials >= 0) & (trials < b) & (robots >= 0) & (robots < n)
-        t, r = np.where(known, trials, 0), np.where(known, robots, 0)
-        refusal = np.zeros(trials.shape, dtype=np.int64)  # index into _REFUSALS, 0: none
+        trials, robots = np.asarray(trials), np.asarray(robots)
+        known = np.flatnonzero((trials >= 0) & (trials < b) & (robots >= 0) & (robots < n))
+        refusal = np.ones(trials.shape, dtype=np.int64)  # index into _REFUSALS (0: none)
+        t, r = trials[known], robots[known]
+        mine = np.zeros(known.size, dtype=np.int64)
         # In reverse order of precedence, so that the first reason that applies stands.
-        refusal[np.any(self.wheels[t, r] != 0.0, axis=-1)] = 6
-        refusal[self.released[t, r]] = 5
-        refusal[~self.responsive[t, r]] = 4
-        refusal[self.finished[t]] = 3
+        mine[np.any(self.wheels[t, r] != 0.0, axis=-1)] = 6
+        mine[self.released[t, r]] = 5
+        mine[~self.responsive[t, r]] = 4
+        mine[self.finished[t]] = 3
         if not self.config.repellent.enabled:
-            refusal[:] = 2
-        refusal[~known] = 1
+            mine[:] = 2
+        refusal[known] = mine
         ok = refusal == 0
+        t, r = trials[ok], robots[ok]
         if ok.any():
-            t, r = t[ok], r[ok]
             self.released[t, r] = True
             self.release_xy[t, r] = self.poses[t, r, :2]
             self.release_step[t, r] = self.step
