@@ -28,8 +28,8 @@ _ECHO = """
 import rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from colcos_interfaces_py import qos
-rclpy.init()
+from colcos_interfaces_py import qos, rosmain
+rosmain.init(None)
 node = Node("echo")
 pub = node.create_publisher(JointState, "/pong", qos.COMMAND_QOS)
 node.create_subscription(JointState, "/ping", pub.publish, qos.COMMAND_QOS)
@@ -52,10 +52,10 @@ def ping_pong(env: dict[str, str], rounds: int = 400) -> list[float]:
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
-    from colcos_interfaces_py import qos
+    from colcos_interfaces_py import qos, rosmain
 
     echo = subprocess.Popen([sys.executable, "-c", _ECHO], env=env)
-    rclpy.init()
+    rosmain.init(None)
     node = Node("pinger")
     got: list[float] = []
     pub = node.create_publisher(JointState, "/ping", qos.COMMAND_QOS)

@@ -14,6 +14,12 @@ from pathlib import Path
 
 import pytest
 
+from colcos_interfaces_py import dds
+
+# In-test participants (tests/rosprobe.py) and child scripts run with the colcos Fast DDS
+# profile, as every colcos process does (colcos_interfaces_py.rosmain.init).
+dds.use_profile()
+
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 SHM = Path("/dev/shm")

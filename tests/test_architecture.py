@@ -11,7 +11,7 @@ MODEL_MODULES = [
     "colcos_arena.world", "colcos_arena.sim", "colcos_arena.engine", "colcos_arena.result",
     "colcos_arena.config", "colcos_robot.controller", "colcos_interfaces_py.codec",
     "colcos_interfaces_py.names", "colcos_interfaces_py.spec", "colcos_interfaces_py.seeding",
-    "colcos_interfaces_py.settings",
+    "colcos_interfaces_py.settings", "colcos_interfaces_py.dds", "colcos_robot.readings",
 ]
 
 

@@ -12,9 +12,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import BIN, ROOT, Processes
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
+from rosprobe import _Participant
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 
 from colcos_bag import definitions, reader
 from colcos_bag.errors import BagError
@@ -22,10 +26,6 @@ from colcos_bag.qos import INFINITE, Qos, dump_profiles, load_profiles, playback
 from colcos_bag.recover import recover
 from colcos_bag.writer import BagWriter
 from colcos_interfaces_py import names, qos
-from conftest import BIN, ROOT, Processes
-from rosprobe import _Participant
-from sensor_msgs.msg import JointState
-from std_srvs.srv import Trigger
 
 JAZZY = get_typestore(Stores.ROS2_JAZZY)
 SHORT_WORLD = {"robots": {"count": 2}, "trial": {"t_out_s": 6.0, "seed": 3}}
@@ -329,9 +329,6 @@ def assert_complete(bag: Path, record: dict) -> None:
     assert info.topic("/arena/pheromone_image").offered_qos[0].durability == "transient_local"
 
 
-@pytest.mark.xfail(strict=False, reason="known problem, docs/bag.md: in a fast lockstep run "
-                   "the recorder sometimes stops receiving some topics after a few messages "
-                   "(cause not found yet); the test passes in most runs")
 def test_recorded_deployment_is_complete_readable_and_replays_into_a_fresh_robot(
         udp_only, procs, tmp_path, ros_env):
     world = tmp_path / "world.yaml"
@@ -364,9 +361,6 @@ def test_recorded_deployment_is_complete_readable_and_replays_into_a_fresh_robot
         sink.close()
 
 
-@pytest.mark.xfail(strict=False, reason="known problem, docs/bag.md: in a fast lockstep run "
-                   "the recorder sometimes stops receiving some topics after a few messages "
-                   "(cause not found yet); the test passes in most runs")
 def test_twelve_robots_at_full_speed_every_message_is_recorded(udp_only, procs, tmp_path):
     world = tmp_path / "world.yaml"
     world.write_text(yaml.safe_dump({"robots": {"count": 12}, "trial": {"t_out_s": 4.0}}))

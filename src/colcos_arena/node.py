@@ -31,7 +31,7 @@ from colcos_arena import config as world_config
 from colcos_arena import result, trajectory
 from colcos_arena.config import Mode, Timing, WorldConfig
 from colcos_arena.sim import Simulation, TrackedSimulation
-from colcos_interfaces_py import codec, names, qos
+from colcos_interfaces_py import codec, names, qos, rosmain
 from colcos_interfaces_py.errors import ConfigError, InterfaceError, MessageFormatError
 from colcos_interfaces_py.ros_params import (
     Knob,
@@ -526,7 +526,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"robots {config.robots.count}\nseed {config.trial.seed}\n"
               f"timing {config.trial.timing.value}\ncontrol_period_s {config.dt!r}")
         return 0
-    rclpy.init(args=argv)
+    rosmain.init(argv)
     node = None
     code = 1
     interrupted = False

@@ -90,6 +90,7 @@ def _record(args: argparse.Namespace, argv: list[str]) -> int:
     from colcos_bag.recorder import RecorderNode
     from colcos_bag.selection import TopicSelection
     from colcos_bag.writer import BagWriter
+    from colcos_interfaces_py import rosmain
 
     selection = TopicSelection.of(args.topics, args.all, args.exclude)
     _positive(args.flush_period, "--flush-period")
@@ -102,7 +103,7 @@ def _record(args: argparse.Namespace, argv: list[str]) -> int:
     # Our own handlers: rclpy's would raise inside a callback, in the middle of a write.
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    rosmain.init(argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     writer = BagWriter(args.output, chunk_bytes=args.chunk_size)
     try:
@@ -135,6 +136,7 @@ def _play(args: argparse.Namespace, argv: list[str]) -> int:
     from rclpy.executors import ExternalShutdownException
 
     from colcos_bag.player import PlayerNode, PlayOptions
+    from colcos_interfaces_py import rosmain
 
     _positive(args.rate, "--rate")
     if args.clock is not None:
@@ -142,7 +144,7 @@ def _play(args: argparse.Namespace, argv: list[str]) -> int:
     options = PlayOptions(rate=args.rate, topics=tuple(args.topics or ()),
                           clock_hz=args.clock, loop=args.loop,
                           wait_for_subscribers_s=args.wait_for_subscribers)
-    rclpy.init(args=argv)
+    rosmain.init(argv)
     node = None
     try:
         node = PlayerNode(args.bag, options)

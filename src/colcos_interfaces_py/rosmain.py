@@ -1,4 +1,5 @@
-"""The tail of every node's ``main``: init, spin until a signal, clean up, exit code."""
+"""Every colcos process's ``rclpy.init`` (with the colcos Fast DDS profile), and the tail of
+every node's ``main``: init, spin until a signal, clean up, exit code."""
 
 from __future__ import annotations
 
@@ -8,6 +9,14 @@ from typing import Any
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+
+from colcos_interfaces_py import dds
+
+
+def init(argv: list[str] | None, **kwargs: Any) -> None:
+    """``rclpy.init`` after naming colcos' Fast DDS profile (``dds.use_profile``)."""
+    dds.use_profile()
+    rclpy.init(args=argv, **kwargs)
 
 
 def spin_node(prog: str, make_node: Callable[[], Any], argv: list[str], *,
@@ -20,7 +29,7 @@ def spin_node(prog: str, make_node: Callable[[], Any], argv: list[str], *,
     ``prog: message`` and gives ``fatal_code``. ``close(node)`` runs before the node is
     destroyed; ``no_node()`` runs instead when the node was never built.
     """
-    rclpy.init(args=argv)
+    init(argv)
     node = None
     code = 0
     try:
