@@ -120,6 +120,7 @@ class ArenaNode(Node):
         self.resent = 0  # times this step's readings were sent again
         self.resends = 0  # readings sent again over the whole trial
         self.ever_answered = np.zeros(n, dtype=bool)
+        self.lost_stamp = np.full(n, -1, dtype=np.int64)  # stamp of the reading it missed
         self.robots_ready_at = 0.0
         self.wait_for = wait_for  # nodes that must listen to everything before the start
         self.last_command_at = np.zeros(n)  # wall time of each robot's last good command
@@ -244,16 +245,16 @@ class ArenaNode(Node):
             self.published_at = time.monotonic()
             return
         raw, ranges = self.sim.readings()
+        # Robots marked unresponsive get readings too (not waited for): a restarted process
+        # that answers one rejoins (_on_wheel_cmd).
         self.answered[:] = ~self.sim.responsive[0]
         for i, robot in enumerate(self.robots):
             x, y, heading = self.sim.poses[0, i]
             self.pose_pubs[i].publish(codec.encode_pose(x, y, heading, self.stamp))
-            if self.sim.responsive[0, i]:
-                self.sent[i] = (codec.encode_colour_sensors(raw[0, i], self.stamp, robot),
-                                codec.encode_proximity(ranges[0, i], self.stamp, robot,
-                                                       self.spec))
-                self.colour_pubs[i].publish(self.sent[i][0])
-                self.prox_pubs[i].publish(self.sent[i][1])
+            self.sent[i] = (codec.encode_colour_sensors(raw[0, i], self.stamp, robot),
+                            codec.encode_proximity(ranges[0, i], self.stamp, robot, self.spec))
+            self.colour_pubs[i].publish(self.sent[i][0])
+            self.prox_pubs[i].publish(self.sent[i][1])
         self.resent = 0
         self.published_at = time.monotonic()
 
@@ -268,6 +269,15 @@ class ArenaNode(Node):
             return
         if not self.running or self.finished.done():
             return
+        if not self.sim.responsive[0, i]:
+            # An answer to a reading sent after the robot was lost: it is back (a restarted
+            # process, or one that was only slow). A late answer of the lost one is dropped.
+            if not self.rig and stamp <= self.lost_stamp[i]:
+                return
+            self.sim.mark_responsive(0, i)
+            self.last_command_at[i] = time.monotonic()
+            self.get_logger().warning(f"{self.robots[i]} answers again at t = "
+                                      f"{self.stamp / 1e9:.3f} s: rejoined where it stands")
         if stamp != self.stamp and not self.rig:  # rig: readings are the robots' own
             if self.config.trial.timing is Timing.REALTIME and stamp < self.stamp:
                 self.late_commands += 1
@@ -339,11 +349,16 @@ class ArenaNode(Node):
             self.get_logger().error(
                 f"{self.robots[i]} did not answer t = {self.stamp / 1e9:.3f} s within "
                 f"{limit} s: marked unresponsive")
-            self.sim.mark_unresponsive(0, int(i))
-            self.commands[0, i] = 0.0
+            self._lose(int(i))
             self.answered[i] = True
         if self.answered.all():
             self._finish_step()
+
+    def _lose(self, i: int) -> None:
+        """Mark robot i unresponsive at this step and hold it still."""
+        self.sim.mark_unresponsive(0, i)
+        self.lost_stamp[i] = self.stamp
+        self.commands[0, i] = 0.0
 
     def _on_tick(self) -> None:
         """Real-time mode: apply each robot's latest command, whatever it answered."""
@@ -354,8 +369,7 @@ class ArenaNode(Node):
             self.get_logger().error(
                 f"{self.robots[i]} sent no command for {self.config.trial.response_timeout_s} "
                 "s: marked unresponsive")
-            self.sim.mark_unresponsive(0, int(i))
-            self.commands[0, i] = 0.0
+            self._lose(int(i))
         self._finish_step()
 
     def _finish_step(self) -> None:

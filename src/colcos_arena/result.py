@@ -51,6 +51,7 @@ def trial_record(sim: Simulation, trial: int = 0, *, interrupted: bool = False,
             "released": bool(sim.released[trial, i]),
             "responsive": bool(sim.responsive[trial, i]),
             "lost_time_s": _time(int(sim.lost_step[trial, i]), dt),
+            "rejoined_time_s": _time(int(sim.rejoin_step[trial, i]), dt),
         })
     goals = [{"position": [float(v) for v in sim.goals[trial, g]],
               "occupants": [robot_name(i + 1) for i in verdict.occupants[g]]}

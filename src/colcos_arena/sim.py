@@ -37,7 +37,8 @@ _REFUSALS = ("", UNKNOWN, DISABLED, FINISHED, UNRESPONSIVE, ALREADY_RELEASED, MO
 
 # Per-trial state: arrays with a leading batch axis (what ``subset`` and ``update`` move).
 _PER_TRIAL = ("goals", "poses", "wheels", "released", "release_xy", "stop_step",
-              "release_step", "responsive", "lost_step", "finished", "success", "finish_step")
+              "release_step", "responsive", "lost_step", "rejoin_step", "finished", "success",
+              "finish_step")
 
 
 class Simulation:
@@ -62,6 +63,7 @@ class Simulation:
         self.release_step = np.full((b, n), -1, dtype=np.int64)
         self.responsive = np.ones((b, n), dtype=bool)
         self.lost_step = np.full((b, n), -1, dtype=np.int64)
+        self.rejoin_step = np.full((b, n), -1, dtype=np.int64)  # when it last answered again
         self.finished = np.zeros(b, dtype=bool)
         self.success = np.zeros(b, dtype=bool)
         self.finish_step = np.full(b, -1, dtype=np.int64)
@@ -201,6 +203,17 @@ class Simulation:
             self.responsive[trial, robot] = False
             self.lost_step[trial, robot] = self.step
             self.wheels[trial, robot] = 0.0
+
+    def mark_responsive(self, trial: int, robot: int) -> None:
+        """A robot marked unresponsive answers again (a restarted process): it rejoins.
+
+        It goes on from where it stands; what it had released stays released (a second
+        release call is refused as already released), and ``lost_step`` keeps when it was
+        lost.
+        """
+        if not self.responsive[trial, robot]:
+            self.responsive[trial, robot] = True
+            self.rejoin_step[trial, robot] = self.step
 
     def assigned(self) -> np.ndarray:
         """``[B, N]`` goal index held by each done robot, or -1."""
