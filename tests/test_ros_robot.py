@@ -85,4 +85,6 @@ def test_robot_answers_again_after_a_far_future_stamp_and_a_new_trial(procs, ros
         assert sorted(arena.commands) == [0, STEP]
     finally:
         arena.close()
-    assert robot.log_path.read_text().count("reading stamps went back to") == 2
+    log = robot.log_path.read_text()
+    assert "reading stamps went back to 400000000 ns; following the new stamps (1 times" in log
+    assert log.count("reading stamps went back to") in (1, 2)  # at most every 5 s

@@ -110,9 +110,10 @@ class RobotNode(Node):
         reading = self.readings.add(stamp, kind, msg)
         if reading is None:
             return
-        if self.readings.clock_jumps > jumps:
-            self.get_logger().warning(f"{self.name}: reading stamps went back to {stamp} ns; "
-                                      "following the new stamps")
+        if self.readings.clock_jumps > jumps:  # logged at most every 5 s, with the count
+            self.get_logger().warning(
+                f"{self.name}: reading stamps went back to {stamp} ns; following the new "
+                f"stamps ({self.readings.clock_jumps} times so far)", throttle_duration_sec=5.0)
         self._on_reading(stamp, reading[1]["colour"], reading[1]["proximity"])
 
     def _fault(self, err: MessageFormatError) -> None:
