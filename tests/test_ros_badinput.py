@@ -297,3 +297,49 @@ def test_wrong_parameters_and_config_are_refused_at_start_naming_the_key(procs, 
         assert cases[case][1] in log, (case, log)
         assert "Traceback" not in log, (case, log)
     assert not (tmp_path / "out").exists()
+
+
+def test_refused_release_calls_leave_the_pheromone_image_unchanged(procs, tmp_path, ros_env):
+    """Moving, twice, unknown robot: refused with the reason, and the screen is untouched."""
+    from rosprobe import FakeRobot
+    world = write_world(tmp_path, {
+        "arena": {"pixels_x": 286, "pixels_y": 160},
+        "robots": {"count": 2, "poses": [[0.2, 0.2, 0.0], [0.2, 0.6, 0.0]]},
+        "goals": {"positions": [[1.0, 0.4], [1.2, 0.4]]}, "trial": {"t_out_s": 300.0}})
+    arena = procs.start("arena", [str(BIN / "colcos-arena"), "--config", str(world),
+                                  "--out", str(tmp_path / "run")])
+    robot = FakeRobot("robot_1", int(ros_env["ROS_DOMAIN_ID"]), others=("robot_2",))
+    images: list[bytes] = []
+    robot.node.create_subscription(Image, names.PHEROMONE_IMAGE,
+                                   lambda m: images.append(bytes(m.data)),
+                                   qos.PHEROMONE_IMAGE_QOS)
+    stranger = robot.node.create_client(Trigger, names.robot_topic("robot_9",
+                                                                   names.RELEASE_PHEROMONE))
+
+    def steps(k: int) -> None:
+        seen = len(robot.stamps)
+        assert robot.spin_until(lambda: len(robot.stamps) >= seen + k, 20.0)
+
+    try:
+        robot.command = (2.0, 2.0)
+        assert robot.spin_until(lambda: len(robot.stamps) >= 3 and images, 30.0), (
+            arena.log_path.read_text())
+        before = images[-1]
+        moving = robot.release()
+        assert (moving.success, moving.message) == (False, sim.MOVING)
+        robot.command = (0.0, 0.0)
+        steps(3)
+        assert images == [before]  # no new image: the field did not change
+        granted = robot.release()
+        assert (granted.success, granted.message) == (True, "released")
+        assert robot.spin_until(lambda: len(images) == 2, 20.0)
+        after = images[-1]
+        assert after != before  # the repellent is on the screen
+        again = robot.release()
+        assert (again.success, again.message) == (False, sim.ALREADY_RELEASED)
+        steps(3)
+        assert images == [before, after]
+        # A robot the world does not have: no such service (the arena serves robot_1..N).
+        assert not stranger.wait_for_service(timeout_sec=2.0)
+    finally:
+        robot.close()
