@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Sets itself up (.venv with pinned dependencies), then runs the whole test suite with pytest
-# inside a loopback-only network namespace (unshare -n as root, unshare -rn otherwise).
+# inside a loopback-only network namespace (unshare -n as root, unshare -rn otherwise) with a
+# private /dev/shm (a mount namespace): Fast DDS shared-memory segments, which ROS uses
+# between local processes, never meet another test run's or a left-over process's.
 # Arguments go to pytest.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -9,15 +11,16 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST
 # Type-check every message field rclpy sets (catches a wrong type at the line that sets it).
 export ROS_PYTHON_CHECK_FIELDS="${ROS_PYTHON_CHECK_FIELDS:-1}"
 # As root: a new network namespace; otherwise a user namespace mapping you to root in it.
-if unshare -n true 2>/dev/null; then
-    isolate=(unshare -n --)
-elif unshare -rn true 2>/dev/null; then
-    isolate=(unshare -rn --)
+if unshare -n -m true 2>/dev/null; then
+    isolate=(unshare -n -m --)
+elif unshare -rn -m true 2>/dev/null; then
+    isolate=(unshare -rn -m --)
 else
     echo "test.sh: neither 'unshare -n' nor 'unshare -rn' works here: the tests run their ROS" \
          "processes in a loopback-only network namespace (root, CAP_SYS_ADMIN or" \
          "unprivileged user namespaces needed)" >&2
     exit 1
 fi
-exec "${isolate[@]}" bash -c 'ip link set lo up && exec "$0" -m pytest "$@"' \
+exec "${isolate[@]}" bash -c 'mount -t tmpfs -o mode=1777 tmpfs /dev/shm && ip link set lo up &&
+    exec "$0" -m pytest "$@"' \
     "$COLCOS_VENV/bin/python" "$@"

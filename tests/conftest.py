@@ -129,8 +129,10 @@ def ros_env() -> dict[str, str]:
     env.update({
         "ROS_DOMAIN_ID": str(next(_DOMAINS)),
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-        # UDP only: Fast DDS shared memory lives in /dev/shm, which network namespaces do
-        # not isolate, so two test runs with the same domain id could otherwise meet.
+        # Has no effect in the LOCALHOST range, where rmw_fastrtps installs its own shared
+        # memory + UDP transports (measured: 5 MB of messages, 0.3 MB over loopback); kept
+        # for the SUBNET control of test_ros_reliability. What keeps other test runs' shared
+        # memory away is test.sh's private /dev/shm.
         "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4",
         "PYTHONUNBUFFERED": "1",
         "RCUTILS_CONSOLE_OUTPUT_FORMAT": "[{severity}] [{name}]: {message}",

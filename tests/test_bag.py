@@ -208,7 +208,7 @@ def test_cli_rejects_what_is_not_a_bag(tmp_path):
 # --- with ROS ----------------------------------------------------------------------------
 @pytest.fixture
 def udp_only(procs, monkeypatch):
-    """UDP only: /dev/shm is shared by every network namespace (see docs/bag.md)."""
+    """Names UDP only; in the LOCALHOST range this changes nothing (docs/bag.md, item 4)."""
     monkeypatch.setenv("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
     procs.env["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"
     return procs

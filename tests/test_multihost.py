@@ -1,8 +1,9 @@
 """Robots on another host: arena and robots in two network namespaces joined by a veth pair.
 
 Each side discovers the other only through ROS_STATIC_PEERS (discovery range LOCALHOST, no
-multicast), over UDP (FASTDDS_BUILTIN_TRANSPORTS=UDPv4: /dev/shm is shared by network
-namespaces, so shared memory would otherwise bypass the link on this one machine).
+multicast), over the link. Samples may still go through shared memory: both namespaces
+share /dev/shm, and in the LOCALHOST range rmw_fastrtps adds its shared-memory transport
+whatever FASTDDS_BUILTIN_TRANSPORTS says (docs/rig.md).
 """
 
 from __future__ import annotations
