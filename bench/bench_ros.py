@@ -1,7 +1,7 @@
 """Cost of the ROS system: transport floor, lockstep step time and real-time factor, memory.
 
-    .venv/bin/python bench/bench_ros.py          # N = 1, 6, 12 (about 2 min)
-    .venv/bin/python bench/bench_ros.py --full   # also N = 24, 48
+    .venv/bin/python bench/bench_ros.py          # N = 1, 6, 12, and real time at N = 12
+    .venv/bin/python bench/bench_ros.py --full   # also N = 24, 48 in lockstep
 
 It runs itself inside a loopback-only network namespace (``unshare -n``, as ./test.sh) with
 discovery on localhost. Every figure is also printed as a ratio to a baseline measured in
@@ -84,11 +84,12 @@ def ping_pong(env: dict[str, str], rounds: int = 400) -> list[float]:
         echo.wait(timeout=10)
 
 
-def _world(robots: int, rate_hz: float, t_out: float) -> dict:
+def _world(robots: int, rate_hz: float, t_out: float, timing: str = "lockstep") -> dict:
     spacing = min(0.22, 1.3 / robots)
     return {"robots": {"count": robots}, "goals": {"grid": [robots, 1],
                                                    "spacing_m": [spacing, 0.22]},
-            "trial": {"control_rate_hz": rate_hz, "t_out_s": t_out, "seed": 1}}
+            "trial": {"control_rate_hz": rate_hz, "t_out_s": t_out, "seed": 1,
+                      "timing": timing}}
 
 
 def _rss_mb(pid: int) -> float:
@@ -133,7 +134,49 @@ def deployment(env: dict[str, str], robots: int, rate_hz: float, t_out: float,
     watcher.start()
     proc.wait(timeout=600)
     watcher.join(timeout=5)
+    if not (out / "result.json").exists():
+        log = (out / "logs" / "arena.log").read_text(errors="replace").splitlines()
+        raise RuntimeError(next((line for line in log if "ERROR" in line), "no result.json"))
     return json.loads((out / "result.json").read_text()), peak
+
+
+def realtime_latency(env: dict[str, str], robots: int, rate_hz: float, seconds: float,
+                     tmp: Path) -> tuple[dict, list[float]]:
+    """A real-time deployment; (result.json, sensor-to-command latencies in s).
+
+    A latency is the time from a reading's stamp (the arena's clock when it published the
+    reading) to this process receiving the robot's command that answers it (same host
+    clock): arena to robot, the robot's step, robot to a listener.
+    """
+    import rclpy
+    import yaml
+    from sensor_msgs.msg import JointState
+
+    from colcos_interfaces_py import codec, names, qos, rosmain
+
+    world = tmp / f"world-rt-{robots}.yaml"
+    world.write_text(yaml.safe_dump(_world(robots, rate_hz, seconds, "realtime")))
+    out = tmp / f"run-rt-{robots}"
+    rosmain.init(None)
+    node = rclpy.create_node("latency_probe")
+    latencies: list[float] = []
+
+    def on_cmd(msg: JointState) -> None:
+        now = node.get_clock().now().nanoseconds
+        latencies.append((now - codec.stamp_ns(msg.header.stamp)) / 1e9)
+
+    for i in range(1, robots + 1):
+        node.create_subscription(JointState, names.robot_topic(f"robot_{i}", names.WHEEL_CMD),
+                                 on_cmd, qos.COMMAND_QOS)
+    proc = subprocess.Popen([str(ROOT / "scripts" / "deploy.sh"), "--config", str(world),
+                             "--out", str(out), "--no-plot"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    while proc.poll() is None:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    node.destroy_node()
+    rclpy.shutdown()
+    record = json.loads((out / "result.json").read_text())
+    return record, latencies[robots * 2:]  # the first steps include the robots' matching
 
 
 def release_to_image_ms(repeats: int = 5) -> float:
@@ -160,6 +203,7 @@ def release_to_image_ms(repeats: int = 5) -> float:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--full", action="store_true", help="also N = 24 and 48")
+    parser.add_argument("--sizes", type=int, nargs="*", help="lockstep sizes instead (e.g. 1)")
     args = parser.parse_args()
     if not _isolated():
         script = ('ip link set lo up && exec "$0" "$@"')
@@ -178,17 +222,31 @@ def main() -> int:
           f"trips: p50 {floor * 1e3:.2f} ms, p99 {p99 * 1e3:.2f} ms (= 1.0x)")
 
     print("\n2. Lockstep deployments (20 Hz control, 30 s of sim time)")
-    sizes = [1, 6, 12] + ([24, 48] if args.full else [])
+    sizes = args.sizes if args.sizes is not None else [1, 6, 12] + ([24, 48] if args.full else [])
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
-            record, peak = deployment(env, n, 20.0, 30.0, Path(tmp))
+            try:
+                record, peak = deployment(env, n, 20.0, 30.0, Path(tmp))
+            except RuntimeError as err:  # e.g. N = 48: see bench/README.md
+                print(f"   N = {n:2d}: did not start: {err}")
+                continue
             steps = round(record["sim_time_s"] / record["control_period_s"]) + 1
             step_s = record["wall_time_s"] / steps
             print(f"   N = {n:2d}: real-time factor {record['real_time_factor']:6.1f}x, "
                   f"step {step_s * 1e3:6.2f} ms = {step_s / floor:5.1f}x the ping-pong, "
                   f"resident memory arena {peak['arena']:5.0f} MB, robot {peak['robot']:4.0f} MB")
+        rate, seconds = 20.0, 30.0
+        record, lat = realtime_latency(env, 12, rate, seconds, Path(tmp))
+        lat.sort()
+        p50, p99 = statistics.median(lat), lat[int(0.99 * (len(lat) - 1))]
+        missed = sum(t > 1 / rate for t in lat)
+        print(f"\n3. Real time, N = 12 at {rate:.0f} Hz for {seconds:.0f} s: "
+              f"{len(lat)} commands, sensor-to-command latency p50 {p50 * 1e3:.2f} ms "
+              f"({p50 / floor:.1f}x the ping-pong), p99 {p99 * 1e3:.2f} ms; {missed} later "
+              f"than one period; the arena counted {record['late_commands']} late commands, "
+              f"real-time factor {record['real_time_factor']:.3f}")
     image = release_to_image_ms()
-    print(f"\n3. Release to the encoded 1920x1080 image, in the arena process: {image:.1f} ms "
+    print(f"\n4. Release to the encoded 1920x1080 image, in the arena process: {image:.1f} ms "
           f"(= {image / (floor * 1e3):.0f}x the ping-pong; publishing it adds the transport)")
     return 0
 

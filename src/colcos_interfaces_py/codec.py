@@ -154,7 +154,9 @@ def encode_rgb_image(pixels: np.ndarray, stamp: int) -> Image:
                 step=width * 3)
     msg.header.stamp = time_msg(stamp)
     msg.header.frame_id = names.ARENA_FRAME
-    msg.data = array("B", np.ascontiguousarray(pixels).tobytes())
+    data = array("B")
+    data.frombytes(np.ascontiguousarray(pixels).data)  # one copy of the 6 MB, not two
+    msg.data = data
     return msg
 
 
