@@ -5,19 +5,16 @@ from __future__ import annotations
 import json
 import time
 
-from colcos_interfaces_py.spec import DEFAULT_SPEC
 from conftest import BIN
-from rosprobe import FakeArena
-from test_ros_robot import STEP, good_reading
+from test_ros_robot import STEP, good_reading, start_robot
 from test_ros_system import start_two_robots
+
+from colcos_interfaces_py.spec import DEFAULT_SPEC
 
 
 def test_robot_holds_still_when_readings_stop_and_resumes_when_they_return(procs, ros_env):
-    robot = procs.start("robot", [str(BIN / "colcos-robot"), "--ros-args", "-r",
-                                  "__ns:=/robot_1", "-p", "hold_after_s:=0.5"])
-    arena = FakeArena("robot_1", int(ros_env["ROS_DOMAIN_ID"]))
+    robot, arena = start_robot(procs, ros_env, "hold_after_s:=0.5")
     try:
-        arena.wait_for_robot()
         colour, prox = good_reading()
         left, right = arena.send(1 * STEP, colour, prox)
         assert abs(DEFAULT_SPEC.wheel_radius_m * (left + right) / 2 - 0.04) < 1e-12

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import subprocess
+
 import numpy as np
+from conftest import BIN, Processes
+from rosprobe import FakeArena
 
 from colcos_interfaces_py import codec
 from colcos_interfaces_py.spec import DEFAULT_SPEC
-from conftest import BIN
-from rosprobe import FakeArena
 
 STEP = 200_000_000
 
@@ -19,12 +21,25 @@ def good_reading(level: float = 0.0) -> tuple:
             codec.encode_proximity(np.full(3, np.inf), 0, "robot_1", DEFAULT_SPEC))
 
 
-def test_robot_answers_bad_readings_with_zero_and_recovers(procs, ros_env):
+def start_robot(procs: Processes, ros_env: dict[str, str], *params: str
+                ) -> tuple[subprocess.Popen, FakeArena]:
+    """robot_1's process (ROS parameters ``params``, e.g. "seed:=5") and a stand-in arena
+    it has subscribed to."""
+    args = [a for param in params for a in ("-p", param)]
     robot = procs.start("robot", [str(BIN / "colcos-robot"), "--ros-args", "-r",
-                                  "__ns:=/robot_1", "-p", "seed:=5"])
+                                  "__ns:=/robot_1", *args])
     arena = FakeArena("robot_1", int(ros_env["ROS_DOMAIN_ID"]))
     try:
         arena.wait_for_robot()
+    except AssertionError:
+        arena.close()
+        raise
+    return robot, arena
+
+
+def test_robot_answers_bad_readings_with_zero_and_recovers(procs, ros_env):
+    robot, arena = start_robot(procs, ros_env, "seed:=5")
+    try:
         colour, prox = good_reading()
         left, right = arena.send(1 * STEP, colour, prox)
         v = DEFAULT_SPEC.wheel_radius_m * (left + right) / 2
@@ -70,11 +85,8 @@ def test_robot_on_a_goal_stops_then_releases_once(procs, ros_env):
 
 def test_robot_answers_again_after_a_far_future_stamp_and_a_new_trial(procs, ros_env):
     """Bug (issue 6): one reading stamped far ahead made the robot ignore all later ones."""
-    robot = procs.start("robot", [str(BIN / "colcos-robot"), "--ros-args", "-r",
-                                  "__ns:=/robot_1", "-p", "seed:=5"])
-    arena = FakeArena("robot_1", int(ros_env["ROS_DOMAIN_ID"]))
+    robot, arena = start_robot(procs, ros_env, "seed:=5")
     try:
-        arena.wait_for_robot()
         colour, prox = good_reading()
         stamps = [STEP, 10**18, 2 * STEP, 3 * STEP, 0, STEP]  # ..., then a new trial from 0
         for stamp in stamps[:4]:
