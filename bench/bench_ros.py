@@ -180,7 +180,11 @@ def realtime_latency(env: dict[str, str], robots: int, rate_hz: float, seconds: 
 
 
 def release_to_image_ms(repeats: int = 5) -> float:
-    """The arena's own work from a release to the encoded 1920x1080 image (median ms)."""
+    """The arena's own work from a release to the encoded 1920x1080 image (median ms).
+
+    As in a run, the image is rendered after every earlier release too (the arena publishes
+    it at the step after each), so the render can extend the last repellent sum.
+    """
     from colcos_arena import config as world_config
     from colcos_arena.sim import Simulation
     from colcos_interfaces_py import codec
@@ -193,6 +197,7 @@ def release_to_image_ms(repeats: int = 5) -> float:
         sim.image(0)  # the goals' layer is cached after the first image, as in a run
         for i in range(k % 5):
             sim.release(0, i)
+            sim.image(0)
         start = time.perf_counter()
         sim.release(0, 5)
         codec.encode_rgb_image(sim.image(0), 0)

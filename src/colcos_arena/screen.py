@@ -42,22 +42,37 @@ def snap_to_pixels(points: np.ndarray, arena: ArenaConfig) -> np.ndarray:
     return pixel_centre(row, col, arena)
 
 
+# The last per-channel sum of ``_channel_levels``: (spec, arena) -> (indices of the active
+# sources, their positions, the float sum). A later call whose active sources extend it
+# by higher indices only adds the new ones' blocks: the very same additions, in the same
+# order, as a sum from zero (so every pixel stays equal to what the sensors read).
+_SUMS: dict[tuple[PheromoneConfig, ArenaConfig], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
 def _channel_levels(sources: np.ndarray, active: np.ndarray, spec: PheromoneConfig,
-                    arena: ArenaConfig) -> np.ndarray:
+                    arena: ArenaConfig, reuse: bool = False) -> np.ndarray:
     """Levels of one pheromone type at every pixel centre, ``[H, W]``.
 
     Each source adds its separable terms only over the pixels inside its cut-off (the
-    same sum, term for term, as ``field.field`` at those pixel centres).
+    same sum, term for term, as ``field.field`` at those pixel centres), in source order.
+    With ``reuse``, a render that only adds sources after the last such render's (a new
+    release, as a run goes) starts from that render's sum.
     """
     cols = np.arange(arena.pixels_x)
     rows = np.arange(arena.pixels_y)
     centres_x = pixel_centre(np.zeros(1, dtype=np.int64), cols, arena)[..., 0]
     centres_y = pixel_centre(rows, np.zeros(1, dtype=np.int64), arena)[..., 1]
     reach = cutoff_m(spec)
-    total = np.zeros((arena.pixels_y, arena.pixels_x))
-    for s in range(sources.shape[0]):
-        if not active[s]:
-            continue
+    indices = np.flatnonzero(active)
+    positions = np.array(sources[indices], dtype=np.float64)
+    done, last = 0, _SUMS.get((spec, arena)) if reuse else None
+    if last is not None and last[0].size <= indices.size \
+            and np.array_equal(last[0], indices[:last[0].size]) \
+            and np.array_equal(last[1], positions[:last[0].size]):
+        done, total = last[0].size, last[2]  # extended in place: the cache owns it
+    else:
+        total = np.zeros((arena.pixels_y, arena.pixels_x))
+    for s in indices[done:]:
         dx = centres_x - sources[s, 0]
         dy = centres_y - sources[s, 1]
         c = np.flatnonzero(np.abs(dx) <= reach)
@@ -67,6 +82,9 @@ def _channel_levels(sources: np.ndarray, active: np.ndarray, spec: PheromoneConf
         block = (slice(r[0], r[-1] + 1), slice(c[0], c[-1] + 1))
         bx, by = dx[block[1]][None, :], dy[block[0]][:, None]
         total[block] += np.where(in_reach(bx * bx + by * by, spec), gaussian(bx, by, spec), 0.0)
+    if reuse:
+        _SUMS.clear()  # one sum kept: 16 MB at 1920x1080
+        _SUMS[(spec, arena)] = (indices, positions, total)
     return levels(total)
 
 
@@ -95,5 +113,5 @@ def render(attractive: np.ndarray, repellent: np.ndarray, repellent_active: np.n
     image[..., 2] = static_layer(attractive, attractive_spec, arena)
     if repellent_spec.enabled and repellent_active.any():
         image[..., 0] = screen_value(_channel_levels(repellent, repellent_active,
-                                                     repellent_spec, arena))
+                                                     repellent_spec, arena, reuse=True))
     return image
