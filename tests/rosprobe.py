@@ -17,6 +17,17 @@ from std_srvs.srv import Trigger
 from colcos_interfaces_py import codec, names, qos
 
 
+def spin_all(parts: list[_Participant], condition: Any, timeout: float) -> bool:
+    """Spin every participant in turn (lockstep waits for all of them) until ``condition``."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        for part in parts:
+            part.executor.spin_once(timeout_sec=0.02 / len(parts))
+    return bool(condition())
+
+
 class _Participant:
     """A node in its own context and domain, spun by hand from the test."""
 
@@ -28,12 +39,7 @@ class _Participant:
         self.executor.add_node(self.node)
 
     def spin_until(self, condition: Any, timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if condition():
-                return True
-            self.executor.spin_once(timeout_sec=0.02)
-        return bool(condition())
+        return spin_all([self], condition, timeout)
 
     def close(self) -> None:
         self.node.destroy_node()

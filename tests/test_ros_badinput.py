@@ -5,25 +5,27 @@ from __future__ import annotations
 
 import json
 import math
-import time
 from collections.abc import Callable
-from pathlib import Path
 
-import pytest
 import yaml
+from conftest import BIN
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import (DescribeParameters, GetParameters, GetParameterTypes,
-                                ListParameters, SetParameters)
+from rcl_interfaces.srv import (
+    DescribeParameters,
+    GetParameters,
+    GetParameterTypes,
+    ListParameters,
+    SetParameters,
+)
+from rosprobe import FakeRobot, _Participant
 from sensor_msgs.msg import Image, JointState, LaserScan
 from std_srvs.srv import Trigger
+from test_ros_system import write_world
 
 from colcos_arena import sim
 from colcos_interfaces_py import codec, names, qos
-from conftest import BIN
-from rosprobe import _Participant
-from test_ros_system import write_world
 
 DT = 200_000_000  # ns, the default 5 Hz control period
 FAR_WORLD = {  # robots far from their goals: no trial ends by itself before T_out
@@ -301,7 +303,6 @@ def test_wrong_parameters_and_config_are_refused_at_start_naming_the_key(procs, 
 
 def test_refused_release_calls_leave_the_pheromone_image_unchanged(procs, tmp_path, ros_env):
     """Moving, twice, unknown robot: refused with the reason, and the screen is untouched."""
-    from rosprobe import FakeRobot
     world = write_world(tmp_path, {
         "arena": {"pixels_x": 286, "pixels_y": 160},
         "robots": {"count": 2, "poses": [[0.2, 0.2, 0.0], [0.2, 0.6, 0.0]]},

@@ -5,12 +5,10 @@ from __future__ import annotations
 
 import json
 import signal
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 from conftest import BIN
-from rosprobe import FakeRobot, _Participant
+from rosprobe import FakeRobot, spin_all
 from sensor_msgs.msg import Image
 from std_srvs.srv import Trigger
 from test_ros_system import wait_for_line, write_world
@@ -22,17 +20,6 @@ WORLD = {"arena": {"pixels_x": 286, "pixels_y": 160},  # small images: cheap to 
          "robots": {"count": 2, "poses": [[0.2, 0.2, 0.0], [0.2, 0.6, 0.0]]},
          "goals": {"positions": [[1.0, 0.4], [1.2, 0.4]]},
          "trial": {"t_out_s": 300.0, "response_timeout_s": 1.0}}
-
-
-def spin_all(parts: list[_Participant], condition: Callable[[], bool], timeout: float) -> bool:
-    """Spin every participant in turn (lockstep waits for all of them) until ``condition``."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        for part in parts:
-            part.executor.spin_once(timeout_sec=0.005)
-    return condition()
 
 
 def test_restarted_robot_rejoins_and_never_deposits_twice(procs, tmp_path: Path, ros_env):

@@ -6,12 +6,13 @@ from __future__ import annotations
 import json
 import signal
 
-import rclpy
 from conftest import BIN
+from diagnostic_msgs.msg import DiagnosticArray
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.task import Future
 from rosprobe import _Participant
 from sensor_msgs.msg import Image, JointState, LaserScan
 from std_srvs.srv import Trigger
@@ -124,21 +125,20 @@ class Storm(_Participant):
             "robot_1/parameters": node.create_client(SetParameters,
                                                      "/robot_1/robot/set_parameters")}
         self.get_params = node.create_client(GetParameters, "/robot_1/robot/get_parameters")
-        self.futures: list[rclpy.task.Future] = []
+        self.futures: list[Future] = []
         self.sim_time = -1.0
         self.commands = 0  # robot_1's wheel commands seen
         node.create_subscription(
             JointState, names.robot_topic("robot_1", names.WHEEL_CMD), self._on_cmd,
             qos.COMMAND_QOS)
-        from diagnostic_msgs.msg import DiagnosticArray
         node.create_subscription(DiagnosticArray, names.ARENA_STATUS, self._on_status,
                                  qos.STATUS_QOS)
 
     def _on_cmd(self, msg: JointState) -> None:
         self.commands += 1
 
-    def _on_status(self, msg: object) -> None:
-        values = {kv.key: kv.value for kv in msg.status[0].values}  # type: ignore[attr-defined]
+    def _on_status(self, msg: DiagnosticArray) -> None:
+        values = {kv.key: kv.value for kv in msg.status[0].values}
         self.sim_time = float(values["sim_time_s"])
 
     def ready(self) -> bool:

@@ -39,13 +39,14 @@ class ReadingPairer:
             if len(self.pending) > KEEP_PENDING:
                 del self.pending[min(self.pending)]
             return None
-        arrived = list(self.pending)  # dicts keep insertion order: first halves' arrival
-        before = arrived[:arrived.index(stamp)]
-        del self.pending[stamp]
         if stamp < self.last:  # the stamps went back: a new timeline
             self.clock_jumps += 1
-            for old in before:  # halves that came before it belong to the old timeline
+            # Halves that came before this one's first half belong to the old timeline
+            # (dicts keep insertion order: the order in which first halves arrived).
+            arrived = list(self.pending)
+            for old in arrived[:arrived.index(stamp)]:
                 del self.pending[old]
+        del self.pending[stamp]
         for old in [s for s in self.pending if s < stamp]:
             del self.pending[old]
         self.last = stamp
