@@ -102,17 +102,32 @@ def _rss_mb(pid: int) -> float:
     return 0.0
 
 
+def _deploy(env: dict[str, str], world: dict, tag: str,
+            tmp: Path) -> tuple[subprocess.Popen[bytes], Path]:
+    """Start scripts/deploy.sh on ``world``; (its process, the run directory)."""
+    import yaml
+
+    path = tmp / f"world-{tag}.yaml"
+    path.write_text(yaml.safe_dump(world))
+    out = tmp / f"run-{tag}"
+    proc = subprocess.Popen([str(ROOT / "scripts" / "deploy.sh"), "--config", str(path),
+                             "--out", str(out), "--no-plot"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return proc, out
+
+
+def _result(out: Path) -> dict:
+    """A finished deployment's result.json, or RuntimeError with the arena's first error."""
+    if not (out / "result.json").exists():
+        log = (out / "logs" / "arena.log").read_text(errors="replace").splitlines()
+        raise RuntimeError(next((line for line in log if "ERROR" in line), "no result.json"))
+    return json.loads((out / "result.json").read_text())
+
+
 def deployment(env: dict[str, str], robots: int, rate_hz: float, t_out: float,
                tmp: Path) -> tuple[dict, dict[str, float]]:
     """One lockstep deployment; (result.json, peak resident MB of the arena and a robot)."""
-    import yaml
-
-    world = tmp / f"world-{robots}.yaml"
-    world.write_text(yaml.safe_dump(_world(robots, rate_hz, t_out)))
-    out = tmp / f"run-{robots}"
-    proc = subprocess.Popen([str(ROOT / "scripts" / "deploy.sh"), "--config", str(world),
-                             "--out", str(out), "--no-plot"], env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc, out = _deploy(env, _world(robots, rate_hz, t_out), str(robots), tmp)
     peak = {"arena": 0.0, "robot": 0.0}
 
     mine = f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}".encode()
@@ -134,10 +149,7 @@ def deployment(env: dict[str, str], robots: int, rate_hz: float, t_out: float,
     watcher.start()
     proc.wait(timeout=600)
     watcher.join(timeout=5)
-    if not (out / "result.json").exists():
-        log = (out / "logs" / "arena.log").read_text(errors="replace").splitlines()
-        raise RuntimeError(next((line for line in log if "ERROR" in line), "no result.json"))
-    return json.loads((out / "result.json").read_text()), peak
+    return _result(out), peak
 
 
 def realtime_latency(env: dict[str, str], robots: int, rate_hz: float, seconds: float,
@@ -149,14 +161,10 @@ def realtime_latency(env: dict[str, str], robots: int, rate_hz: float, seconds: 
     clock): arena to robot, the robot's step, robot to a listener.
     """
     import rclpy
-    import yaml
     from sensor_msgs.msg import JointState
 
     from colcos_interfaces_py import codec, names, qos, rosmain
 
-    world = tmp / f"world-rt-{robots}.yaml"
-    world.write_text(yaml.safe_dump(_world(robots, rate_hz, seconds, "realtime")))
-    out = tmp / f"run-rt-{robots}"
     rosmain.init(None)
     node = rclpy.create_node("latency_probe")
     latencies: list[float] = []
@@ -168,15 +176,12 @@ def realtime_latency(env: dict[str, str], robots: int, rate_hz: float, seconds: 
     for i in range(1, robots + 1):
         node.create_subscription(JointState, names.robot_topic(f"robot_{i}", names.WHEEL_CMD),
                                  on_cmd, qos.COMMAND_QOS)
-    proc = subprocess.Popen([str(ROOT / "scripts" / "deploy.sh"), "--config", str(world),
-                             "--out", str(out), "--no-plot"], env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc, out = _deploy(env, _world(robots, rate_hz, seconds, "realtime"), f"rt-{robots}", tmp)
     while proc.poll() is None:
         rclpy.spin_once(node, timeout_sec=0.05)
     node.destroy_node()
     rclpy.shutdown()
-    record = json.loads((out / "result.json").read_text())
-    return record, latencies[robots * 2:]  # the first steps include the robots' matching
+    return _result(out), latencies[robots * 2:]  # the first steps include the robots' matching
 
 
 def release_to_image_ms(repeats: int = 5) -> float:
