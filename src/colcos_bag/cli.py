@@ -56,7 +56,8 @@ def _parser() -> argparse.ArgumentParser:
                            "bag's own /clock is then not replayed")
     play.add_argument("-l", "--loop", action="store_true", help="play again and again")
     play.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
-                      help="wait up to S seconds until every played topic has a subscriber")
+                      help="wait up to S seconds until every played topic has a subscriber "
+                      "(then 1 s for the subscribers' side of discovery)")
     play.add_argument("--start-paused", action="store_true", help=argparse.SUPPRESS)
     info = sub.add_parser("info", help="duration, topics, types and counts of a bag")
     info.add_argument("bag", type=Path)

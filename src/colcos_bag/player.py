@@ -26,6 +26,11 @@ from colcos_bag.recorder import message_class
 PLAYER_NODE = "colcos_bag_player"
 CLOCK_TOPIC = "/clock"
 CLOCK_DEPTH = 10
+# After every played topic has a subscriber: time for the subscribers' side of discovery.
+# The player can see a subscriber before that subscriber has matched the player's writer,
+# and a volatile sample sent in between is lost to it (seen: a replayed robot missing its
+# first readings).
+SETTLE_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -86,11 +91,12 @@ class PlayerNode(Node):
         return [t for t, p in pubs.items() if p.get_subscription_count() < 1]
 
     def wait_for_subscribers(self) -> None:
-        """Wait until every played topic (and /clock, with ``clock_hz``) has a subscriber
-        (or the time is up: a warning)."""
+        """Wait until every played topic (and /clock, with ``clock_hz``) has a subscriber,
+        then ``SETTLE_S`` more (or the time is up: a warning)."""
         deadline = time.monotonic() + self.options.wait_for_subscribers_s
         while time.monotonic() < deadline:
             if not self._lonely():
+                self._spin_for(SETTLE_S)
                 return
             self._spin_for(0.02)
         lonely = self._lonely()
