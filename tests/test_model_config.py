@@ -72,7 +72,7 @@ def test_yaml_values_are_read(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("text, message", [
     ("foo: 1", "unknown key world.foo; valid keys of world: arena, attractive, controller, "
-               "goals, repellent, robots, trial"),
+               "goals, repellent, robots, species, trial"),
     ("arena: {widht_m: 1.0}", "unknown key world.arena.widht_m; valid keys of world.arena: "
                               "height_m, pixels_x, pixels_y, width_m"),
     ("robots: {placement: {gapm: 0.01}}",
@@ -180,7 +180,7 @@ def test_overrides() -> None:
     with pytest.raises(ConfigError, match=r"^world.trial.seed = 'x': expected an integer$"):
         load(None, {"trial.seed": "x"})
     with pytest.raises(ConfigError, match=r"^unknown key world.trial.sed; valid keys of "
-                                          r"world.trial: control_rate_hz, mode, "):
+                                          r"world.trial: control_rate_hz, image_period_s, mode, "):
         load(None, {"trial.sed": 1})
     with pytest.raises(ConfigError, match=r"^world.trial.t_out_s = -5.0: expected > 0.0$"):
         load(None, {"trial.t_out_s": -5})

@@ -58,6 +58,21 @@ class ArenaConfig:
                             source="digest: 65-inch 16:9 panel")
 
 
+class Emission(enum.Enum):
+    """How a deposit enters the field."""
+
+    INSTANT = "instant"  # all of K at once, at the release (the paper's case)
+    CONTINUOUS = "continuous"  # K per second from the release on (an emitter)
+
+
+class Source(enum.Enum):
+    """Where an extra species' deposits are."""
+
+    GOALS = "goals"  # on every goal, from t = 0
+    RELEASE = "release"  # where a robot releases (with the repellent)
+    POINTS = "points"  # at the species' listed points, each from its own time
+
+
 @dataclass(frozen=True, kw_only=True)
 class PheromoneConfig:
     sigma_x_m: float = setting(0.06, "sigma_x of eq. 1", lo=0.001, hi=10.0,
@@ -77,11 +92,44 @@ class PheromoneConfig:
                                    lo=3.0, hi=1e6, source="chosen: exact to 8 bits "
                                    "(tests compare with no cut-off)")
 
+    half_life_s: float | None = setting(None, "evaporation: a deposit's mass halves every "
+                                        "this many seconds of sim time (null: never, the "
+                                        "paper's case)", lo=0.0, hi=1e9, lo_open=True,
+                                        source="ColCOSPhi (evaporation); issue 7")
+    diffusion_m2_s: float = setting(0.0, "diffusion coefficient D: a deposit's variance "
+                                    "grows by 2 D per second on both axes (0: none, the "
+                                    "paper's case)", lo=0.0, hi=10.0,
+                                    source="ColCOSPhi (diffusion); issue 7")
+    emission: Emission = setting(Emission.INSTANT, "instant: K at the release; continuous: "
+                                 "K per second from the release on (peak is then the centre "
+                                 "value after 1 s without decay or diffusion)")
+
+    @property
+    def evolves(self) -> bool:
+        """Whether the field changes with time (not the paper's static Gaussians)."""
+        return (self.half_life_s is not None or self.diffusion_m2_s > 0.0
+                or self.emission is Emission.CONTINUOUS)
+
     @property
     def k(self) -> float:
         """K of eq. 1, in full-scale units times m^2."""
         return self.peak * 2.0 * math.pi * self.sigma_x_m * self.sigma_y_m * math.sqrt(
             1.0 - self.rho ** 2)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SpeciesConfig(PheromoneConfig):
+    """A further pheromone species (beyond the goals' attractive and the released
+    repellent one): drawn in a screen channel, its deposits at the goals, at releases or
+    at listed points."""
+
+    name: str = setting("species", "name (for logs and result.json)")
+    channel: Channel = setting(Channel.GREEN, "screen channel it is drawn in; species on "
+                               "the same channel add up before the screen saturates")
+    source: Source = setting(Source.POINTS, "goals, release or points")
+    points: tuple[tuple[float, float, float], ...] = setting(
+        (), "source: points: deposits [[x, y, t0], ...] (m, m, s of sim time)", lo=0.0,
+        hi=1e9)
 
 
 def _repellent_default() -> PheromoneConfig:
@@ -151,6 +199,10 @@ class TrialConfig:
                                     source="chosen: twice the tracker's lost_after_s")
     status_period_s: float = setting(1.0, "sim time between /arena/status messages",
                                      lo=0.0, hi=3600.0, lo_open=True)
+    image_period_s: float = setting(1.0, "sim time between re-rendered screen images when "
+                                    "a species evaporates, diffuses or emits (a static "
+                                    "image changes only at releases)", lo=0.0, hi=1e7,
+                                    lo_open=True, source="chosen")
     progress_period_s: float = setting(10.0, "sim time between progress lines in the log",
                                        lo=0.0, hi=1e7, lo_open=True)
 
@@ -160,6 +212,8 @@ class WorldConfig:
     arena: ArenaConfig = ArenaConfig()
     attractive: PheromoneConfig = PheromoneConfig()
     repellent: PheromoneConfig = _repellent_default()
+    species: tuple[SpeciesConfig, ...] = setting((), "further pheromone species (each a "
+                                                 "mapping of SpeciesConfig's keys)")
     goals: GoalConfig = GoalConfig()
     robots: RobotsConfig = RobotsConfig()
     trial: TrialConfig = TrialConfig()
@@ -190,14 +244,26 @@ class WorldConfig:
             raise ConfigError("world.goals: grid and positions are both set; expected one")
         if self.robots.poses is not None:
             _check_poses(self.robots.poses, self.arena)
-        for key, channel, drawn in (("attractive_channel", self.controller.attractive_channel,
-                                     Channel.BLUE),
-                                    ("repellent_channel", self.controller.repellent_channel,
-                                     Channel.RED)):
-            if channel is not drawn:
-                raise ConfigError(f"world.controller.{key} = {channel.value!r}: the arena draws "
-                                  f"this pheromone in {drawn.value!r} (paper's text); other "
-                                  "channels are not supported yet")
+        drawn = {Channel.BLUE} | ({Channel.RED} if self.repellent.enabled else set()) \
+            | {sp.channel for sp in self.species if sp.enabled}
+        for key, channel in (("attractive_channel", self.controller.attractive_channel),
+                             ("repellent_channel", self.controller.repellent_channel)):
+            if channel not in drawn and (key == "attractive_channel" or self.controller.release):
+                raise ConfigError(f"world.controller.{key} = {channel.value!r}: no pheromone "
+                                  "is drawn in that channel (attractive: 'blue', repellent: "
+                                  "'red', world.species: their channel); expected one of "
+                                  + ", ".join(repr(c.value) for c in Channel if c in drawn))
+        for i, sp in enumerate(self.species):
+            where = f"world.species[{i}]"
+            if (sp.source is Source.POINTS) != bool(sp.points):
+                raise ConfigError(f"{where}.points has {len(sp.points)} points with "
+                                  f"{where}.source = {sp.source.value!r}: expected points "
+                                  "exactly when the source is 'points'")
+            for j, (x, y, _) in enumerate(sp.points):
+                if not (0.0 <= x <= self.arena.width_m and 0.0 <= y <= self.arena.height_m):
+                    raise ConfigError(f"{where}.points[{j}] = {[x, y]}: expected a point "
+                                      f"inside the {self.arena.width_m} x "
+                                      f"{self.arena.height_m} m arena")
         if (self.goals.grid is None and self.goals.positions is None
                 and self.robots.count not in PAPER_GRIDS):
             raise ConfigError(f"world.robots.count = {self.robots.count}: the paper has no goal "

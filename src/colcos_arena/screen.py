@@ -7,11 +7,15 @@ Channels follow the paper's text (erratum 1): red = repellent, green free, blue 
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 
 import numpy as np
 
+from colcos_arena import evolution
 from colcos_arena.config import ArenaConfig, PheromoneConfig
 from colcos_arena.field import cutoff_m, gaussian, in_reach, levels, screen_value
+from colcos_arena.pheromones import Layer, by_channel
+from colcos_interfaces_py.spec import BLUE, RED
 
 
 def pixel_of(points: np.ndarray, arena: ArenaConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -108,10 +112,46 @@ def static_layer(sources: np.ndarray, spec: PheromoneConfig, arena: ArenaConfig)
 def render(attractive: np.ndarray, repellent: np.ndarray, repellent_active: np.ndarray,
            attractive_spec: PheromoneConfig, repellent_spec: PheromoneConfig,
            arena: ArenaConfig) -> np.ndarray:
-    """The screen image ``[H, W, 3]`` uint8 of one trial (eq. 8 with the text's colours)."""
+    """The screen image ``[H, W, 3]`` uint8 of one trial of the paper's two static species
+    (eq. 8 with the text's colours): :func:`render_layers` of those."""
+    layers = [Layer(attractive_spec, BLUE, attractive[None], np.ones((1, len(attractive)), bool),
+                    np.zeros((1, len(attractive))), fixed=True)]
+    if repellent_spec.enabled:
+        layers.append(Layer(repellent_spec, RED, repellent[None], repellent_active[None],
+                            np.zeros((1, len(repellent)))))
+    return render_layers(layers, 0.0, arena)
+
+
+def render_layers(layers: Sequence[Layer], t: float, arena: ArenaConfig) -> np.ndarray:
+    """The screen image ``[H, W, 3]`` uint8 at sim time ``t`` of layers of one trial (batch
+    axis of length 1); layers on the same channel add up before the screen saturates."""
     image = np.zeros((arena.pixels_y, arena.pixels_x, 3), dtype=np.uint8)
-    image[..., 2] = static_layer(attractive, attractive_spec, arena)
-    if repellent_spec.enabled and repellent_active.any():
-        image[..., 0] = screen_value(_channel_levels(repellent, repellent_active,
-                                                     repellent_spec, arena, reuse=True))
+    for channel, group in by_channel(layers).items():
+        live = [one for one in group if one.active.any()]
+        if not live:
+            continue
+        if len(live) == 1 and not live[0].spec.evolves:
+            one = live[0]
+            if one.fixed:
+                image[..., channel] = static_layer(one.sources[0], one.spec, arena)
+            else:
+                image[..., channel] = screen_value(_channel_levels(
+                    one.sources[0], one.active[0], one.spec, arena, reuse=True))
+            continue
+        total = _layer_levels(live[0], t, arena)
+        for one in live[1:]:
+            total += _layer_levels(one, t, arena)
+        image[..., channel] = screen_value(total)
     return image
+
+
+def _layer_levels(layer: Layer, t: float, arena: ArenaConfig) -> np.ndarray:
+    """Float levels ``[H, W]`` of one trial's layer at every pixel centre."""
+    if not layer.spec.evolves:
+        return _channel_levels(layer.sources[0], layer.active[0], layer.spec, arena)
+    cols = np.arange(arena.pixels_x)
+    rows = np.arange(arena.pixels_y)
+    xs = pixel_centre(np.zeros(1, dtype=np.int64), cols, arena)[..., 0]
+    ys = pixel_centre(rows, np.zeros(1, dtype=np.int64), arena)[..., 1]
+    return levels(evolution.grid(xs, ys, layer.sources[0], layer.t0[0], layer.active[0],
+                                 layer.spec, t))

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from colcos_arena import neighbours
 from colcos_arena.config import ArenaConfig, PheromoneConfig, Sensing
-from colcos_arena.field import field, levels, screen_value
+from colcos_arena.field import levels, screen_value
 from colcos_arena.kinematics import wrap_angle
+from colcos_arena.pheromones import Layer, by_channel
 from colcos_arena.screen import pixel_centre, pixel_of, static_layer
 from colcos_interfaces_py.spec import (
     ADC_MAX,
@@ -37,29 +40,44 @@ def colour_levels(points: np.ndarray, attractive: np.ndarray, repellent: np.ndar
                   repellent_active: np.ndarray, attractive_spec: PheromoneConfig,
                   repellent_spec: PheromoneConfig, arena: ArenaConfig, sensing: Sensing,
                   spec: RobotSpec) -> np.ndarray:
-    """Screen levels ``[B, N, 4, 3]`` (R, G, B) under sensors at ``points[B, N, 4, 2]``.
+    """:func:`layer_levels` of the paper's two static species: goals ``attractive[B, G, 2]``
+    (blue) and releases ``repellent[B, N, 2]`` where ``repellent_active`` (red)."""
+    layers = [Layer(attractive_spec, BLUE, attractive, np.ones(attractive.shape[:2], dtype=bool),
+                    np.zeros(attractive.shape[:2]), fixed=True)]
+    if repellent_spec.enabled:
+        layers.append(Layer(repellent_spec, RED, repellent, repellent_active,
+                            np.zeros(repellent.shape[:2])))
+    return layer_levels(points, layers, 0.0, arena, sensing, spec)
+
+
+def layer_levels(points: np.ndarray, layers: Sequence[Layer], t: float, arena: ArenaConfig,
+                 sensing: Sensing, spec: RobotSpec) -> np.ndarray:
+    """Screen levels ``[B, N, 4, 3]`` (R, G, B) under sensors at ``points[B, N, 4, 2]`` at
+    sim time ``t``; layers on the same channel add up.
 
     ``screen``: the 8-bit value of the pixel under the sensor, as the rig's sensors see it.
     ``analytic``: the raw field at the sensor's point (limited only by the ADC's range).
     """
     batch, robots = points.shape[:2]
     out = np.zeros((batch, robots, 4, 3))
-    channels = [(BLUE, attractive, np.ones(attractive.shape[:2], dtype=bool), attractive_spec)]
-    if repellent_spec.enabled:
-        channels.append((RED, repellent, repellent_active, repellent_spec))
     if sensing is Sensing.ANALYTIC:
         where = points
     else:
         row, col = pixel_of(points, arena)
         where = pixel_centre(row, col, arena)  # the centre of the pixel under each sensor
-        if (attractive == attractive[:1]).all():
-            # The goals' layer is static: read the sensors' pixels straight off it.
-            layer = static_layer(attractive[0], attractive_spec, arena)
-            out[..., BLUE] = layer.reshape(-1).take(row * layer.shape[1] + col)
-            channels = channels[1:]
     flat = where.reshape(batch, robots * 4, 2)
-    for channel, sources, active, pspec in channels:
-        raw = levels(field(flat, sources, active, pspec)).reshape(batch, robots, 4)
+    for channel, group in by_channel(layers).items():
+        if sensing is Sensing.SCREEN and len(group) == 1:
+            one = group[0]
+            if one.fixed and not one.spec.evolves and (one.sources == one.sources[:1]).all():
+                # The goals' layer is static: read the sensors' pixels straight off it.
+                layer = static_layer(one.sources[0], one.spec, arena)
+                out[..., channel] = layer.reshape(-1).take(row * layer.shape[1] + col)
+                continue
+        raw = levels(group[0].at(flat, t))
+        for more in group[1:]:
+            raw += levels(more.at(flat, t))
+        raw = raw.reshape(batch, robots, 4)
         if sensing is Sensing.ANALYTIC:
             out[..., channel] = np.clip(raw, 0.0, spec.max_level)
         else:

@@ -18,10 +18,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from colcos_arena import collisions, kinematics, referee, sensors, world
+from colcos_arena import collisions, kinematics, pheromones, referee, sensors, world
 from colcos_arena.config import WorldConfig
 from colcos_arena.field import FEW_SOURCES
-from colcos_arena.screen import render
+from colcos_arena.screen import render_layers
 from colcos_interfaces_py.spec import RobotSpec
 
 ALREADY_RELEASED = "already released"
@@ -69,6 +69,7 @@ class Simulation:
         self.finish_step = np.full(b, -1, dtype=np.int64)
         self.step = 0
         self.field_version = 0  # bumped whenever the screen image changes
+        self.evolving = pheromones.evolving(config)  # a field that changes with time
         self._sensed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # last sensed
 
     def subset(self, trials: np.ndarray) -> Simulation:
@@ -121,7 +122,7 @@ class Simulation:
         or whose trial's field changed since the last call (the others read the same)."""
         few = max(self.goals.shape[1], self.released.shape[1]) <= FEW_SOURCES
         last = self._sensed
-        if last is None or not few or last[0].shape != self.poses.shape:
+        if last is None or not few or self.evolving or last[0].shape != self.poses.shape:
             raw = self._counts_at(self.poses, self.goals, self.release_xy, self.released)
         else:
             poses, released, raw = last
@@ -134,17 +135,21 @@ class Simulation:
             elif b.size:
                 raw = raw.copy()
                 raw[b, i] = self._counts_at(self.poses[b, i][:, None], self.goals[b],
-                                            self.release_xy[b], self.released[b])[:, 0]
+                                            self.release_xy[b], self.released[b],
+                                            self.release_step[b])[:, 0]
         self._sensed = (self.poses.copy(), self.released.copy(), raw)
         return raw
 
     def _counts_at(self, poses: np.ndarray, goals: np.ndarray, release_xy: np.ndarray,
-                   released: np.ndarray) -> np.ndarray:
+                   released: np.ndarray, release_step: np.ndarray | None = None) -> np.ndarray:
         """Colour counts of robots at ``poses[B', R, 3]`` in trials with these sources."""
         cfg = self.config
+        if release_step is None:
+            release_step = self.release_step
         points = sensors.sensor_points(poses, self.spec)
-        colour = sensors.colour_levels(points, goals, release_xy, released, cfg.attractive,
-                                       cfg.repellent, cfg.arena, cfg.trial.sensing, self.spec)
+        layers = pheromones.layers(cfg, goals, release_xy, released, release_step * cfg.dt)
+        colour = sensors.layer_levels(points, layers, self.time_s, cfg.arena, cfg.trial.sensing,
+                                      self.spec)
         return sensors.counts(colour, self.spec)
 
     def release(self, trial: int, robot: int) -> tuple[bool, str]:
@@ -251,13 +256,22 @@ class Simulation:
         if self.finished.any():
             moved[self.finished] = self.poses[self.finished]
         self.poses = moved
+        self._tick()
+
+    def _tick(self) -> None:
+        """On to t_k+1; an evolving field gets a new image once an image period."""
         self.step += 1
+        if self.evolving and pheromones.image_epoch(self.config, self.time_s) != \
+                pheromones.image_epoch(self.config, (self.step - 1) * self.config.dt):
+            self.field_version += 1
 
     def image(self, trial: int = 0) -> np.ndarray:
         """The screen image ``[H, W, 3]`` uint8 of one trial."""
         cfg = self.config
-        return render(self.goals[trial], self.release_xy[trial], self.released[trial],
-                      cfg.attractive, cfg.repellent, cfg.arena)
+        t = trial + 1
+        layers = pheromones.layers(cfg, self.goals[trial:t], self.release_xy[trial:t],
+                                   self.released[trial:t], self.release_step[trial:t] * cfg.dt)
+        return render_layers(layers, self.time_s, cfg.arena)
 
     def verdict(self, trial: int = 0) -> referee.Verdict:
         """The referee's account of one trial."""
@@ -305,7 +319,7 @@ class TrackedSimulation(Simulation):
         live = ~self.finished[:, None]
         lost = live & ~(ages_s <= self.config.trial.pose_timeout_s)
         self.poses = np.where((live & ~lost)[..., None], poses, self.poses)
-        self.step += 1
+        self._tick()
         began = lost & ~self.pose_lost
         self.losses += began
         self.pose_lost_step = np.where(began, self.step, np.where(

@@ -1,0 +1,92 @@
+"""The pheromone species of a world, as layers of deposits that sensing and the screen read.
+
+A layer is one species' deposits in a batch of trials: where they are, which exist, when
+each was made, and the screen channel the species is drawn in. The paper's world has two:
+the attractive one on the goals (blue) and the repellent one where robots released (red).
+``WorldConfig.species`` adds any number more. Species on the same channel add up before the
+screen saturates. A static species (the paper's case) is eq. 3 (``field.field``); one that
+evaporates, diffuses or emits continuously follows ``evolution``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from colcos_arena import evolution
+from colcos_arena.config import PheromoneConfig, Source, WorldConfig
+from colcos_arena.field import field
+from colcos_interfaces_py.spec import BLUE, RED
+
+
+@dataclass(frozen=True)
+class Layer:
+    """One species' deposits in a batch of trials."""
+
+    spec: PheromoneConfig
+    channel: int  # RED, GREEN or BLUE (colcos_interfaces_py.spec)
+    sources: np.ndarray  # [B, S, 2] positions (m)
+    active: np.ndarray  # [B, S] which deposits exist
+    t0: np.ndarray  # [B, S] sim time (s) each was made
+    fixed: bool = False  # the same sources, all active from t = 0, in every trial (goals)
+
+    def take(self, trials: np.ndarray) -> Layer:
+        """The layer of only ``trials`` (indices)."""
+        return Layer(self.spec, self.channel, self.sources[trials], self.active[trials],
+                     self.t0[trials], self.fixed)
+
+    def at(self, points: np.ndarray, t: float) -> np.ndarray:
+        """Field ``[B, P]`` (full-scale units) at ``points[B, P, 2]`` at sim time ``t``."""
+        if self.spec.evolves:
+            return evolution.field(points, self.sources, self.t0, self.active, self.spec, t)
+        return field(points, self.sources, self.active, self.spec)
+
+
+def layers(config: WorldConfig, goals: np.ndarray, release_xy: np.ndarray,
+           released: np.ndarray, release_t0: np.ndarray) -> list[Layer]:
+    """Every enabled species of ``config`` as layers, given the goals ``[B, G, 2]`` and the
+    releases (positions ``[B, N, 2]``, which robots released ``[B, N]``, when ``[B, N]``)."""
+    batch = goals.shape[0]
+    every_goal = np.ones(goals.shape[:2], dtype=bool)
+    at_start = np.zeros(goals.shape[:2])
+    out = [Layer(config.attractive, BLUE, goals, every_goal, at_start, fixed=True)]
+    if config.repellent.enabled:
+        out.append(Layer(config.repellent, RED, release_xy, released, release_t0))
+    for species in config.species:
+        if not species.enabled:
+            continue
+        channel = species.channel.index
+        if species.source is Source.GOALS:
+            out.append(Layer(species, channel, goals, every_goal, at_start, fixed=True))
+        elif species.source is Source.RELEASE:
+            out.append(Layer(species, channel, release_xy, released, release_t0))
+        else:
+            points = np.array(species.points, dtype=np.float64).reshape(-1, 3)
+            shape = (batch, points.shape[0])
+            out.append(Layer(species, channel, np.broadcast_to(points[:, :2], shape + (2,)),
+                             np.ones(shape, dtype=bool), np.broadcast_to(points[:, 2], shape),
+                             fixed=bool((points[:, 2] <= 0.0).all())))
+    return out
+
+
+def by_channel(layers: Sequence[Layer]) -> dict[int, list[Layer]]:
+    """The layers grouped by screen channel, in their order."""
+    groups: dict[int, list[Layer]] = {}
+    for layer in layers:
+        groups.setdefault(layer.channel, []).append(layer)
+    return groups
+
+
+def evolving(config: WorldConfig) -> bool:
+    """Whether any enabled species of the world changes with time."""
+    specs = [config.attractive] + ([config.repellent] if config.repellent.enabled else []) \
+        + [s for s in config.species if s.enabled]
+    return any(s.evolves for s in specs)
+
+
+def image_epoch(config: WorldConfig, t: float) -> int:
+    """Which image period ``t`` falls in (an evolving world re-renders once a period)."""
+    return math.floor(t / config.trial.image_period_s + 1e-9)
