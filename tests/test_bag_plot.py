@@ -231,7 +231,7 @@ def test_main_with_a_bag_writes_three_figures_without_rendering(
     def no_render(*args: object) -> None:
         raise AssertionError("the bag's screen is recorded, not rendered")
 
-    monkeypatch.setattr(plot, "render", no_render)
+    monkeypatch.setattr(plot, "render_layers", no_render)
     shown: list[np.ndarray] = []
     original = plot.screen_at
     monkeypatch.setattr(plot, "screen_at", lambda view, k: shown.append(

@@ -54,8 +54,9 @@ def test_world_checks_poses_goals_and_channels():
         ({"goals.grid": [3, 2], "goals.positions": [[0.5, 0.4]]},
          "world.goals: grid and positions are both set; expected one"),
         ({"controller.attractive_channel": "green"},
-         "world.controller.attractive_channel = 'green': the arena draws this pheromone in "
-         "'blue'"),
+         "world.controller.attractive_channel = 'green': no pheromone is drawn in that "
+         "channel (attractive: 'blue', repellent: 'red', world.species: their channel); "
+         "expected one of 'red', 'blue'"),
     ]
     for overrides, message in cases:
         with pytest.raises(ConfigError) as info:

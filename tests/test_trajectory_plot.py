@@ -176,13 +176,14 @@ def test_releases_at_gives_where_each_robot_was_when_released(
 
 def _spy_render(monkeypatch: pytest.MonkeyPatch) -> list[tuple[np.ndarray, np.ndarray]]:
     calls: list[tuple[np.ndarray, np.ndarray]] = []
-    original = plot.render
+    original = plot.render_layers
 
-    def spy(goals: np.ndarray, xy: np.ndarray, active: np.ndarray, *rest: object) -> np.ndarray:
-        calls.append((xy.copy(), active.copy()))
-        return original(goals, xy, active, *rest)
+    def spy(layers: list, t: float, arena: object) -> np.ndarray:
+        repellent = layers[1]  # after the goals' attractive layer
+        calls.append((repellent.sources[0].copy(), repellent.active[0].copy()))
+        return original(layers, t, arena)
 
-    monkeypatch.setattr(plot, "render", spy)
+    monkeypatch.setattr(plot, "render_layers", spy)
     return calls
 
 

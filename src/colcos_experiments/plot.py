@@ -30,9 +30,10 @@ from typing import Any
 import matplotlib
 import numpy as np
 
+from colcos_arena import pheromones
 from colcos_arena import trajectory as trajectory_file
-from colcos_arena.config import ArenaConfig, PheromoneConfig
-from colcos_arena.screen import render
+from colcos_arena.config import ArenaConfig, PheromoneConfig, SpeciesConfig, WorldConfig
+from colcos_arena.screen import render_layers
 from colcos_arena.sensors import sensor_points
 from colcos_arena.trajectory import Trajectory
 from colcos_bag.errors import BagError
@@ -82,6 +83,7 @@ class RunView:
     path: Trajectory
     title: str
     screens: Screens | None = None
+    species: tuple[SpeciesConfig, ...] = ()  # further species (result.json, issue 7)
 
 
 @dataclass(frozen=True)
@@ -133,7 +135,9 @@ def _view(record: dict[str, Any], path: Trajectory, title: str,
                    from_mapping(PheromoneConfig, record["pheromones"]["repellent"],
                                 "pheromones.repellent"),
                    np.array([g["position"] for g in record["goals"]], dtype=np.float64),
-                   path, title, screens)
+                   path, title, screens,
+                   tuple(from_mapping(SpeciesConfig, one, f"pheromones.species[{i}]")
+                         for i, one in enumerate(record["pheromones"].get("species", []))))
 
 
 def load_run(run_dir: Path) -> RunView:
@@ -251,7 +255,12 @@ def screen_at(view: RunView, index: int) -> np.ndarray:
     if view.screens is not None:
         return view.screens.at(float(view.path.times[index]))
     xy, active = releases_at(view, index)
-    return render(view.goals, xy, active, view.attractive, view.repellent, view.arena)
+    first = np.argmax(view.path.released, axis=0)
+    world = WorldConfig(arena=view.arena, attractive=view.attractive, repellent=view.repellent,
+                        species=view.species)
+    layers = pheromones.layers(world, view.goals[None], xy[None], active[None],
+                               view.path.times[first][None])
+    return render_layers(layers, float(view.path.times[index]), view.arena)
 
 
 def _arena_axes(ax: Any, arena: ArenaConfig) -> None:
