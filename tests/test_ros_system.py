@@ -75,6 +75,25 @@ def test_lockstep_ros_run_equals_the_batch_engine(procs, tmp_path, robots, seed)
     assert any(r["stop_time_s"] is not None for r in record["robots"])
 
 
+def test_evolving_species_in_the_ros_run_equal_the_batch_engine(procs, tmp_path):
+    # Issue 7: an evaporating, diffusing repellent and a green species from points, one of
+    # them emitting from t = 3 s: the arena evolves the field with /clock's time, as the engine.
+    world = write_world(tmp_path, {
+        "robots": {"count": 4}, "trial": {"t_out_s": 40.0, "image_period_s": 0.5},
+        "repellent": {"half_life_s": 20.0, "diffusion_m2_s": 1.0e-5},
+        "species": [{"name": "patch", "channel": "green", "emission": "continuous",
+                     "diffusion_m2_s": 2.0e-5, "peak": 0.05,
+                     "points": [[0.4, 0.4, 0.0], [1.0, 0.3, 3.0]]}]})
+    _, record = deploy(procs, tmp_path / "run", "--config", str(world), "--seed", "2")
+    cfg = world_config.load(world, {"trial.seed": 2})
+    batch = result.trial_record(engine.run(cfg, [2]).sim, 0)
+    ros = result.reproducible_part(record)
+    for key in batch:
+        assert ros[key] == batch[key], key
+    assert record["pheromones"]["species"][0]["name"] == "patch"
+    assert any(r["stop_time_s"] is not None for r in record["robots"])
+
+
 def test_same_seed_gives_identical_result(procs, tmp_path):
     # The seed comes from the config file: deploy.sh must not override it.
     world = write_world(tmp_path, {**QUICK_WORLD, "robots": {"count": 2},

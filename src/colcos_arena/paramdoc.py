@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from colcos_arena.config import WorldConfig
+from colcos_arena.config import SpeciesConfig, WorldConfig
 from colcos_interfaces_py.settings import describe, markdown_table
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_robot.runtime import RobotRuntime
@@ -19,6 +19,8 @@ def tables() -> str:
     """Markdown of every world key and every robot-spec constant, with sources."""
     return (f"{BEGIN}\n### World (YAML keys; `world.` is the file's top level)\n\n"
             + markdown_table(describe(WorldConfig(), "world"))
+            + "\n### A further species (each item of `world.species`; docs/pheromones.md)\n\n"
+            + markdown_table(describe(SpeciesConfig(), "world.species[i]"))
             + "\n### Robot spec (`colcos_interfaces_py.spec.RobotSpec`, shared by both sides)\n\n"
             + markdown_table(describe(DEFAULT_SPEC, "spec"))
             + "\n### Robot process (ROS parameters of `colcos-robot`, beside the controller's)"

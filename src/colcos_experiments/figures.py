@@ -35,6 +35,15 @@ def _sr_tf(ax_sr: Any, ax_tf: Any, xs: list[float], points: list[dict[str, Any]]
     ax_tf.set_ylabel("finishing time T_f (s), successful trials", color="tab:blue")
 
 
+def _label(value: Any) -> str:
+    """A grid value as a tick label (null: "none")."""
+    if value is None:
+        return "none"
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
 def draw(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path) -> list[Path]:
     """Write one PNG per experiment present in the summary; return their paths."""
     out.mkdir(parents=True, exist_ok=True)
@@ -63,6 +72,19 @@ def draw(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path) -> list
         ax_tf = ax_sr.twinx()
         xs = [p["params"][key] * scale for p in points]
         _sr_tf(ax_sr, ax_tf, xs, points, rows, key, xlabel)
+        ax_sr.set_title(f"{name}: {points[0]['trials']} trials per point")
+        written.append(save(fig, out / f"{name}.png"))
+    for name in dict.fromkeys(p["experiment"] for p in summary["points"]):
+        points = _points(summary, name)
+        keys = list(points[0]["params"])
+        if name in ("ablation", "swarm-size", "diffusion") or len(keys) != 1:
+            continue  # a custom grid of one key: S_r and T_f against its values, in order
+        key = keys[0]
+        fig, ax_sr = plt.subplots(figsize=(5.5, 3.8))
+        ax_tf = ax_sr.twinx()
+        xs = list(range(len(points)))
+        _sr_tf(ax_sr, ax_tf, xs, points, rows, key, key)
+        ax_sr.set_xticks(xs, [_label(p["params"][key]) for p in points])
         ax_sr.set_title(f"{name}: {points[0]['trials']} trials per point")
         written.append(save(fig, out / f"{name}.png"))
     return written
