@@ -4,8 +4,9 @@
 
 Compares, in the same run, a world whose 100 repellent deposits evaporate and diffuse with
 the paper's static repellent of the same 100 deposits (the baseline), at 1920x1080:
-- the time to render the screen image (what the arena does at a release, or once an image
-  period in an evolving world);
+- the time to render the screen image from zero (what the arena does once an image period
+  in an evolving world; the static baseline clears its kept sum, and a line below gives
+  the static case's usual cost, one new release on top of the kept sum);
 - one step's sensing of 12 robots (4 colour sensors each), in screen sensing.
 Every timing is the best of several repeats. Results: bench/README.md.
 """
@@ -54,16 +55,36 @@ def main() -> int:
     rows = []
     for name, cfg in (("static (the paper's)", static), ("evaporating + diffusing", evolving)):
         layers = _layers(cfg, np.random.default_rng(1), t)
-        render = _best(lambda: screen.render_layers(layers, t, cfg.arena), 5)
+
+        def image() -> None:
+            screen._SUMS.clear()  # a static render from zero, not the kept sum
+            screen.render_layers(layers, t, cfg.arena)
+
+        render = _best(image, 5)
         poses = np.random.default_rng(2).uniform([0.1, 0.1, -3], [1.3, 0.7, 3], (1, ROBOTS, 3))
         points = sensors.sensor_points(poses, DEFAULT_SPEC)
         sense = _best(lambda: sensors.layer_levels(points, layers, t, cfg.arena,
                                                    cfg.trial.sensing, DEFAULT_SPEC), 20)
         rows.append((name, render, sense))
+    # The arena's usual static case: one new release on top of the kept sum of the others.
+    layers = _layers(static, np.random.default_rng(1), t)
+    before = pheromones.Layer(layers[1].spec, layers[1].channel, layers[1].sources,
+                              layers[1].active.copy(), layers[1].t0)
+    before.active[0, -1] = False
+    added = float("inf")
+    for _ in range(3):
+        screen._SUMS.clear()
+        screen.render_layers([layers[0], before], t, static.arena)  # 99 released: kept
+        start = time.perf_counter()
+        screen.render_layers(layers, t, static.arena)  # the 100th
+        added = min(added, time.perf_counter() - start)
     base_render, base_sense = rows[0][1], rows[0][2]
+
     for name, render, sense in rows:
         print(f"  {name:26s} image {render * 1e3:7.1f} ms ({render / base_render:4.2f}x)   "
               f"sensing of {ROBOTS} robots {sense * 1e3:6.2f} ms ({sense / base_sense:4.2f}x)")
+    print(f"  {'static, the 100th release':26s} image {added * 1e3:7.1f} ms "
+          f"({added / base_render:4.2f}x: the kept sum of 99 plus one source's block)")
     # A continuous emitter with diffusion is NODES terms a quadrature panel: the same
     # 100 sources as emitters cost that many times more.
     emit = config.load(None, {"robots.count": 2, "goals.grid": [2, 1],
