@@ -8,7 +8,7 @@ import json
 import pytest
 
 from colcos_arena import config as world_config
-from colcos_experiments import cli
+from colcos_experiments import cli, figures
 from colcos_experiments.errors import SweepError
 from colcos_experiments.experiments import custom_points, paper_points
 from colcos_experiments.stats import finishing_times, summarise, wilson
@@ -104,6 +104,26 @@ def test_cli_draws_the_paper_figures(tmp_path):
     assert cli.main(["ablation", "--trials", "2", "--out", str(out), "--workers", "2"]) == 0
     png = out / "figures" / "ablation.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_custom_sweep_of_one_key_gets_its_figure(tmp_path):
+    # Issue 7's example is such a sweep: S_r and T_f against the key's values, in order.
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("name: evap\nbase: {robots.count: 2, trial.t_out_s: 60}\n"
+                    "grid: {repellent.half_life_s: [null, 30.0]}\n")
+    out = tmp_path / "out"
+    assert cli.main(["custom", "--spec", str(spec), "--trials", "2", "--out", str(out),
+                     "--workers", "1"]) == 0
+    assert (out / "figures" / "evap.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    rows = list(csv.DictReader((out / "trials.csv").open()))
+    assert [r["repellent.half_life_s"] for r in rows] == ["", "", "30.0", "30.0"]
+    assert [figures._label(v) for v in (None, 30.0, 2, True)] == ["none", "30", "2", "True"]
+    two = tmp_path / "two.yaml"  # two keys: no figure drawn (which axis?), the tables only
+    two.write_text("name: two\nbase: {trial.t_out_s: 40}\n"
+                   "grid: {robots.count: [2], repellent.half_life_s: [30.0]}\n")
+    assert cli.main(["custom", "--spec", str(two), "--trials", "1", "--out",
+                     str(tmp_path / "out2"), "--workers", "1"]) == 0
+    assert not (tmp_path / "out2" / "figures" / "two.png").exists()
 
 
 def test_cli_rejects_bad_options(tmp_path, capsys):

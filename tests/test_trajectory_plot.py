@@ -222,3 +222,20 @@ def test_main_without_result_json_exits_2(tmp_path: Path,
     err = capsys.readouterr().err
     assert err.strip() == f"colcos-plot: {tmp_path}: no result.json (not a run directory?)"
     assert not list(tmp_path.iterdir())
+
+
+def test_the_heat_map_of_an_evolving_world_is_the_arenas_image_at_that_time(
+        tmp_path: Path) -> None:
+    # Issue 7: result.json lists the species; the plot renders them at the row's time.
+    cfg = load(None, {"robots.count": 2, "trial.t_out_s": 120.0, "repellent.half_life_s": 30.0,
+                      "repellent.diffusion_m2_s": 1e-5,
+                      "species": [{"name": "patch", "points": [[0.3, 0.2, 5.0]],
+                                   "diffusion_m2_s": 1e-5}]})
+    run = engine.run(cfg, [6], record=True)
+    assert run.trajectory is not None and run.sim.released[0].any()
+    result.write(result.trial_record(run.sim, 0), tmp_path)
+    trajectory.write(trajectory.from_batch(run.trajectory, run.sim.release_step, cfg.dt),
+                     tmp_path)
+    view = plot.load_run(tmp_path)
+    assert [s.name for s in view.species] == ["patch"]
+    assert (plot.screen_at(view, -1) == run.sim.image(0)).all()
