@@ -44,6 +44,20 @@ def _layers(cfg: config.WorldConfig, rng: np.random.Generator, t: float) -> list
     return pheromones.layers(cfg, goals, xy, np.ones((1, DEPOSITS), dtype=bool), t0)
 
 
+def _image_and_sensing(cfg: config.WorldConfig, t: float) -> tuple[float, float]:
+    """Best times (s) of the image from zero and of one step's sensing of ROBOTS robots."""
+    layers = _layers(cfg, np.random.default_rng(1), t)
+
+    def image() -> None:
+        screen._SUMS.clear()  # a static render from zero, not the kept sum
+        screen.render_layers(layers, t, cfg.arena)
+
+    poses = np.random.default_rng(2).uniform([0.1, 0.1, -3], [1.3, 0.7, 3], (1, ROBOTS, 3))
+    points = sensors.sensor_points(poses, DEFAULT_SPEC)
+    return _best(image, 5), _best(lambda: sensors.layer_levels(
+        points, layers, t, cfg.arena, cfg.trial.sensing, DEFAULT_SPEC), 20)
+
+
 def main() -> int:
     static = config.load(None, {"robots.count": 2, "goals.grid": [2, 1]})
     evolving = config.load(None, {"robots.count": 2, "goals.grid": [2, 1],
@@ -54,18 +68,7 @@ def main() -> int:
           f"{DEPOSITS} repellent deposits made over {t:.0f} s, image 1920x1080")
     rows = []
     for name, cfg in (("static (the paper's)", static), ("evaporating + diffusing", evolving)):
-        layers = _layers(cfg, np.random.default_rng(1), t)
-
-        def image() -> None:
-            screen._SUMS.clear()  # a static render from zero, not the kept sum
-            screen.render_layers(layers, t, cfg.arena)
-
-        render = _best(image, 5)
-        poses = np.random.default_rng(2).uniform([0.1, 0.1, -3], [1.3, 0.7, 3], (1, ROBOTS, 3))
-        points = sensors.sensor_points(poses, DEFAULT_SPEC)
-        sense = _best(lambda: sensors.layer_levels(points, layers, t, cfg.arena,
-                                                   cfg.trial.sensing, DEFAULT_SPEC), 20)
-        rows.append((name, render, sense))
+        rows.append((name, *_image_and_sensing(cfg, t)))
     # The arena's usual static case: one new release on top of the kept sum of the others.
     layers = _layers(static, np.random.default_rng(1), t)
     before = pheromones.Layer(layers[1].spec, layers[1].channel, layers[1].sources,
