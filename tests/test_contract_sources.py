@@ -440,8 +440,12 @@ def run_serial(procs: Processes, domain: int, tmp: Path) -> Run:
         script.extend(SERIAL_SCRIPT)
         if not obs.spin_until(lambda: len(obs.offered()) == warm + len(SERIAL_SCRIPT)
                               and obs.all_answered_from_first(), 15.0):
-            raise AssertionError(f"{len(obs.offered()) - warm} of {len(SERIAL_SCRIPT)} "
-                                 "scripted readings published and answered")
+            raise AssertionError(
+                f"{len(obs.offered()) - warm} of {len(SERIAL_SCRIPT)} scripted readings "
+                f"published and answered ({len(script)} frames left unsent, "
+                f"{len(radio.requests)} polls, fake radio alive: {radio.thread.is_alive()}, "
+                f"bridge exit code {bridge.poll()})\nbridge:\n{bridge.log_path.read_text()}"
+                f"\nrobot:\n{robot.log_path.read_text()}")
         offered = obs.offered()
         obs.wait_for_hold(set(offered))
         commands, calls, copies = list(obs.commands), list(obs.release_calls), obs.copies()

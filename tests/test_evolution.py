@@ -250,3 +250,27 @@ def test_the_paper_worlds_give_exactly_the_results_of_before_species() -> None:
     h.update(engine.run(cfg2, [5, 6, 7]).sim.poses.tobytes())
     assert int(sim.released.sum()) == 58
     assert h.hexdigest() == "9ffd8db40f81d5e697a77ad9505e79755b3e1dc8fe548a12a74be6023953ce85"
+
+
+def test_the_screen_shows_the_field_of_the_last_render_until_the_next() -> None:
+    cfg = _world(**{"trial.image_period_s": 1.0})  # dt 0.2 s: a render every 5 steps
+    releases = np.array([[-1, 7], [12, -1]])
+    got = [pheromones.image_steps(cfg, k, releases).tolist() for k in (0, 4, 5, 7, 9, 12, 14)]
+    assert got == [[0, 0], [0, 0], [5, 5], [7, 5], [7, 5], [10, 12], [10, 12]]
+
+
+@pytest.mark.parametrize("sensing", ["screen", "analytic"])
+def test_screen_sensors_read_the_shown_image_analytic_ones_the_field_now(sensing: str) -> None:
+    cfg = _world(**{"repellent.half_life_s": 5.0, "trial.sensing": sensing})
+    sim = Simulation(cfg, [1], DEFAULT_SPEC)
+    sim.poses[0, 0] = [0.3, 0.3, 0.0]
+    assert sim.release(0, 0)[0]
+    sim.poses[0, 1] = [0.36, 0.3, 0.0]  # 6 cm away, standing still
+    seen = []
+    for _ in range(6):  # steps 0..5: the image is re-rendered at step 5 (1 s)
+        seen.append(int(sim.readings()[0][0, 1, :, 0].sum()))  # red counts of robot 2
+        sim.advance()
+    if sensing == "screen":
+        assert seen[0] == seen[4] > seen[5]  # the screen changes once a period
+    else:
+        assert seen == sorted(seen, reverse=True) and len(set(seen)) == 6  # fades every step

@@ -131,15 +131,17 @@ def value(t: Terms, dx: np.ndarray, dy: np.ndarray, reach: np.ndarray) -> np.nda
 
 
 def field(points: np.ndarray, sources: np.ndarray, t0: np.ndarray, active: np.ndarray,
-          spec: PheromoneConfig, t: float) -> np.ndarray:
-    """The field ``[B, P]`` at ``points[B, P, 2]`` at time ``t`` (s) of deposits at
-    ``sources[B, S, 2]`` made at ``t0[B, S]`` (s); inactive ones and those made after
-    ``t`` add 0. Terms are added in (deposit, node) order for each point."""
+          spec: PheromoneConfig, t: float | np.ndarray) -> np.ndarray:
+    """The field ``[B, P]`` at ``points[B, P, 2]`` at time ``t`` (s; or ``[B]``, each
+    trial's) of deposits at ``sources[B, S, 2]`` made at ``t0[B, S]`` (s); inactive ones
+    and those made after ``t`` add 0. Terms are added in (deposit, node) order for each
+    point."""
     batch, p = points.shape[:2]
-    trial, source = np.nonzero(active & (t0 <= t))
+    t = np.broadcast_to(np.asarray(t, dtype=np.float64), (batch,))
+    trial, source = np.nonzero(active & (t0 <= t[:, None]))
     if trial.size == 0:
         return np.zeros((batch, p))
-    tm = terms(spec, sources[trial, source], t - t0[trial, source])
+    tm = terms(spec, sources[trial, source], t[trial] - t0[trial, source])
     owner_trial = trial[tm.owner]
     dx = points[owner_trial, :, 0] - tm.x[:, None]  # [T, P]
     dy = points[owner_trial, :, 1] - tm.y[:, None]

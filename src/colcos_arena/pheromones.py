@@ -38,8 +38,9 @@ class Layer:
         return Layer(self.spec, self.channel, self.sources[trials], self.active[trials],
                      self.t0[trials], self.fixed)
 
-    def at(self, points: np.ndarray, t: float) -> np.ndarray:
-        """Field ``[B, P]`` (full-scale units) at ``points[B, P, 2]`` at sim time ``t``."""
+    def at(self, points: np.ndarray, t: float | np.ndarray) -> np.ndarray:
+        """Field ``[B, P]`` (full-scale units) at ``points[B, P, 2]`` at sim time ``t``
+        (or ``[B]``: each trial's)."""
         if self.spec.evolves:
             return evolution.field(points, self.sources, self.t0, self.active, self.spec, t)
         return field(points, self.sources, self.active, self.spec)
@@ -90,3 +91,16 @@ def evolving(config: WorldConfig) -> bool:
 def image_epoch(config: WorldConfig, t: float) -> int:
     """Which image period ``t`` falls in (an evolving world re-renders once a period)."""
     return math.floor(t / config.trial.image_period_s + 1e-9)
+
+
+def image_steps(config: WorldConfig, step: int, release_step: np.ndarray) -> np.ndarray:
+    """``[B]`` the step whose field the screen shows at ``step``: the screen is re-rendered
+    at the first step of each image period and at each release (``release_step[B, N]``,
+    -1: none), and shows that field until the next. Sensors in screen sensing read it."""
+    dt = config.dt
+    epoch = image_epoch(config, step * dt)
+    first = max(0, math.floor(epoch * config.trial.image_period_s / dt) - 1)
+    while image_epoch(config, first * dt) != epoch:  # the first step of this period
+        first += 1
+    latest = np.where(release_step <= step, release_step, -1).max(axis=-1, initial=-1)
+    return np.maximum(latest, first)

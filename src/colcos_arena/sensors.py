@@ -50,10 +50,11 @@ def colour_levels(points: np.ndarray, attractive: np.ndarray, repellent: np.ndar
     return layer_levels(points, layers, 0.0, arena, sensing, spec)
 
 
-def layer_levels(points: np.ndarray, layers: Sequence[Layer], t: float, arena: ArenaConfig,
-                 sensing: Sensing, spec: RobotSpec) -> np.ndarray:
-    """Screen levels ``[B, N, 4, 3]`` (R, G, B) under sensors at ``points[B, N, 4, 2]`` at
-    sim time ``t``; layers on the same channel add up.
+def layer_levels(points: np.ndarray, layers: Sequence[Layer], t: float | np.ndarray,
+                 arena: ArenaConfig, sensing: Sensing, spec: RobotSpec) -> np.ndarray:
+    """Screen levels ``[B, N, 4, 3]`` (R, G, B) under sensors at ``points[B, N, 4, 2]`` with
+    the field of sim time ``t`` (or ``[B]``: each trial's); layers on the same channel add
+    up. (In screen sensing the simulation passes the time of the image on the screen.)
 
     ``screen``: the 8-bit value of the pixel under the sensor, as the rig's sensors see it.
     ``analytic``: the raw field at the sensor's point (limited only by the ADC's range).

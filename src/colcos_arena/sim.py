@@ -19,7 +19,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from colcos_arena import collisions, kinematics, pheromones, referee, sensors, world
-from colcos_arena.config import WorldConfig
+from colcos_arena.config import Sensing, WorldConfig
 from colcos_arena.field import FEW_SOURCES
 from colcos_arena.screen import render_layers
 from colcos_interfaces_py.spec import RobotSpec
@@ -148,9 +148,16 @@ class Simulation:
             release_step = self.release_step
         points = sensors.sensor_points(poses, self.spec)
         layers = pheromones.layers(cfg, goals, release_xy, released, release_step * cfg.dt)
-        colour = sensors.layer_levels(points, layers, self.time_s, cfg.arena, cfg.trial.sensing,
-                                      self.spec)
+        colour = sensors.layer_levels(points, layers, self._field_time(release_step), cfg.arena,
+                                      cfg.trial.sensing, self.spec)
         return sensors.counts(colour, self.spec)
+
+    def _field_time(self, release_step: np.ndarray) -> float | np.ndarray:
+        """Sim time of the field the sensors read: now (analytic sensing), or that of the
+        image on the screen (screen sensing; per trial, ``pheromones.image_steps``)."""
+        if not self.evolving or self.config.trial.sensing is Sensing.ANALYTIC:
+            return self.time_s
+        return pheromones.image_steps(self.config, self.step, release_step) * self.config.dt
 
     def release(self, trial: int, robot: int) -> tuple[bool, str]:
         """Write repellent at robot ``robot`` (0-based)'s tracked pose, if it may release."""
@@ -269,9 +276,11 @@ class Simulation:
         """The screen image ``[H, W, 3]`` uint8 of one trial."""
         cfg = self.config
         t = trial + 1
+        steps = self.release_step[trial:t]
         layers = pheromones.layers(cfg, self.goals[trial:t], self.release_xy[trial:t],
-                                   self.released[trial:t], self.release_step[trial:t] * cfg.dt)
-        return render_layers(layers, self.time_s, cfg.arena)
+                                   self.released[trial:t], steps * cfg.dt)
+        shown = pheromones.image_steps(cfg, self.step, steps)[0] * cfg.dt
+        return render_layers(layers, float(shown), cfg.arena)
 
     def verdict(self, trial: int = 0) -> referee.Verdict:
         """The referee's account of one trial."""

@@ -32,7 +32,13 @@ import numpy as np
 
 from colcos_arena import pheromones
 from colcos_arena import trajectory as trajectory_file
-from colcos_arena.config import ArenaConfig, PheromoneConfig, SpeciesConfig, WorldConfig
+from colcos_arena.config import (
+    ArenaConfig,
+    PheromoneConfig,
+    SpeciesConfig,
+    TrialConfig,
+    WorldConfig,
+)
 from colcos_arena.screen import render_layers
 from colcos_arena.sensors import sensor_points
 from colcos_arena.trajectory import Trajectory
@@ -84,6 +90,16 @@ class RunView:
     title: str
     screens: Screens | None = None
     species: tuple[SpeciesConfig, ...] = ()  # further species (result.json, issue 7)
+    control_period_s: float = 0.2
+    image_period_s: float = 1.0
+
+    @property
+    def world(self) -> WorldConfig:
+        """The world's pheromones and timing (what rendering its screen needs)."""
+        return WorldConfig(arena=self.arena, attractive=self.attractive,
+                           repellent=self.repellent, species=self.species,
+                           trial=TrialConfig(control_rate_hz=1.0 / self.control_period_s,
+                                             image_period_s=self.image_period_s))
 
 
 @dataclass(frozen=True)
@@ -137,7 +153,9 @@ def _view(record: dict[str, Any], path: Trajectory, title: str,
                    np.array([g["position"] for g in record["goals"]], dtype=np.float64),
                    path, title, screens,
                    tuple(from_mapping(SpeciesConfig, one, f"pheromones.species[{i}]")
-                         for i, one in enumerate(record["pheromones"].get("species", []))))
+                         for i, one in enumerate(record["pheromones"].get("species", []))),
+                   float(record.get("control_period_s", 0.2)),
+                   float(record.get("image_period_s", 1.0)))
 
 
 def load_run(run_dir: Path) -> RunView:
@@ -255,12 +273,15 @@ def screen_at(view: RunView, index: int) -> np.ndarray:
     if view.screens is not None:
         return view.screens.at(float(view.path.times[index]))
     xy, active = releases_at(view, index)
+    world = view.world
+    dt = world.dt
     first = np.argmax(view.path.released, axis=0)
-    world = WorldConfig(arena=view.arena, attractive=view.attractive, repellent=view.repellent,
-                        species=view.species)
+    steps = np.where(active, np.rint(view.path.times[first] / dt), -1).astype(np.int64)
     layers = pheromones.layers(world, view.goals[None], xy[None], active[None],
-                               view.path.times[first][None])
-    return render_layers(layers, float(view.path.times[index]), view.arena)
+                               (steps * dt)[None])
+    step = round(float(view.path.times[index]) / dt)
+    shown = pheromones.image_steps(world, step, steps[None])[0] * dt  # what the screen showed
+    return render_layers(layers, float(shown), view.arena)
 
 
 def _arena_axes(ax: Any, arena: ArenaConfig) -> None:
