@@ -350,8 +350,10 @@ def draw_heatmap(view: RunView, out: Path, at_s: float | None = None) -> Path:
         ax.plot(sensors[i, :, 0], sensors[i, :, 1], ".", color="yellow", ms=3)
         ax.annotate(name.replace("robot_", ""), (x, y), color="white", fontsize=7,
                     ha="center", va="center")
-    ax.set_title(f"{view.title}: screen at t = {times[index]:.1f} s (blue attractive, "
-                 "red repellent; yellow: colour sensors)", fontsize=9)
+    drawn = ", ".join(["blue attractive", "red repellent",
+                       *(f"{s.channel.value} {s.name}" for s in view.species if s.enabled)])
+    ax.set_title(f"{view.title}: screen at t = {times[index]:.1f} s ({drawn}; yellow: "
+                 "colour sensors)", fontsize=9)
     return save(fig, out / "heatmap.png")
 
 
