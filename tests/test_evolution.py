@@ -274,3 +274,26 @@ def test_screen_sensors_read_the_shown_image_analytic_ones_the_field_now(sensing
         assert seen[0] == seen[4] > seen[5]  # the screen changes once a period
     else:
         assert seen == sorted(seen, reverse=True) and len(set(seen)) == 6  # fades every step
+
+
+def test_emitter_panels_double_from_the_variance_doubling_time() -> None:
+    spec = _spec(emission=Emission.CONTINUOUS, diffusion_m2_s=D)  # doubling time 6.25 s
+    owner, nodes, weights = evolution._quadrature(spec, np.array([30.0, 3.0]))
+    n = evolution.NODES
+    assert owner.tolist() == [0] * (4 * n) + [1] * n  # [0, 6.25, 12.5, 25, 30] and [0, 3]
+    for panel, (lo, hi) in enumerate([(0, 6.25), (6.25, 12.5), (12.5, 25), (25, 30)]):
+        inside = nodes[panel * n:(panel + 1) * n]
+        assert ((inside > lo) & (inside < hi)).all()
+        assert weights[panel * n:(panel + 1) * n].sum() == pytest.approx(hi - lo, rel=1e-14)
+    assert weights[owner == 1].sum() == pytest.approx(3.0, rel=1e-14)
+
+
+def test_an_emitter_field_does_not_depend_on_the_other_trials_of_the_batch() -> None:
+    spec = _spec(emission=Emission.CONTINUOUS, diffusion_m2_s=D, half_life_s=40.0)
+    points = np.array([[[0.1, 0.1], [0.2, 0.15]], [[0.5, 0.5], [0.52, 0.5]]])
+    sources = np.array([[[0.12, 0.1]], [[0.5, 0.45]]])
+    t0 = np.array([[9.0], [-200.0]])  # the second trial's emitter is far older: more panels
+    on = np.ones((2, 1), dtype=bool)
+    both = evolution.field(points, sources, t0, on, spec, 10.0)
+    alone = evolution.field(points[:1], sources[:1], t0[:1], on[:1], spec, 10.0)
+    assert both[:1].tolist() == alone.tolist()

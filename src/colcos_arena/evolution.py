@@ -49,16 +49,22 @@ def decay_integral(spec: PheromoneConfig, age: np.ndarray) -> np.ndarray:
     return -np.expm1(-rate * age) / rate
 
 
-def panels(spec: PheromoneConfig, age: float) -> np.ndarray:
-    """Edges of the quadrature panels over [0, age]: 0, a, 2a, 4a, ... , age, where a is
-    the time diffusion takes to double the narrowest variance (all of [0, age] if less)."""
+def _quadrature(spec: PheromoneConfig, age: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(owner, node age, node weight) of the time integral over [0, age] of every deposit,
+    in deposit, panel, node order. The panels are 0, a, 2a, 4a, ..., age, where a is the
+    time diffusion takes to double the narrowest variance (all of [0, age] if shorter)."""
     first = min(spec.sigma_x_m, spec.sigma_y_m) ** 2 / (2.0 * spec.diffusion_m2_s)
-    if age <= first:
-        return np.array([0.0, age])
-    count = math.ceil(math.log2(age / first))
-    edges = first * np.exp2(np.arange(count + 1, dtype=np.float64))
-    edges[-1] = age
-    return np.concatenate([[0.0], edges])
+    longest = float(age.max(initial=0.0))
+    count = 1 if longest <= first else math.ceil(math.log2(longest / first)) + 1
+    k = np.arange(count)
+    lo = np.where(k == 0, 0.0, first * np.exp2(k - 1.0))[None, :]  # [1, K]
+    hi = np.minimum(first * np.exp2(k.astype(np.float64)), age[:, None])  # [M, K]
+    used = (k == 0) | (lo < age[:, None])
+    owner, panel = np.nonzero(used)
+    lo, hi = lo[0, panel][:, None], hi[owner, panel][:, None]
+    nodes = (0.5 * (hi - lo) * _GL_X + 0.5 * (hi + lo)).ravel()
+    weights = (0.5 * (hi - lo) * _GL_W).ravel()
+    return np.repeat(owner, _GL_X.size), nodes, weights
 
 
 @dataclass(frozen=True)
@@ -98,18 +104,8 @@ def terms(spec: PheromoneConfig, xy: np.ndarray, age: np.ndarray) -> Terms:
     elif d == 0.0:
         u, weight = np.zeros_like(age), spec.k * decay_integral(spec, age)
     else:
-        parts_owner, parts_u, parts_w = [], [], []
-        for m, a in enumerate(age):
-            edges = panels(spec, float(a))
-            lo, hi = edges[:-1, None], edges[1:, None]
-            nodes = (0.5 * (hi - lo) * _GL_X + 0.5 * (hi + lo)).ravel()
-            w = (0.5 * (hi - lo) * _GL_W).ravel()
-            parts_owner.append(np.full(nodes.size, m))
-            parts_u.append(nodes)
-            parts_w.append(w * decay(spec, nodes))
-        owner = np.concatenate(parts_owner) if parts_owner else owner
-        u = np.concatenate(parts_u) if parts_u else age
-        weight = spec.k * (np.concatenate(parts_w) if parts_w else age)
+        owner, u, w = _quadrature(spec, age)
+        weight = spec.k * w * decay(spec, u)
     spread = 2.0 * d * u
     return Terms(owner=owner, x=xy[owner, 0], y=xy[owner, 1], var_x=sx2 + spread,
                  var_y=sy2 + spread, cov=np.full(owner.size, cov0), weight=weight)
