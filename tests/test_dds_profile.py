@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 import subprocess
 import sys
@@ -76,3 +77,46 @@ def test_control_a_broken_profile_is_reported_by_fast_dds(ros_env, tmp_path: Pat
     broken.write_text(dds.PROFILE.read_text().replace("heartbeatPeriod", "heartbeatPeriodX"))
     out = _start_participant({**ros_env, dds.PROFILE_ENV: str(broken)})
     assert "Invalid element found into 'writerTimesType'. Name: heartbeatPeriodX" in out, out
+
+
+_HANDLERS = """
+import json, tempfile
+from pathlib import Path
+import rclpy
+import rclpy.executors
+from colcos_arena import config
+from colcos_arena.node import ArenaNode
+from colcos_interfaces_py import rosmain
+from colcos_robot.controller import ControllerParams
+from colcos_robot.node import RobotNode
+rosmain.init(["x", "--ros-args", "-r", "__ns:=/robot_1"])
+arena = ArenaNode(config.load(None, {"robots.count": 2, "goals.grid": [2, 1]}),
+                  Path(tempfile.mkdtemp()))
+robot = RobotNode(ControllerParams(), 0.2)
+executor = rclpy.executors.SingleThreadedExecutor()
+executor.add_node(arena)
+executor.add_node(robot)
+for _ in range(400):  # until the robot has found the arena and subscribed to its sensors
+    executor.spin_once(timeout_sec=0.025)
+    if robot.subs:
+        break
+def count(entities):
+    return [len(e.event_handlers) for e in entities]
+print(json.dumps({
+    "per_robot": count(arena.colour_pubs + arena.prox_pubs + arena.pose_pubs + arena.cmd_subs),
+    "shared": count([arena.clock_pub, arena.image_pub, arena.status_pub]),
+    "robot": count([robot.cmd_pub, *robot.subs]),
+}))
+"""
+
+
+def test_per_step_endpoints_have_no_qos_event_handlers(ros_env):
+    # Each handler is a waitable on every spin of the executor; dropping the defaults on the
+    # per-robot endpoints gave 1.25-1.4x the lockstep real-time factor (bench/README.md).
+    done = subprocess.run([sys.executable, "-c", _HANDLERS], env=ros_env, capture_output=True,
+                          text=True, timeout=60, cwd=ROOT, check=False)
+    assert done.returncode == 0, done.stderr
+    counts = json.loads(done.stdout.strip().splitlines()[-1])
+    assert counts["per_robot"] == [0] * 8
+    assert counts["robot"] == [0, 0, 0]  # wheel_cmd, colour_sensors, proximity
+    assert counts["shared"] == [2, 2, 2]  # rclpy's defaults: incompatible QoS and type

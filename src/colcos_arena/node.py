@@ -93,22 +93,22 @@ class ArenaNode(Node):
                                                 qos.STATUS_QOS)
         sims = [] if self.rig else self.robots  # rig: the robots and the tracker publish these
         self.colour_pubs = [self.create_publisher(
-            Image, names.robot_topic(r, names.COLOUR_SENSORS), qos.SENSOR_QOS)
-            for r in sims]
+            Image, names.robot_topic(r, names.COLOUR_SENSORS), qos.SENSOR_QOS,
+            event_callbacks=qos.QUIET_PUBLISHER) for r in sims]
         self.prox_pubs = [self.create_publisher(
-            LaserScan, names.robot_topic(r, names.PROXIMITY), qos.SENSOR_QOS)
-            for r in sims]
+            LaserScan, names.robot_topic(r, names.PROXIMITY), qos.SENSOR_QOS,
+            event_callbacks=qos.QUIET_PUBLISHER) for r in sims]
         self.pose_pubs = [self.create_publisher(
-            PoseStamped, names.robot_topic(r, names.TRACKED_POSE), qos.POSE_QOS)
-            for r in sims]
+            PoseStamped, names.robot_topic(r, names.TRACKED_POSE), qos.POSE_QOS,
+            event_callbacks=qos.QUIET_PUBLISHER) for r in sims]
         self.pose_subs = [self.create_subscription(
             PoseStamped, names.robot_topic(r, names.TRACKED_POSE),
             lambda msg, i=i: self._on_tracked_pose(i, msg), qos.POSE_QOS)
             for i, r in enumerate(self.robots if self.rig else [])]
         self.cmd_subs = [self.create_subscription(
             JointState, names.robot_topic(r, names.WHEEL_CMD),
-            lambda msg, i=i: self._on_wheel_cmd(i, msg), qos.COMMAND_QOS)
-            for i, r in enumerate(self.robots)]
+            lambda msg, i=i: self._on_wheel_cmd(i, msg), qos.COMMAND_QOS,
+            event_callbacks=qos.QUIET_SUBSCRIPTION) for i, r in enumerate(self.robots)]
         self.release_srvs = [self.create_service(
             Trigger, names.robot_topic(r, names.RELEASE_PHEROMONE),
             lambda req, resp, i=i: self._on_release(i, resp))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 # The screen image: late joiners (a display, a recorder) get the current image at once.
@@ -29,3 +30,11 @@ STATUS_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+
+# The per-robot, per-step endpoints of arena and robot are created without rclpy's default
+# QoS-event handlers (an incompatible-QoS or incompatible-type warning): every handler is a
+# waitable the executor adds to its wait set on every spin, and the arena has five
+# endpoints a robot (bench/README.md: "Event handlers"). A peer with incompatible QoS is
+# still told by its own handlers; our side stays silent.
+QUIET_PUBLISHER = PublisherEventCallbacks(use_default_callbacks=False)
+QUIET_SUBSCRIPTION = SubscriptionEventCallbacks(use_default_callbacks=False)

@@ -71,7 +71,8 @@ class RobotNode(Node):
         self.readings = ReadingPairer()
         self.releasing = False
         self.faults: set[str] = set()
-        self.cmd_pub = self.create_publisher(JointState, names.WHEEL_CMD, qos.COMMAND_QOS)
+        self.cmd_pub = self.create_publisher(JointState, names.WHEEL_CMD, qos.COMMAND_QOS,
+                                             event_callbacks=qos.QUIET_PUBLISHER)
         self.release_client = self.create_client(Trigger, names.RELEASE_PHEROMONE)
         self.subs: list[Any] = []
         # Subscribe only once the arena can hear us: a reading must never go unanswered.
@@ -93,9 +94,9 @@ class RobotNode(Node):
         self.ready_timer.cancel()
         self.subs = [
             self.create_subscription(Image, names.COLOUR_SENSORS, self._on_colour,
-                                     qos.SENSOR_QOS),
+                                     qos.SENSOR_QOS, event_callbacks=qos.QUIET_SUBSCRIPTION),
             self.create_subscription(LaserScan, names.PROXIMITY, self._on_proximity,
-                                     qos.SENSOR_QOS),
+                                     qos.SENSOR_QOS, event_callbacks=qos.QUIET_SUBSCRIPTION),
         ]
         self.get_logger().info(f"{self.name}: arena found; subscribed to its sensors")
 
