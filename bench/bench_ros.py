@@ -2,10 +2,14 @@
 
     .venv/bin/python bench/bench_ros.py          # N = 1, 6, 12, and real time at N = 12
     .venv/bin/python bench/bench_ros.py --full   # also N = 24, 48 in lockstep
+    .venv/bin/python bench/bench_ros.py --sizes 48 --discovery subnet   # N = 48 starts
 
-It runs itself inside a loopback-only network namespace (``unshare -n``, as ./test.sh) with
-discovery on localhost. Every figure is also printed as a ratio to a baseline measured in
-the same run (the ping-pong round trip between two rclpy processes). Results: bench/README.md.
+It runs itself inside a loopback-only network namespace with its own /dev/shm (``unshare -n
+-m``, as ./test.sh) with discovery on localhost, or with ``--discovery subnet`` multicast
+discovery on that namespace's loopback (no packet can leave it: it has no other interface),
+which lifts the LOCALHOST range's limit of 32 processes. Every figure is also printed as a
+ratio to a baseline measured in the same run (the ping-pong round trip between two rclpy
+processes). Results: bench/README.md.
 """
 
 from __future__ import annotations
@@ -214,16 +218,24 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--full", action="store_true", help="also N = 24 and 48")
     parser.add_argument("--sizes", type=int, nargs="*", help="lockstep sizes instead (e.g. 1)")
+    parser.add_argument("--discovery", choices=("localhost", "subnet"), default="localhost",
+                        help="localhost: the scripts' range (at most 32 processes find each "
+                        "other); subnet: multicast discovery on the namespace's loopback "
+                        "(multicast switched on for lo), for N > 30")
     args = parser.parse_args()
     if not _isolated():
-        script = ('ip link set lo up && exec "$0" "$@"')
-        return subprocess.call(["unshare", "-n", "bash", "-c", script, sys.executable,
+        # A private /dev/shm too (as ./test.sh), so no other run's shared memory is met.
+        script = ('mount -t tmpfs -o mode=1777 tmpfs /dev/shm && ip link set lo up && '
+                  + ('ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && '
+                     if args.discovery == "subnet" else "") + 'exec "$0" "$@"')
+        return subprocess.call(["unshare", "-n", "-m", "bash", "-c", script, sys.executable,
                                 *sys.argv])
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="42",
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE=args.discovery.upper(),
+               ROS_DOMAIN_ID="42",
                PATH=f"{BIN}:{os.environ.get('PATH', '')}", PYTHONUNBUFFERED="1")
     os.environ.update(env)
     print(f"machine: {os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f}; "
-          "loopback-only network namespace")
+          f"loopback-only network namespace, discovery range {args.discovery}")
     trips = ping_pong(env)
     floor = statistics.median(trips)
     trips.sort()
