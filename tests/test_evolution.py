@@ -297,3 +297,27 @@ def test_an_emitter_field_does_not_depend_on_the_other_trials_of_the_batch() -> 
     both = evolution.field(points, sources, t0, on, spec, 10.0)
     alone = evolution.field(points[:1], sources[:1], t0[:1], on[:1], spec, 10.0)
     assert both[:1].tolist() == alone.tolist()
+
+
+def _emitter_by_trapezoids(spec: PheromoneConfig, r2: float, age: float) -> float:
+    """The emitter's time integral at squared distance ``r2``, summed independently of
+    ``evolution``: trapezoids on 200,000 geometrically spaced ages (fine near u = 0)."""
+    u = np.concatenate([[0.0], np.geomspace(1e-7, age, 200_000)])
+    var = spec.sigma_x_m ** 2 + 2 * spec.diffusion_m2_s * u
+    lam = 0.0 if spec.half_life_s is None else math.log(2) / spec.half_life_s
+    f = spec.k * np.exp(-lam * u) / (2 * math.pi * var) * np.exp(-r2 / (2 * var))
+    return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(u)))
+
+
+@pytest.mark.parametrize("half_life", [None, 600.0, 20.0, 2.0, 0.05])
+@pytest.mark.parametrize("diffusion", [1e-6, 1e-5, 2e-4])
+def test_the_emitter_equals_an_independent_integration(half_life: float | None,
+                                                       diffusion: float) -> None:
+    # A review found the panels too long for half-lives shorter than sigma^2 / 2D: at
+    # h = 2 s, D = 1e-6 the centre was 27 levels low. The panels now start at h / 2 too.
+    spec = PheromoneConfig(sigma_x_m=0.075, sigma_y_m=0.075, peak=0.045, half_life_s=half_life,
+                           diffusion_m2_s=diffusion, emission=Emission.CONTINUOUS)
+    radii = np.array([0.0, 0.03, 0.1, 0.25])
+    got = _at(spec, np.stack([radii, np.zeros(4)], axis=1), 600.0)
+    want = [_emitter_by_trapezoids(spec, r * r, 600.0) for r in radii]
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-6)  # one 8-bit level: 4e-3

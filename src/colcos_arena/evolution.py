@@ -9,9 +9,10 @@ continuous emitter, emitting K per second from t0, is the time integral of those
 
 Without diffusion the integral is K G(x; S0) times the closed form of the decay's integral.
 With diffusion it is summed by Gauss-Legendre quadrature over panels that double in length
-(the kernel changes fastest while the deposit is young), ``NODES`` nodes a panel; each node
-is a Gaussian term like an instantaneous deposit. tests/test_evolution.py checks the sum
-against a quadrature 16 times finer: below 1e-7 of full scale, far below one 8-bit level.
+(the kernel and the decay change fastest while the deposit is young), ``NODES`` nodes a
+panel; each node is a Gaussian term like an instantaneous deposit. tests/test_evolution.py
+checks the sum against an independent fine integration (trapezoids on a geometric grid)
+for half-lives from 0.05 s to none: within 1e-6 of full scale, far below one 8-bit level.
 
 Every pheromone here is a set of *terms*: Gaussians with their own centre, covariance and
 weight. Field values are in full-scale units (1.0 = screen level 255), as in ``field``.
@@ -52,10 +53,16 @@ def decay_integral(spec: PheromoneConfig, age: np.ndarray) -> np.ndarray:
 def _quadrature(spec: PheromoneConfig, age: np.ndarray) -> tuple[np.ndarray, ...]:
     """(owner, node age, node weight) of the time integral over [0, age] of every deposit,
     in deposit, panel, node order. The panels are 0, a, 2a, 4a, ..., age, where a is the
-    time diffusion takes to double the narrowest variance (all of [0, age] if shorter)."""
+    shorter of the time diffusion takes to double the narrowest variance and half the
+    half-life (the integrand changes fastest while the deposit is young), all of [0, age]
+    if that is shorter."""
     first = min(spec.sigma_x_m, spec.sigma_y_m) ** 2 / (2.0 * spec.diffusion_m2_s)
+    if spec.half_life_s is not None:
+        first = min(first, 0.5 * spec.half_life_s)
     longest = float(age.max(initial=0.0))
-    count = 1 if longest <= first else math.ceil(math.log2(longest / first)) + 1
+    count = 1  # panels up to the oldest deposit's age: first * 2^(count - 1) >= longest
+    while first * 2.0 ** (count - 1) < longest:
+        count += 1
     k = np.arange(count)
     lo = np.where(k == 0, 0.0, first * np.exp2(k - 1.0))[None, :]  # [1, K]
     hi = np.minimum(first * np.exp2(k.astype(np.float64)), age[:, None])  # [M, K]
