@@ -321,3 +321,29 @@ def test_the_emitter_equals_an_independent_integration(half_life: float | None,
     got = _at(spec, np.stack([radii, np.zeros(4)], axis=1), 600.0)
     want = [_emitter_by_trapezoids(spec, r * r, 600.0) for r in radii]
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-6)  # one 8-bit level: 4e-3
+
+
+def test_points_that_appear_later_are_absent_until_then_static_or_not() -> None:
+    # A review found a static species' t0 ignored: a point at t0 = 100 s was sensed at t = 0.
+    late = {"name": "late", "channel": "green", "points": [[0.3, 0.3, 2.0]]}
+    cfg = _world(species=[late])
+    assert pheromones.evolving(cfg)  # the screen must change when it appears
+    sim = Simulation(cfg, [1], DEFAULT_SPEC)
+    sim.poses[0, 0] = [0.3, 0.3, 0.0]
+    row, col = 1080 - int(0.3 / 0.8 * 1080) - 1, int(0.3 / 1.43 * 1920)
+    seen = []
+    for _ in range(16):  # 3 s at 5 Hz; the image period is 1 s
+        seen.append((int(sim.readings()[0][0, 0, :, GREEN].max()),
+                     int(sim.image(0)[row, col, GREEN])))
+        sim.advance()
+    assert seen[:10] == [(0, 0)] * 10  # until t = 2 s
+    assert seen[10][0] > 0 and seen[10][1] == 254 and seen[15] == seen[10]  # peak 1.0: 254.99
+    assert not pheromones.evolving(_world(species=[{**late, "points": [[0.3, 0.3, 0.0]]}]))
+
+
+def test_a_release_species_needs_the_repellent_and_a_disabled_species_no_points() -> None:
+    with pytest.raises(ConfigError, match=r"^world.species\[0\].source = 'release' with "
+                                          r"world.repellent.enabled = false: expected "):
+        _world(**{"repellent.enabled": False},
+               species=[{"source": "release", "channel": "green"}])
+    assert _world(species=[{"enabled": False}]).species[0].enabled is False

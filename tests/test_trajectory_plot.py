@@ -239,3 +239,21 @@ def test_the_heat_map_of_an_evolving_world_is_the_arenas_image_at_that_time(
     view = plot.load_run(tmp_path)
     assert [s.name for s in view.species] == ["patch"]
     assert (plot.screen_at(view, -1) == run.sim.image(0)).all()
+
+
+def test_the_heat_map_uses_the_recorded_release_times_not_the_first_released_row(
+        tmp_path: Path) -> None:
+    # A review found the plot a step late for runs the arena node writes: the node's
+    # trajectory shows a release from the row after it, and an evaporating repellent has
+    # faded by then. The release time comes from result.json.
+    cfg = load(None, {"robots.count": 2, "trial.t_out_s": 120.0, "repellent.half_life_s": 5.0})
+    run = engine.run(cfg, [6], record=True)
+    assert run.trajectory is not None and run.sim.released[0].all()
+    result.write(result.trial_record(run.sim, 0), tmp_path)
+    # As the node records it: a row late, and a release in the last step in the final row.
+    last = run.trajectory.shape[0] - 1
+    late = np.where(run.sim.release_step >= 0, np.minimum(run.sim.release_step + 1, last), -1)
+    trajectory.write(trajectory.from_batch(run.trajectory, late, cfg.dt), tmp_path)
+    view = plot.load_run(tmp_path)
+    assert view.release_s == tuple(round(float(k) * cfg.dt, 9) for k in run.sim.release_step[0])
+    assert (plot.screen_at(view, -1) == run.sim.image(0)).all()

@@ -245,7 +245,8 @@ class WorldConfig:
         if self.robots.poses is not None:
             _check_poses(self.robots.poses, self.arena)
         drawn = {Channel.BLUE} | ({Channel.RED} if self.repellent.enabled else set()) \
-            | {sp.channel for sp in self.species if sp.enabled}
+            | {sp.channel for sp in self.species
+               if sp.enabled and (sp.source is not Source.RELEASE or self.repellent.enabled)}
         for key, channel in (("attractive_channel", self.controller.attractive_channel),
                              ("repellent_channel", self.controller.repellent_channel)):
             if channel not in drawn and (key == "attractive_channel" or self.controller.release):
@@ -255,6 +256,12 @@ class WorldConfig:
                                   + ", ".join(repr(c.value) for c in Channel if c in drawn))
         for i, sp in enumerate(self.species):
             where = f"world.species[{i}]"
+            if not sp.enabled:
+                continue
+            if sp.source is Source.RELEASE and not self.repellent.enabled:
+                raise ConfigError(f"{where}.source = 'release' with world.repellent.enabled = "
+                                  "false: expected 'goals' or 'points' (robots release only "
+                                  "with the repellent)")
             if (sp.source is Source.POINTS) != bool(sp.points):
                 raise ConfigError(f"{where}.points has {len(sp.points)} points with "
                                   f"{where}.source = {sp.source.value!r}: expected points "

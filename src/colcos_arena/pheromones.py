@@ -38,12 +38,18 @@ class Layer:
         return Layer(self.spec, self.channel, self.sources[trials], self.active[trials],
                      self.t0[trials], self.fixed)
 
+    def present(self, t: float | np.ndarray) -> np.ndarray:
+        """``[B, S]`` deposits that exist at sim time ``t`` (or ``[B]``): active and made
+        by then."""
+        t = np.broadcast_to(np.asarray(t, dtype=np.float64), self.active.shape[:1])
+        return self.active & (self.t0 <= t[:, None])
+
     def at(self, points: np.ndarray, t: float | np.ndarray) -> np.ndarray:
         """Field ``[B, P]`` (full-scale units) at ``points[B, P, 2]`` at sim time ``t``
         (or ``[B]``: each trial's)."""
         if self.spec.evolves:
             return evolution.field(points, self.sources, self.t0, self.active, self.spec, t)
-        return field(points, self.sources, self.active, self.spec)
+        return field(points, self.sources, self.present(t), self.spec)
 
 
 def layers(config: WorldConfig, goals: np.ndarray, release_xy: np.ndarray,
@@ -82,10 +88,13 @@ def by_channel(layers: Sequence[Layer]) -> dict[int, list[Layer]]:
 
 
 def evolving(config: WorldConfig) -> bool:
-    """Whether any enabled species of the world changes with time."""
+    """Whether the field changes with time, not only at releases: a species evaporates,
+    diffuses or emits, or has listed points that appear after t = 0."""
     specs = [config.attractive] + ([config.repellent] if config.repellent.enabled else []) \
         + [s for s in config.species if s.enabled]
-    return any(s.evolves for s in specs)
+    later = any(s.source is Source.POINTS and any(p[2] > 0.0 for p in s.points)
+                for s in config.species if s.enabled)
+    return later or any(s.evolves for s in specs)
 
 
 def image_epoch(config: WorldConfig, t: float) -> int:

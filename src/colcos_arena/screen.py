@@ -127,7 +127,7 @@ def render_layers(layers: Sequence[Layer], t: float, arena: ArenaConfig) -> np.n
     axis of length 1); layers on the same channel add up before the screen saturates."""
     image = np.zeros((arena.pixels_y, arena.pixels_x, 3), dtype=np.uint8)
     for channel, group in by_channel(layers).items():
-        live = [one for one in group if one.active.any()]
+        live = [one for one in group if one.present(t).any()]
         if not live:
             continue
         if len(live) == 1 and not live[0].spec.evolves:
@@ -136,7 +136,7 @@ def render_layers(layers: Sequence[Layer], t: float, arena: ArenaConfig) -> np.n
                 image[..., channel] = static_layer(one.sources[0], one.spec, arena)
             else:
                 image[..., channel] = screen_value(_channel_levels(
-                    one.sources[0], one.active[0], one.spec, arena, reuse=True))
+                    one.sources[0], one.present(t)[0], one.spec, arena, reuse=True))
             continue
         total = _layer_levels(live[0], t, arena)
         for one in live[1:]:
@@ -148,7 +148,7 @@ def render_layers(layers: Sequence[Layer], t: float, arena: ArenaConfig) -> np.n
 def _layer_levels(layer: Layer, t: float, arena: ArenaConfig) -> np.ndarray:
     """Float levels ``[H, W]`` of one trial's layer at every pixel centre."""
     if not layer.spec.evolves:
-        return _channel_levels(layer.sources[0], layer.active[0], layer.spec, arena)
+        return _channel_levels(layer.sources[0], layer.present(t)[0], layer.spec, arena)
     cols = np.arange(arena.pixels_x)
     rows = np.arange(arena.pixels_y)
     xs = pixel_centre(np.zeros(1, dtype=np.int64), cols, arena)[..., 0]

@@ -92,6 +92,7 @@ class RunView:
     species: tuple[SpeciesConfig, ...] = ()  # further species (result.json, issue 7)
     control_period_s: float = 0.2
     image_period_s: float = 1.0
+    release_s: tuple[float | None, ...] = ()  # each robot's release time (result.json)
 
     @property
     def world(self) -> WorldConfig:
@@ -155,7 +156,8 @@ def _view(record: dict[str, Any], path: Trajectory, title: str,
                    tuple(from_mapping(SpeciesConfig, one, f"pheromones.species[{i}]")
                          for i, one in enumerate(record["pheromones"].get("species", []))),
                    float(record.get("control_period_s", 0.2)),
-                   float(record.get("image_period_s", 1.0)))
+                   float(record.get("image_period_s", 1.0)),
+                   tuple(r.get("release_time_s") for r in record.get("robots", [])))
 
 
 def load_run(run_dir: Path) -> RunView:
@@ -275,8 +277,11 @@ def screen_at(view: RunView, index: int) -> np.ndarray:
     xy, active = releases_at(view, index)
     world = view.world
     dt = world.dt
-    first = np.argmax(view.path.released, axis=0)
-    steps = np.where(active, np.rint(view.path.times[first] / dt), -1).astype(np.int64)
+    if len(view.release_s) == active.size:  # when each release was made (the arena's record)
+        made = np.array([np.nan if s is None else s for s in view.release_s])
+    else:  # no record: the first row that shows it (the node records a release a row late)
+        made = view.path.times[np.argmax(view.path.released, axis=0)]
+    steps = np.where(active, np.rint(np.nan_to_num(made) / dt), -1).astype(np.int64)
     layers = pheromones.layers(world, view.goals[None], xy[None], active[None],
                                (steps * dt)[None])
     step = round(float(view.path.times[index]) / dt)
