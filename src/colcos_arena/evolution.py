@@ -2,7 +2,7 @@
 
 An instantaneous deposit made at t0 with covariance S0 (eq. 1's sigma_x, sigma_y, rho) is,
 at age a = t - t0, the Gaussian of covariance S0 + 2 D a I (free diffusion with coefficient
-D keeps a Gaussian Gaussian), with its mass K times 2^(-a / half-life) (evaporation). A
+D keeps a Gaussian a Gaussian), with its mass K times 2^(-a / half-life) (evaporation). A
 continuous emitter, emitting K per second from t0, is the time integral of those:
 
     c(x, t) = integral_0^a  K 2^(-u / h) G(x; S0 + 2 D u) du
