@@ -371,3 +371,40 @@ def test_twelve_robots_at_full_speed_every_message_is_recorded(udp_only, procs, 
     print(f"N = 12: {expected_steps(record)} steps, "
           f"{reader.bag_info(out / 'bag').message_count} messages, real-time factor "
           f"{record['real_time_factor']}")
+
+
+def test_a_recorded_evolving_world_holds_every_image_the_screen_showed(udp_only, procs, tmp_path):
+    # Issue 7: "bags replay the same field". The arena re-renders an evolving world's screen
+    # once an image period and at releases; every image is recorded, stamped with its step,
+    # and equal to the screen the batch engine's simulation shows at that step.
+    from colcos_arena import config as world_config
+    from colcos_arena import engine, pheromones
+    from colcos_interfaces_py import codec
+
+    world = tmp_path / "world.yaml"
+    world.write_text(yaml.safe_dump({  # robot_1 8 cm from its goal, robot_2 about 30 cm
+        "robots": {"count": 2, "poses": [[0.525, 0.40, 0.0], [1.15, 0.40, 3.14159]]},
+        "goals": {"grid": [2, 1]},
+        "trial": {"t_out_s": 20.0, "seed": 3, "image_period_s": 1.3},  # 6.5 steps
+        "repellent": {"half_life_s": 3.0, "diffusion_m2_s": 2.0e-5}}))
+    out = tmp_path / "run"
+    record = deploy(procs, out, "--config", str(world))
+    cfg = world_config.load(world)
+    dt_ns = cfg.dt_ns
+    images = {codec.stamp_ns(m.header.stamp) // dt_ns: codec.decode_rgb_image(m)
+              for *_, m in reader.read_messages(out / "bag", ["/arena/pheromone_image"])}
+    last = expected_steps(record) - 1
+    periods = {k for k in range(1, last + 1) if pheromones.image_epoch(cfg, k * cfg.dt)
+               != pheromones.image_epoch(cfg, (k - 1) * cfg.dt)}
+    assert {0} | periods <= set(images), sorted(images)  # the start and every period
+    final = engine.run(cfg, [3]).sim
+    releases = {int(k) + 1 for k in final.release_step[0] if k < last}  # shown from the next
+    assert releases and releases - periods and releases <= set(images), sorted(images)
+    assert final.released[0].all() and record["success"] is bool(final.success[0]) is True
+    steps = final.release_step.copy()
+    for k, image in sorted(images.items()):
+        sim = final.subset(np.array([0]))
+        sim.step = k  # the screen at the start of step k: releases made before it
+        sim.released = final.released & (steps < k)
+        sim.release_step = np.where(sim.released, steps, -1)
+        assert (image == sim.image(0)).all(), f"image stamped at step {k}"
