@@ -103,6 +103,45 @@ def test_play_without_clock_replays_the_bags_own_clock(procs, listener, tmp_path
     assert listener.of("clock") == BAG_CLOCK
     assert listener.of("cmd") == list(range(COUNT))
     assert f"published {2 * COUNT} messages" in player.log_path.read_text()
+    assert "acknowledged" not in player.log_path.read_text()  # drained at once
+
+
+_STALLED = """
+import sys, rclpy
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import JointState
+from colcos_interfaces_py import rosmain
+rosmain.init(None)
+node = rclpy.create_node("stalled_listener")
+node.create_subscription(JointState, sys.argv[1], lambda m: None, QoSProfile(depth=1000))
+print("ready", flush=True)
+rclpy.spin(node)
+"""
+
+
+def test_play_waits_for_every_subscriber_to_acknowledge_before_it_exits(procs, tmp_path):
+    # Bug fixed (a CI run): a subscriber matched late lost the last samples of a short bag,
+    # as the player exited before they were re-sent. The player now waits, up to DRAIN_S,
+    # for every reliable sample to be acknowledged. A stopped subscriber never does.
+    import os
+
+    from colcos_bag.player import DRAIN_S
+
+    sub = procs.start("stalled", [sys.executable, "-c", _STALLED, CMD])
+    wait_for(sub.log_path, "ready", 30.0)
+    player = play(procs, write_bag(tmp_path / "bag"), "--topics", CMD)
+    try:
+        wait_for(player.log_path, "every topic has a subscriber", 30.0)
+        os.kill(sub.pid, signal.SIGSTOP)  # matched by the player, and now it never answers
+        started = time.monotonic()
+        assert player.wait(timeout=30) == 0
+        took = time.monotonic() - started
+    finally:
+        os.kill(sub.pid, signal.SIGCONT)
+    log = player.log_path.read_text()
+    assert f"not every subscriber acknowledged {CMD} within {DRAIN_S} s" in log, log
+    assert took >= (COUNT - 1) * STEP / 1e9 + DRAIN_S  # the settling second, the bag, 5 s
+    assert f"published {COUNT} messages" in log
 
 
 @pytest.mark.parametrize("rate", [1.0, 2.0])

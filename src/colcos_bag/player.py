@@ -31,6 +31,11 @@ CLOCK_DEPTH = 10
 # and a volatile sample sent in between is lost to it (seen: a replayed robot missing its
 # first readings).
 SETTLE_S = 1.0
+# At the end, how long to wait for every subscriber to acknowledge every reliable sample: a
+# subscriber the player matched but which had not matched the player yet gets the lost
+# samples re-sent once it has, but only while the player's publishers exist (seen: a CI run
+# in which the listener missed the last messages of a short bag as the player exited).
+DRAIN_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -96,6 +101,7 @@ class PlayerNode(Node):
         deadline = time.monotonic() + self.options.wait_for_subscribers_s
         while time.monotonic() < deadline:
             if not self._lonely():
+                self.get_logger().info(f"every topic has a subscriber; playing in {SETTLE_S} s")
                 self._spin_for(SETTLE_S)
                 return
             self._spin_for(0.02)
@@ -116,7 +122,25 @@ class PlayerNode(Node):
         while True:
             self._play_once()
             if not self.options.loop or self.to_play == 0:
-                return
+                break
+        self.drain()
+
+    def drain(self, seconds: float = DRAIN_S) -> bool:
+        """Wait (up to ``seconds`` in all) until every subscriber has acknowledged every
+        sample played on a reliable topic; False (and a warning) if some had not."""
+        from rclpy.duration import Duration
+
+        deadline = time.monotonic() + seconds
+        pubs = dict(self.publishers_by_topic)
+        if self.clock_pub is not None:
+            pubs[CLOCK_TOPIC] = self.clock_pub
+        late = [topic for topic, pub in pubs.items()
+                if not pub.wait_for_all_acked(Duration(
+                    nanoseconds=max(0, round((deadline - time.monotonic()) * 1e9))))]
+        if late:
+            self.get_logger().warning(f"not every subscriber acknowledged {', '.join(late)} "
+                                      f"within {seconds} s")
+        return not late
 
     def _play_once(self) -> None:
         rate = self.options.rate
