@@ -33,11 +33,6 @@ class Layer:
     t0: np.ndarray  # [B, S] sim time (s) each was made
     fixed: bool = False  # the same sources, all active from t = 0, in every trial (goals)
 
-    def take(self, trials: np.ndarray) -> Layer:
-        """The layer of only ``trials`` (indices)."""
-        return Layer(self.spec, self.channel, self.sources[trials], self.active[trials],
-                     self.t0[trials], self.fixed)
-
     def present(self, t: float | np.ndarray) -> np.ndarray:
         """``[B, S]`` deposits that exist at sim time ``t`` (or ``[B]``): active and made
         by then."""
@@ -52,16 +47,28 @@ class Layer:
         return field(points, self.sources, self.present(t), self.spec)
 
 
+def paper_layers(attractive: PheromoneConfig, repellent: PheromoneConfig, goals: np.ndarray,
+                 release_xy: np.ndarray, released: np.ndarray,
+                 release_t0: np.ndarray) -> list[Layer]:
+    """The paper's two species: ``attractive`` on the goals ``[B, G, 2]`` from t = 0 (blue)
+    and, if enabled, ``repellent`` at the releases (positions ``[B, N, 2]``, which robots
+    released ``[B, N]``, when ``[B, N]``; red)."""
+    out = [Layer(attractive, BLUE, goals, np.ones(goals.shape[:2], dtype=bool),
+                 np.zeros(goals.shape[:2]), fixed=True)]
+    if repellent.enabled:
+        out.append(Layer(repellent, RED, release_xy, released, release_t0))
+    return out
+
+
 def layers(config: WorldConfig, goals: np.ndarray, release_xy: np.ndarray,
            released: np.ndarray, release_t0: np.ndarray) -> list[Layer]:
-    """Every enabled species of ``config`` as layers, given the goals ``[B, G, 2]`` and the
-    releases (positions ``[B, N, 2]``, which robots released ``[B, N]``, when ``[B, N]``)."""
+    """Every enabled species of ``config`` as layers: :func:`paper_layers`, then
+    ``config.species`` (same arguments)."""
     batch = goals.shape[0]
     every_goal = np.ones(goals.shape[:2], dtype=bool)
     at_start = np.zeros(goals.shape[:2])
-    out = [Layer(config.attractive, BLUE, goals, every_goal, at_start, fixed=True)]
-    if config.repellent.enabled:
-        out.append(Layer(config.repellent, RED, release_xy, released, release_t0))
+    out = paper_layers(config.attractive, config.repellent, goals, release_xy, released,
+                       release_t0)
     for species in config.species:
         if not species.enabled:
             continue

@@ -14,8 +14,7 @@ import numpy as np
 from colcos_arena import evolution
 from colcos_arena.config import ArenaConfig, PheromoneConfig
 from colcos_arena.field import cutoff_m, gaussian, in_reach, levels, screen_value
-from colcos_arena.pheromones import Layer, by_channel
-from colcos_interfaces_py.spec import BLUE, RED
+from colcos_arena.pheromones import Layer, by_channel, paper_layers
 
 
 def pixel_of(points: np.ndarray, arena: ArenaConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -46,6 +45,13 @@ def snap_to_pixels(points: np.ndarray, arena: ArenaConfig) -> np.ndarray:
     return pixel_centre(row, col, arena)
 
 
+def _pixel_axes(arena: ArenaConfig) -> tuple[np.ndarray, np.ndarray]:
+    """x of every column's pixel centres ``[W]`` and y of every row's ``[H]``."""
+    xs = pixel_centre(np.zeros(1, dtype=np.int64), np.arange(arena.pixels_x), arena)[..., 0]
+    ys = pixel_centre(np.arange(arena.pixels_y), np.zeros(1, dtype=np.int64), arena)[..., 1]
+    return xs, ys
+
+
 # The last per-channel sum of ``_channel_levels``: (spec, arena) -> (indices of the active
 # sources, their positions, the float sum). A later call whose active sources extend it
 # by higher indices only adds the new ones' blocks: the very same additions, in the same
@@ -62,10 +68,7 @@ def _channel_levels(sources: np.ndarray, active: np.ndarray, spec: PheromoneConf
     With ``reuse``, a render that only adds sources after the last such render's (a new
     release, as a run goes) starts from that render's sum.
     """
-    cols = np.arange(arena.pixels_x)
-    rows = np.arange(arena.pixels_y)
-    centres_x = pixel_centre(np.zeros(1, dtype=np.int64), cols, arena)[..., 0]
-    centres_y = pixel_centre(rows, np.zeros(1, dtype=np.int64), arena)[..., 1]
+    centres_x, centres_y = _pixel_axes(arena)
     reach = cutoff_m(spec)
     indices = np.flatnonzero(active)
     positions = np.array(sources[indices], dtype=np.float64)
@@ -114,11 +117,8 @@ def render(attractive: np.ndarray, repellent: np.ndarray, repellent_active: np.n
            arena: ArenaConfig) -> np.ndarray:
     """The screen image ``[H, W, 3]`` uint8 of one trial of the paper's two static species
     (eq. 8 with the text's colours): :func:`render_layers` of those."""
-    layers = [Layer(attractive_spec, BLUE, attractive[None], np.ones((1, len(attractive)), bool),
-                    np.zeros((1, len(attractive))), fixed=True)]
-    if repellent_spec.enabled:
-        layers.append(Layer(repellent_spec, RED, repellent[None], repellent_active[None],
-                            np.zeros((1, len(repellent)))))
+    layers = paper_layers(attractive_spec, repellent_spec, attractive[None], repellent[None],
+                          repellent_active[None], np.zeros((1, len(repellent))))
     return render_layers(layers, 0.0, arena)
 
 
@@ -149,9 +149,6 @@ def _layer_levels(layer: Layer, t: float, arena: ArenaConfig) -> np.ndarray:
     """Float levels ``[H, W]`` of one trial's layer at every pixel centre."""
     if not layer.spec.evolves:
         return _channel_levels(layer.sources[0], layer.present(t)[0], layer.spec, arena)
-    cols = np.arange(arena.pixels_x)
-    rows = np.arange(arena.pixels_y)
-    xs = pixel_centre(np.zeros(1, dtype=np.int64), cols, arena)[..., 0]
-    ys = pixel_centre(rows, np.zeros(1, dtype=np.int64), arena)[..., 1]
+    xs, ys = _pixel_axes(arena)
     return levels(evolution.grid(xs, ys, layer.sources[0], layer.t0[0], layer.active[0],
                                  layer.spec, t))

@@ -10,7 +10,7 @@ from colcos_arena import neighbours
 from colcos_arena.config import ArenaConfig, PheromoneConfig, Sensing
 from colcos_arena.field import levels, screen_value
 from colcos_arena.kinematics import wrap_angle
-from colcos_arena.pheromones import Layer, by_channel
+from colcos_arena.pheromones import Layer, by_channel, paper_layers
 from colcos_arena.screen import pixel_centre, pixel_of, static_layer
 from colcos_interfaces_py.spec import (
     ADC_MAX,
@@ -42,11 +42,8 @@ def colour_levels(points: np.ndarray, attractive: np.ndarray, repellent: np.ndar
                   spec: RobotSpec) -> np.ndarray:
     """:func:`layer_levels` of the paper's two static species: goals ``attractive[B, G, 2]``
     (blue) and releases ``repellent[B, N, 2]`` where ``repellent_active`` (red)."""
-    layers = [Layer(attractive_spec, BLUE, attractive, np.ones(attractive.shape[:2], dtype=bool),
-                    np.zeros(attractive.shape[:2]), fixed=True)]
-    if repellent_spec.enabled:
-        layers.append(Layer(repellent_spec, RED, repellent, repellent_active,
-                            np.zeros(repellent.shape[:2])))
+    layers = paper_layers(attractive_spec, repellent_spec, attractive, repellent,
+                          repellent_active, np.zeros(repellent.shape[:2]))
     return layer_levels(points, layers, 0.0, arena, sensing, spec)
 
 

@@ -123,7 +123,8 @@ class Simulation:
         few = max(self.goals.shape[1], self.released.shape[1]) <= FEW_SOURCES
         last = self._sensed
         if last is None or not few or self.evolving or last[0].shape != self.poses.shape:
-            raw = self._counts_at(self.poses, self.goals, self.release_xy, self.released)
+            raw = self._counts_at(self.poses, self.goals, self.release_xy, self.released,
+                                  self.release_step)
         else:
             poses, released, raw = last
             stale = ((self.poses[..., 0] != poses[..., 0]) | (self.poses[..., 1] != poses[..., 1])
@@ -131,7 +132,8 @@ class Simulation:
                      | (self.released != released).any(axis=-1, keepdims=True))
             b, i = np.nonzero(stale)
             if 2 * b.size > stale.size:  # most moved: one pass over all is cheaper
-                raw = self._counts_at(self.poses, self.goals, self.release_xy, self.released)
+                raw = self._counts_at(self.poses, self.goals, self.release_xy, self.released,
+                                      self.release_step)
             elif b.size:
                 raw = raw.copy()
                 raw[b, i] = self._counts_at(self.poses[b, i][:, None], self.goals[b],
@@ -141,11 +143,9 @@ class Simulation:
         return raw
 
     def _counts_at(self, poses: np.ndarray, goals: np.ndarray, release_xy: np.ndarray,
-                   released: np.ndarray, release_step: np.ndarray | None = None) -> np.ndarray:
+                   released: np.ndarray, release_step: np.ndarray) -> np.ndarray:
         """Colour counts of robots at ``poses[B', R, 3]`` in trials with these sources."""
         cfg = self.config
-        if release_step is None:
-            release_step = self.release_step
         points = sensors.sensor_points(poses, self.spec)
         layers = pheromones.layers(cfg, goals, release_xy, released, release_step * cfg.dt)
         colour = sensors.layer_levels(points, layers, self._field_time(release_step), cfg.arena,
