@@ -79,13 +79,19 @@ def test_same_seed_gives_the_same_rows(tmp_path):
         (2, 7), (2, 8), (2, 9), (4, 7), (4, 8), (4, 9)]
 
 
+def run_custom(tmp_path, name: str, spec_text: str, trials: int):
+    """``colcos-sweep custom`` (one worker) on a spec written to ``tmp_path``; its --out."""
+    spec = tmp_path / f"{name}.yaml"
+    spec.write_text(spec_text)
+    out = tmp_path / f"out-{name}"
+    assert cli.main(["custom", "--spec", str(spec), "--trials", str(trials), "--out",
+                     str(out), "--workers", "1"]) == 0
+    return out
+
+
 def test_cli_tiny_sweep_end_to_end(tmp_path, capsys):
-    spec = tmp_path / "spec.yaml"
-    spec.write_text("name: tiny\nbase: {trial.t_out_s: 60}\n"
-                    "grid: {robots.count: [2], repellent.enabled: [true, false]}\n")
-    out = tmp_path / "out"
-    assert cli.main(["custom", "--spec", str(spec), "--trials", "3", "--out", str(out),
-                     "--workers", "1"]) == 0
+    out = run_custom(tmp_path, "tiny", "name: tiny\nbase: {trial.t_out_s: 60}\n"
+                     "grid: {robots.count: [2], repellent.enabled: [true, false]}\n", 3)
     rows = list(csv.DictReader((out / "trials.csv").open()))
     assert [r["seed"] for r in rows] == ["1", "2", "3"] * 2
     assert list(rows[0]) == ["experiment", "robots.count", "repellent.enabled", "seed",
@@ -108,22 +114,16 @@ def test_cli_draws_the_paper_figures(tmp_path):
 
 def test_a_custom_sweep_of_one_key_gets_its_figure(tmp_path):
     # Issue 7's example is such a sweep: S_r and T_f against the key's values, in order.
-    spec = tmp_path / "spec.yaml"
-    spec.write_text("name: evap\nbase: {robots.count: 2, trial.t_out_s: 60}\n"
-                    "grid: {repellent.half_life_s: [null, 30.0]}\n")
-    out = tmp_path / "out"
-    assert cli.main(["custom", "--spec", str(spec), "--trials", "2", "--out", str(out),
-                     "--workers", "1"]) == 0
+    out = run_custom(tmp_path, "evap", "name: evap\nbase: {robots.count: 2, trial.t_out_s: 60}\n"
+                     "grid: {repellent.half_life_s: [null, 30.0]}\n", 2)
     assert (out / "figures" / "evap.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     rows = list(csv.DictReader((out / "trials.csv").open()))
     assert [r["repellent.half_life_s"] for r in rows] == ["", "", "30.0", "30.0"]
     assert [figures._label(v) for v in (None, 30.0, 2, True)] == ["none", "30", "2", "True"]
-    two = tmp_path / "two.yaml"  # two keys: no figure drawn (which axis?), the tables only
-    two.write_text("name: two\nbase: {trial.t_out_s: 40}\n"
-                   "grid: {robots.count: [2], repellent.half_life_s: [30.0]}\n")
-    assert cli.main(["custom", "--spec", str(two), "--trials", "1", "--out",
-                     str(tmp_path / "out2"), "--workers", "1"]) == 0
-    assert not (tmp_path / "out2" / "figures" / "two.png").exists()
+    # Two keys: no figure drawn (which axis?), the tables only.
+    two = run_custom(tmp_path, "two", "name: two\nbase: {trial.t_out_s: 40}\n"
+                     "grid: {robots.count: [2], repellent.half_life_s: [30.0]}\n", 1)
+    assert (two / "trials.csv").exists() and not (two / "figures" / "two.png").exists()
 
 
 def test_cli_rejects_bad_options(tmp_path, capsys):
