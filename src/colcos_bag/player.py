@@ -14,6 +14,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -89,11 +90,15 @@ class PlayerNode(Node):
                 return
             rclpy.spin_once(self, timeout_sec=min(left, 0.05))
 
-    def _lonely(self) -> list[str]:
+    def _all_publishers(self) -> dict[str, Any]:
+        """Every topic the player publishes, with /clock when it publishes the clock."""
         pubs = dict(self.publishers_by_topic)
         if self.clock_pub is not None:
             pubs[CLOCK_TOPIC] = self.clock_pub
-        return [t for t, p in pubs.items() if p.get_subscription_count() < 1]
+        return pubs
+
+    def _lonely(self) -> list[str]:
+        return [t for t, p in self._all_publishers().items() if p.get_subscription_count() < 1]
 
     def wait_for_subscribers(self) -> None:
         """Wait until every played topic (and /clock, with ``clock_hz``) has a subscriber,
@@ -131,10 +136,7 @@ class PlayerNode(Node):
         from rclpy.duration import Duration
 
         deadline = time.monotonic() + seconds
-        pubs = dict(self.publishers_by_topic)
-        if self.clock_pub is not None:
-            pubs[CLOCK_TOPIC] = self.clock_pub
-        late = [topic for topic, pub in pubs.items()
+        late = [topic for topic, pub in self._all_publishers().items()
                 if not pub.wait_for_all_acked(Duration(
                     nanoseconds=max(0, round((deadline - time.monotonic()) * 1e9))))]
         if late:
