@@ -347,13 +347,14 @@ def test_recorded_deployment_is_complete_readable_and_replays_into_a_fresh_robot
     # Replay robot_1's sensors into a fresh robot_1 (same seed): the same commands.
     sink = CommandSink("robot_1", int(ros_env["ROS_DOMAIN_ID"]))
     try:
-        procs.start("robot", [str(BIN / "colcos-robot"), "--config", str(world), "--ros-args",
-                              "-r", "__ns:=/robot_1", "-p", "seed:=3"])
+        robot = procs.start("robot", [str(BIN / "colcos-robot"), "--config", str(world),
+                                      "--ros-args", "-r", "__ns:=/robot_1", "-p", "seed:=3"])
         player = procs.start("play", [str(BIN / "colcos-bag"), "play", str(bag), "--topics",
                                       "/robot_1/colour_sensors", "/robot_1/proximity",
                                       "--wait-for-subscribers", "30"])
         assert sink.spin_until(lambda: len(sink.raw) >= len(recorded), 60.0), (
-            player.log_path.read_text())
+            f"{len(sink.raw)} of {len(recorded)} commands\nplayer:\n"
+            f"{player.log_path.read_text()}\nrobot:\n{robot.log_path.read_text()}")
         assert player.wait(timeout=30) == 0
         assert sink.spin_until(lambda: False, 0.3) is False  # nothing more arrives
         assert sink.raw == recorded
