@@ -19,7 +19,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
@@ -249,8 +249,9 @@ class ArenaNode(Node):
         # that answers one rejoins (_on_wheel_cmd).
         self.answered[:] = ~self.sim.responsive[0]
         for i, robot in enumerate(self.robots):
-            x, y, heading = self.sim.poses[0, i]
-            self.pose_pubs[i].publish(codec.encode_pose(x, y, heading, self.stamp))
+            if self.pose_pubs[i].get_subscription_count():  # volatile: no one would get it
+                x, y, heading = self.sim.poses[0, i]
+                self.pose_pubs[i].publish(codec.encode_pose(x, y, heading, self.stamp))
             self.sent[i] = (codec.encode_colour_sensors(raw[0, i], self.stamp, robot),
                             codec.encode_proximity(ranges[0, i], self.stamp, robot, self.spec))
             self.colour_pubs[i].publish(self.sent[i][0])
@@ -488,11 +489,11 @@ class ArenaNode(Node):
                         "times_lost": int(sim.losses[0, i])}
                        for i, r in enumerate(self.robots)]}}
 
-    def linger(self, seconds: float) -> None:
+    def linger(self, executor: Executor, seconds: float) -> None:
         """Keep serving (late release calls are refused: the trial is over) for a moment."""
         deadline = time.monotonic() + seconds
         while time.monotonic() < deadline:
-            rclpy.spin_once(self, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
 
     def interrupt(self) -> None:
         """Record an interrupted trial (Ctrl-C, SIGTERM) if it had started."""
@@ -546,10 +547,11 @@ def main(argv: list[str] | None = None) -> int:
     interrupted = False
     try:
         node = ArenaNode(config, args.out, tuple(args.wait_for_listener))
-        rclpy.spin_until_future_complete(node, node.finished)
+        executor = rosmain.executor_for(node)
+        executor.spin_until_future_complete(node.finished)
         interrupted = not node.finished.done()  # the context was shut down by a signal
         if not interrupted:
-            node.linger(_LINGER_S)
+            node.linger(executor, _LINGER_S)
     except InterfaceError as err:
         print(f"colcos-arena: {err}", file=sys.stderr)
         code = 2

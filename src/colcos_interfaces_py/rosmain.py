@@ -11,12 +11,20 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 
 from colcos_interfaces_py import dds
+from colcos_interfaces_py.executor import LeanExecutor
 
 
 def init(argv: list[str] | None, **kwargs: Any) -> None:
     """``rclpy.init`` after naming colcos' Fast DDS profile (``dds.use_profile``)."""
     dds.use_profile()
     rclpy.init(args=argv, **kwargs)
+
+
+def executor_for(node: Any) -> LeanExecutor:
+    """A :class:`LeanExecutor` that spins ``node`` (every colcos node spins one)."""
+    executor = LeanExecutor()
+    executor.add_node(node)
+    return executor
 
 
 def spin_node(prog: str, make_node: Callable[[], Any], argv: list[str], *,
@@ -34,7 +42,7 @@ def spin_node(prog: str, make_node: Callable[[], Any], argv: list[str], *,
     code = 0
     try:
         node = make_node()
-        rclpy.spin(node)
+        executor_for(node).spin()
     except fatal as err:
         print(f"{prog}: {err}", file=sys.stderr)
         code = fatal_code
