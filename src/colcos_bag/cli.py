@@ -85,7 +85,6 @@ def _drain(executor: Any, writer: Any, seconds: float) -> None:
 
 def _record(args: argparse.Namespace, argv: list[str]) -> int:
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
     from colcos_bag.recorder import RecorderNode
@@ -110,8 +109,7 @@ def _record(args: argparse.Namespace, argv: list[str]) -> int:
     try:
         node = RecorderNode(writer, selection, use_sim_time=args.use_sim_time,
                             flush_period_s=args.flush_period)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
+        executor = rosmain.executor_for(node)
         while not stop["signal"]:
             executor.spin_once(timeout_sec=0.1)
         _drain(executor, writer, args.drain)
