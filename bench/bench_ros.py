@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -128,9 +129,16 @@ def _result(out: Path) -> dict:
     return json.loads((out / "result.json").read_text())
 
 
+def _children_cpu_s() -> float:
+    used = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return used.ru_utime + used.ru_stime
+
+
 def deployment(env: dict[str, str], robots: int, rate_hz: float, t_out: float,
                tmp: Path) -> tuple[dict, dict[str, float]]:
-    """One lockstep deployment; (result.json, peak resident MB of the arena and a robot)."""
+    """One lockstep deployment; (result.json, peak resident MB of the arena and a robot,
+    and under "cpu" the CPU seconds of all its processes, their start-up included)."""
+    cpu = _children_cpu_s()
     proc, out = _deploy(env, _world(robots, rate_hz, t_out), str(robots), tmp)
     peak = {"arena": 0.0, "robot": 0.0}
 
@@ -153,6 +161,7 @@ def deployment(env: dict[str, str], robots: int, rate_hz: float, t_out: float,
     watcher.start()
     proc.wait(timeout=600)
     watcher.join(timeout=5)
+    peak["cpu"] = _children_cpu_s() - cpu
     return _result(out), peak
 
 
@@ -256,7 +265,8 @@ def main() -> int:
             step_s = record["wall_time_s"] / steps
             print(f"   N = {n:2d}: real-time factor {record['real_time_factor']:6.1f}x, "
                   f"step {step_s * 1e3:6.2f} ms = {step_s / floor:5.1f}x the ping-pong, "
-                  f"resident memory arena {peak['arena']:5.0f} MB, robot {peak['robot']:4.0f} MB")
+                  f"resident memory arena {peak['arena']:5.0f} MB, robot {peak['robot']:4.0f} MB, "
+                  f"CPU {peak['cpu']:5.1f} s (all processes, start-up included)")
         rate, seconds = 20.0, 30.0
         record, lat = realtime_latency(env, 12, rate, seconds, Path(tmp))
         lat.sort()
