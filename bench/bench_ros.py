@@ -15,6 +15,7 @@ processes). Results: bench/README.md.
 from __future__ import annotations
 
 import argparse
+import atexit
 import json
 import os
 import resource
@@ -43,6 +44,19 @@ try:
 except BaseException:
     pass
 """
+
+
+def _start_discovery_server(env: dict[str, str]) -> str:
+    """Start colcos-discovery-server (it ends with this process); its address."""
+    address = subprocess.run([str(BIN / "colcos-discovery-server"), "--address"], env=env,
+                             capture_output=True, text=True, check=True).stdout.strip()
+    server = subprocess.Popen([str(BIN / "colcos-discovery-server")], env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    atexit.register(server.terminate)
+    for line in server.stdout:  # type: ignore[union-attr]
+        if "listening on" in line:
+            return address
+    raise RuntimeError(f"colcos-discovery-server exited with status {server.wait()}")
 
 
 def _isolated() -> bool:
@@ -227,10 +241,12 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--full", action="store_true", help="also N = 24 and 48")
     parser.add_argument("--sizes", type=int, nargs="*", help="lockstep sizes instead (e.g. 1)")
-    parser.add_argument("--discovery", choices=("localhost", "subnet"), default="localhost",
+    parser.add_argument("--discovery", choices=("localhost", "server", "subnet"),
+                        default="localhost",
                         help="localhost: the scripts' range (at most 32 processes find each "
-                        "other); subnet: multicast discovery on the namespace's loopback "
-                        "(multicast switched on for lo), for N > 30")
+                        "other); server: through colcos-discovery-server on 127.0.0.1 "
+                        "(deploy.sh --discovery-server), for N > 30; subnet: multicast "
+                        "discovery on the namespace's loopback (multicast switched on for lo)")
     args = parser.parse_args()
     if not _isolated():
         # A private /dev/shm too (as ./test.sh), so no other run's shared memory is met.
@@ -239,9 +255,12 @@ def main() -> int:
                      if args.discovery == "subnet" else "") + 'exec "$0" "$@"')
         return subprocess.call(["unshare", "-n", "-m", "bash", "-c", script, sys.executable,
                                 *sys.argv])
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE=args.discovery.upper(),
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE=(
+                   "SUBNET" if args.discovery == "subnet" else "LOCALHOST"),
                ROS_DOMAIN_ID="42",
                PATH=f"{BIN}:{os.environ.get('PATH', '')}", PYTHONUNBUFFERED="1")
+    if args.discovery == "server":  # every process below is its client, as with deploy.sh
+        env["ROS_DISCOVERY_SERVER"] = _start_discovery_server(env)
     os.environ.update(env)
     print(f"machine: {os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f}; "
           f"loopback-only network namespace, discovery range {args.discovery}")

@@ -22,6 +22,9 @@ options:
   --grace S           seconds between SIGTERM and SIGKILL when stopping (default 3)
   --no-plot           skip the figures (trajectories.png, heatmap.png via colcos-plot)
   --record            record the whole trial into DIR/bag (rosbag2, MCAP; colcos-bag info)
+  --discovery-server  find each other through colcos-discovery-server on 127.0.0.1 (unicast,
+                      loopback only) instead of the LOCALHOST range's peer list, which
+                      limits one host to about 30 processes; needed for more robots
   -h, --help          show this help and exit
 
 environment: ROS_DOMAIN_ID (default 0), ROS_AUTOMATIC_DISCOVERY_RANGE (default LOCALHOST).
@@ -29,7 +32,7 @@ USAGE
 }
 
 robots="" seed="" out="" mode="" repellent=true sigma_a="" sigma_r="" config="" grace=3
-plot=true record=false
+plot=true record=false discovery_server=false
 need() { [ $# -ge 2 ] || { echo "deploy.sh: $1 needs a value" >&2; exit 2; }; }
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -44,6 +47,7 @@ while [ $# -gt 0 ]; do
         --grace) need "$@"; grace="$2"; shift 2 ;;
         --no-plot) plot=false; shift ;;
         --record) record=true; shift ;;
+        --discovery-server) discovery_server=true; shift ;;
         -h|--help) usage; exit 0 ;;
         *) echo "deploy.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
     esac
@@ -133,6 +137,23 @@ wait_recorder() {
 }
 
 echo "deploy: arena + ${n} robots, seed ${seed}, ${mode}; run directory ${out}"
+if $discovery_server; then
+    # Started first and stopped with the others; every process below is its client.
+    address="$(colcos-discovery-server --address)" || exit 2
+    colcos-discovery-server > "$out/logs/discovery_server.log" 2>&1 &
+    pids+=("$!")
+    for t in $(seq 1 150); do
+        grep -q "listening on" "$out/logs/discovery_server.log" && break
+        if ! kill -0 "${pids[-1]}" 2>/dev/null || [ "$t" = 150 ]; then
+            echo "deploy.sh: the discovery server did not start (see $out/logs/discovery_server.log)" >&2
+            stop_all
+            exit 1
+        fi
+        sleep 0.1
+    done
+    export ROS_DISCOVERY_SERVER="$address"
+    echo "deploy: discovery through the server on $address"
+fi
 if $record; then
     # Recorder first, then the robots (they wait for the arena): the recorder holds every
     # robot's wheel_cmd before the arena exists, and the arena starts the trial only once

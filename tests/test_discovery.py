@@ -1,0 +1,106 @@
+"""colcos-discovery-server and deploy.sh --discovery-server: more than 32 processes on one
+host, every packet on loopback."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import time
+import xml.etree.ElementTree as ET
+
+import pytest
+import yaml
+from conftest import BIN, ROOT
+
+from colcos_arena import config as world_config
+from colcos_arena import engine, result
+from colcos_interfaces_py import discovery
+
+NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+
+
+def test_the_port_is_11811_plus_the_domain_and_the_address_is_loopback():
+    assert discovery.port({}) == 11811
+    assert discovery.port({"ROS_DOMAIN_ID": ""}) == 11811
+    assert discovery.port({"ROS_DOMAIN_ID": "42"}) == 11853
+    assert discovery.address(11853) == "127.0.0.1:11853"
+
+
+@pytest.mark.parametrize("bad", ["x", "-1", "233", "1.5"])
+def test_a_bad_domain_id_is_refused_with_its_value(bad):
+    with pytest.raises(ValueError, match=re.escape(f"ROS_DOMAIN_ID = {bad!r}: expected an "
+                                                   "integer 0 .. 232")):
+        discovery.port({"ROS_DOMAIN_ID": bad})
+
+
+def test_the_server_profile_is_server_0_on_loopback_udp_only_with_colcos_settings():
+    root = ET.fromstring(discovery.server_profile(11900))
+    part = root.find("f:participant[@is_default_profile='true']/f:rtps", NS)
+    assert part.findtext("f:prefix", namespaces=NS) == "44.53.00.5f.45.50.52.4f.53.49.4d.41"
+    assert part.findtext("f:builtin/f:discovery_config/f:discoveryProtocol",
+                         namespaces=NS) == "SERVER"
+    locator = part.find("f:builtin/f:metatrafficUnicastLocatorList/f:locator/f:udpv4", NS)
+    assert (locator.findtext("f:address", namespaces=NS),
+            locator.findtext("f:port", namespaces=NS)) == ("127.0.0.1", "11900")
+    assert part.findtext("f:useBuiltinTransports", namespaces=NS) == "false"
+    assert [t.text for t in part.findall("f:userTransports/f:transport_id", NS)] == [
+        "colcos_loopback_udp"]
+    transport = root.find("f:transport_descriptors/f:transport_descriptor", NS)
+    assert transport.findtext("f:type", namespaces=NS) == "UDPv4"
+    assert [a.text for a in transport.findall("f:interfaceWhiteList/f:address", NS)] == [
+        "127.0.0.1"]
+    # colcos' own writer and reader settings (fastdds.xml) come along.
+    assert root.find("f:data_writer/f:times/f:heartbeatPeriod/f:nanosec", NS).text == \
+        "100000000"
+    assert root.find("f:data_reader/f:times/f:heartbeatResponseDelay/f:sec", NS).text == "0"
+
+
+def _udp_sockets(pid: int) -> list[str]:
+    out = subprocess.run(["ss", "-H", "-u", "-a", "-n", "-p"], capture_output=True,
+                         text=True, check=True).stdout
+    return sorted(line.split()[3] for line in out.splitlines() if f"pid={pid}," in line)
+
+
+def test_the_server_listens_on_its_port_and_binds_udp_on_127_0_0_1_only(procs, ros_env):
+    port = 11811 + int(ros_env["ROS_DOMAIN_ID"])
+    address = subprocess.run([str(BIN / "colcos-discovery-server"), "--address"],
+                             env=ros_env, capture_output=True, text=True, check=True)
+    assert address.stdout == f"127.0.0.1:{port}\n"
+    server = procs.start("server", [str(BIN / "colcos-discovery-server")])
+    deadline = time.monotonic() + 30
+    while "listening on" not in server.log_path.read_text():
+        assert server.poll() is None and time.monotonic() < deadline, \
+            server.log_path.read_text()
+        time.sleep(0.1)
+    assert f"discovery server listening on 127.0.0.1:{port}" in server.log_path.read_text()
+    sockets = _udp_sockets(server.pid)
+    assert f"127.0.0.1:{port}" in sockets
+    assert sockets and all(s.startswith("127.0.0.1:") for s in sockets), sockets
+
+
+def test_34_robot_processes_find_the_arena_through_the_server(procs, tmp_path):
+    """Beyond the LOCALHOST range's 32 peers (bench/README.md): every robot answers every
+    step, and the run equals the batch engine's, as any lockstep run does."""
+    robots = 34
+    world = tmp_path / "world.yaml"
+    world.write_text(yaml.safe_dump({
+        "robots": {"count": robots},
+        "goals": {"grid": [robots, 1], "spacing_m": [round(1.3 / robots, 6), 0.22]},
+        "trial": {"t_out_s": 2.0, "seed": 4, "startup_timeout_s": 150.0}}))
+    out = tmp_path / "run"
+    done = procs.run([str(ROOT / "scripts" / "deploy.sh"), "--config", str(world), "--out",
+                      str(out), "--no-plot", "--discovery-server"], timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "deploy: discovery through the server on 127.0.0.1:" in done.stdout
+    record = json.loads((out / "result.json").read_text())
+    assert len(record["robots"]) == robots
+    assert [r["name"] for r in record["robots"] if r.get("lost_time_s") is not None] == []
+    batch = result.trial_record(engine.run(world_config.load(world, {}), [4]).sim, 0)
+    ros = result.reproducible_part(record)
+    for key in batch:
+        assert ros[key] == batch[key], key
+    # The server went with the others.
+    left = subprocess.run(["pgrep", "-f", "colcos-discovery-server"], capture_output=True,
+                          text=True, check=False)
+    assert left.stdout == ""
