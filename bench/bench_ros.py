@@ -2,12 +2,14 @@
 
     .venv/bin/python bench/bench_ros.py          # N = 1, 6, 12, and real time at N = 12
     .venv/bin/python bench/bench_ros.py --full   # also N = 24, 48 in lockstep
-    .venv/bin/python bench/bench_ros.py --sizes 48 --discovery subnet   # N = 48 starts
+    .venv/bin/python bench/bench_ros.py --sizes 48 --discovery server   # N = 48 starts
+    .venv/bin/python bench/bench_ros.py --sizes 48 --discovery subnet   # (or multicast on lo)
 
 It runs itself inside a loopback-only network namespace with its own /dev/shm (``unshare -n
--m``, as ./test.sh) with discovery on localhost, or with ``--discovery subnet`` multicast
-discovery on that namespace's loopback (no packet can leave it: it has no other interface),
-which lifts the LOCALHOST range's limit of 32 processes. Every figure is also printed as a
+-m``, as ./test.sh) with discovery on localhost; with ``--discovery server`` through
+colcos-discovery-server on 127.0.0.1 (as ``deploy.sh --discovery-server``), or with
+``--discovery subnet`` multicast discovery on that namespace's loopback (no packet can leave
+it: it has no other interface). Either lifts the LOCALHOST range's limit of 32 processes. Every figure is also printed as a
 ratio to a baseline measured in the same run (the ping-pong round trip between two rclpy
 processes). Results: bench/README.md.
 """
