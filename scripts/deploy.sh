@@ -24,7 +24,8 @@ options:
   --record            record the whole trial into DIR/bag (rosbag2, MCAP; colcos-bag info)
   --discovery-server  find each other through colcos-discovery-server on 127.0.0.1 (unicast,
                       loopback only) instead of the LOCALHOST range's peer list, which
-                      limits one host to about 30 processes; needed for more robots
+                      limits one host to about 30 processes (automatic beyond 30 robots
+                      in the LOCALHOST range without ROS_DISCOVERY_SERVER)
   -h, --help          show this help and exit
 
 environment: ROS_DOMAIN_ID (default 0), ROS_AUTOMATIC_DISCOVERY_RANGE (default LOCALHOST).
@@ -137,6 +138,13 @@ wait_recorder() {
 }
 
 echo "deploy: arena + ${n} robots, seed ${seed}, ${mode}; run directory ${out}"
+# The LOCALHOST range finds at most about 32 processes on one host: beyond 30 robots the
+# run would never start, so the discovery server comes by itself (still loopback only).
+if ! $discovery_server && [ -z "${ROS_DISCOVERY_SERVER:-}" ] &&
+   [ "$ROS_AUTOMATIC_DISCOVERY_RANGE" = LOCALHOST ] && [ "$n" -gt 30 ]; then
+    echo "deploy: ${n} robots are more than the LOCALHOST discovery range finds; using --discovery-server"
+    discovery_server=true
+fi
 if $discovery_server; then
     # Started first and stopped with the others; every process below is its client.
     address="$(colcos-discovery-server --address)" || exit 2

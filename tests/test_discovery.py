@@ -79,9 +79,22 @@ def test_the_server_listens_on_its_port_and_binds_udp_on_127_0_0_1_only(procs, r
     assert sockets and all(s.startswith("127.0.0.1:") for s in sockets), sockets
 
 
-def test_34_robot_processes_find_the_arena_through_the_server(procs, tmp_path):
-    """Beyond the LOCALHOST range's 32 peers (bench/README.md): every robot answers every
-    step, and the run equals the batch engine's, as any lockstep run does."""
+def test_deploy_discovery_server_runs_two_robots_through_it(procs, tmp_path):
+    out = tmp_path / "run"
+    done = procs.run([str(ROOT / "scripts" / "deploy.sh"), "--robots", "2", "--out", str(out),
+                      "--no-plot", "--discovery-server"], timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
+    port = 11811 + int(procs.env["ROS_DOMAIN_ID"])
+    assert f"deploy: discovery through the server on 127.0.0.1:{port}" in done.stdout
+    assert "listening on" in (out / "logs" / "discovery_server.log").read_text()
+    record = json.loads((out / "result.json").read_text())
+    assert record["success"] is True
+
+
+def test_34_robot_processes_find_the_arena_through_the_server_that_deploy_starts(
+        procs, tmp_path):
+    """Beyond the LOCALHOST range's 32 peers (bench/README.md) deploy.sh starts the server
+    by itself: every robot answers every step, and the run equals the batch engine's."""
     robots = 34
     world = tmp_path / "world.yaml"
     world.write_text(yaml.safe_dump({
@@ -90,8 +103,10 @@ def test_34_robot_processes_find_the_arena_through_the_server(procs, tmp_path):
         "trial": {"t_out_s": 2.0, "seed": 4, "startup_timeout_s": 150.0}}))
     out = tmp_path / "run"
     done = procs.run([str(ROOT / "scripts" / "deploy.sh"), "--config", str(world), "--out",
-                      str(out), "--no-plot", "--discovery-server"], timeout=300)
+                      str(out), "--no-plot"], timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
+    assert ("deploy: 34 robots are more than the LOCALHOST discovery range finds; using "
+            "--discovery-server") in done.stdout
     assert "deploy: discovery through the server on 127.0.0.1:" in done.stdout
     record = json.loads((out / "result.json").read_text())
     assert len(record["robots"]) == robots
