@@ -110,8 +110,10 @@ def test_one_wait_per_message_where_rclpys_executor_takes_two(context, waits):
         per_message[name] = (len(waits) - before) / 20
         executor.remove_node(node)
         assert got == [float(k) for k in range(20)]
-    # rclpy's own wake-up after each callback costs it one more wait, with nothing to do.
-    assert per_message == {"lean": 2.0, "rclpy": 3.0}
+    # rclpy's own wake-up after each callback costs it one more wait, with nothing to do
+    # (3.0 here; more if a message is late, so only the lean count is pinned exactly).
+    assert per_message["lean"] == 2.0
+    assert per_message["rclpy"] >= 3.0
     node.destroy_node()
 
 
@@ -203,4 +205,67 @@ def test_spin_until_future_complete_returns_at_its_timeout(context):
     executor.spin_until_future_complete(Future(), timeout_sec=0.3)
     took = time.monotonic() - start
     assert 0.3 <= took < 3.0
+    node.destroy_node()
+
+
+def test_a_timer_cancelled_by_an_earlier_callback_of_the_same_wait_does_not_run(context):
+    node = Node("lean_cancel", context=context)
+    executor = LeanExecutor(context=context)
+    executor.add_node(node)
+    fired: list[str] = []
+    timers = []
+
+    def first() -> None:
+        fired.append("first")
+        timers[0].cancel()
+        timers[1].cancel()
+
+    timers.append(node.create_timer(0.05, first))
+    timers.append(node.create_timer(0.05, lambda: fired.append("second")))
+    time.sleep(0.12)  # both overdue: ready in the same wait
+    executor.spin_once(timeout_sec=1.0)
+    for _ in range(3):
+        executor.spin_once(timeout_sec=0.06)
+    assert fired == ["first"]
+    node.destroy_node()
+
+
+def test_a_guard_condition_triggered_from_another_thread_runs_once_per_trigger(context):
+    node = Node("lean_guard", context=context)
+    executor = LeanExecutor(context=context)
+    executor.add_node(node)
+    fired: list[int] = []
+    guard = node.create_guard_condition(lambda: fired.append(len(fired)))
+
+    def trigger() -> None:
+        for _ in range(3):
+            time.sleep(0.05)
+            guard.trigger()
+
+    thread = threading.Thread(target=trigger)
+    thread.start()
+    _spin_until(executor, lambda: len(fired) == 3)
+    thread.join()
+    for _ in range(3):
+        executor.spin_once(timeout_sec=0.05)
+    assert fired == [0, 1, 2]
+    node.destroy_node()
+
+
+def test_shutdown_from_a_callback_stops_the_rest_of_its_wait(context):
+    node = Node("lean_stop", context=context)
+    executor = LeanExecutor(context=context)
+    executor.add_node(node)
+    fired: list[str] = []
+
+    def stop() -> None:
+        fired.append("stop")
+        executor.shutdown()
+
+    node.create_timer(0.05, stop)
+    node.create_timer(0.05, lambda: (fired.append("after"), executor.create_task(print)))
+    time.sleep(0.12)  # both ready in the same wait
+    executor.spin_once(timeout_sec=1.0)
+    executor.spin_once(timeout_sec=0.1)  # shut down: returns at once
+    assert fired == ["stop"]
     node.destroy_node()

@@ -8,11 +8,15 @@ or twice per message, so that bookkeeping is most of a robot's CPU (bench/README
 
 ``LeanExecutor`` waits on the same entities (subscriptions, timers, clients, services, guard
 conditions, waitables, shutdown) and takes each ready one with rclpy's own ``_take_*``
-methods, but runs the callback at once, to completion, in the spinning thread. What that
-gives up: callback groups are not consulted (they only matter to several threads; here one
-callback runs at a time anyway), and a callback that is a coroutine and awaits something not
-yet done is finished later as a ``Task``, as rclpy does. Done callbacks of futures (a service
-client's answer) run as tasks at the next spin, as in rclpy.
+methods, but runs the callback at once, to completion, in the spinning thread; ready
+entities run by kind (waitables, timers, subscriptions, guard conditions, clients,
+services), and a timer cancelled by an earlier callback of the same wait is skipped. Done
+callbacks of futures (a service client's answer) run as tasks at the next spin, as in
+rclpy. What that gives up: callback groups are not consulted. Plain callbacks cannot
+overlap anyway (one thread); but a callback that is a coroutine and awaits something not yet
+done is finished later as a ``Task``, and its timer or subscription may start it again
+meanwhile, where rclpy's mutually exclusive group would wait. No colcos callback is a
+coroutine.
 """
 
 from __future__ import annotations
@@ -50,12 +54,16 @@ class LeanExecutor(SingleThreadedExecutor):
             return
         if self._tasks:
             self._run_tasks()
-            if wait_condition():
-                return
+        if wait_condition():
+            return
         if isinstance(timeout_sec, TimeoutObject):
             timeout_sec = timeout_sec.timeout
         ready = self._wait(timeout_sec_to_nsec(timeout_sec))
         for entity, take in ready:
+            if self._is_shutdown or not self._context.ok():
+                return  # shut down by an earlier callback of this batch, or by a signal
+            if take == self._take_timer and not _timer_still_ready(entity):
+                continue  # cancelled (or reset) by an earlier callback of this batch
             call = take(entity)
             if call is None:
                 continue
@@ -81,7 +89,7 @@ class LeanExecutor(SingleThreadedExecutor):
             self._tasks = [t for t in self._tasks if not t[0].done() and not t[0].cancelled()]
 
     def _wait(self, timeout_ns: int) -> list[tuple[Any, Callable[[Any], Any]]]:
-        """Wait once on every entity of every node; the ready ones, in rclpy's order, each
+        """Wait once on every entity of every node; the ready ones, grouped by kind, each
         with the rclpy method that takes its data."""
         nodes = self.get_nodes()
         subscriptions, timers, clients, services, guards, waitables = [], [], [], [], [], []
@@ -160,6 +168,14 @@ class LeanExecutor(SingleThreadedExecutor):
         finally:
             for handle in reversed(entered):
                 handle.__exit__(None, None, None)
+
+
+def _timer_still_ready(timer: Any) -> bool:
+    try:
+        with timer.handle:
+            return not timer.is_canceled() and timer.handle.is_timer_ready()
+    except InvalidHandle:  # destroyed by an earlier callback
+        return False
 
 
 def _enter(entities: list[Any], entered: list[Any]) -> list[Any]:
