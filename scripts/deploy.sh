@@ -98,6 +98,7 @@ stop_recorder() {
 }
 stop_all() {
     local pid alive t
+    pids+=($(jobs -p))  # also a child started just before a signal, not yet listed
     for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null; done
     for t in $(seq 1 $(awk "BEGIN {print int($grace * 10) + 1}")); do
         alive=0
@@ -119,6 +120,9 @@ on_signal() {
 }
 trap 'on_signal 130' INT
 trap 'on_signal 143' TERM
+trap 'on_signal 129' HUP
+trap 'on_signal 131' QUIT
+trap 'stop_recorder; stop_all' EXIT  # whatever ends this script, no child outlives it
 
 start_robots() {
     for i in $(seq 1 "$n"); do
@@ -166,8 +170,12 @@ if $record; then
     # Recorder first, then the robots (they wait for the arena): the recorder holds every
     # robot's wheel_cmd before the arena exists, and the arena starts the trial only once
     # the recorder listens to all its topics (--wait-for-listener), so nothing is missed.
-    colcos-bag record -o "$out/bag" --all --exclude '^/(rosout|parameter_events)$' \
-        > "$out/logs/bag.log" 2>&1 &
+    # Through a discovery server a plain client learns only the topics it has endpoints
+    # on; the recorder must see them all (a super client).
+    super_client=()
+    [ -n "${ROS_DISCOVERY_SERVER:-}" ] && super_client=(ROS_SUPER_CLIENT=TRUE)
+    env "${super_client[@]}" colcos-bag record -o "$out/bag" --all \
+        --exclude '^/(rosout|parameter_events)$' > "$out/logs/bag.log" 2>&1 &
     recorder=$!
     start_robots
     wait_recorder "$n"

@@ -5,13 +5,17 @@ from __future__ import annotations
 
 import json
 import re
+import signal
 import subprocess
 import time
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import pytest
 import yaml
 from conftest import BIN, ROOT
+from test_bag import assert_complete
+from test_bag import deploy as deploy_recorded
 
 from colcos_arena import config as world_config
 from colcos_arena import engine, result
@@ -79,16 +83,49 @@ def test_the_server_listens_on_its_port_and_binds_udp_on_127_0_0_1_only(procs, r
     assert sockets and all(s.startswith("127.0.0.1:") for s in sockets), sockets
 
 
-def test_deploy_discovery_server_runs_two_robots_through_it(procs, tmp_path):
+def test_deploy_discovery_server_runs_and_records_two_robots_through_it(procs, tmp_path):
+    """Also the recorder: a plain client of the server would learn no one else's topics."""
     out = tmp_path / "run"
-    done = procs.run([str(ROOT / "scripts" / "deploy.sh"), "--robots", "2", "--out", str(out),
-                      "--no-plot", "--discovery-server"], timeout=120)
-    assert done.returncode == 0, done.stdout + done.stderr
-    port = 11811 + int(procs.env["ROS_DOMAIN_ID"])
-    assert f"deploy: discovery through the server on 127.0.0.1:{port}" in done.stdout
-    assert "listening on" in (out / "logs" / "discovery_server.log").read_text()
-    record = json.loads((out / "result.json").read_text())
+    record = deploy_recorded(procs, out, "--robots", "2", "--discovery-server")
     assert record["success"] is True
+    port = 11811 + int(procs.env["ROS_DOMAIN_ID"])
+    assert f"discovery server listening on 127.0.0.1:{port}" in (
+        out / "logs" / "discovery_server.log").read_text()
+    assert_complete(out / "bag", record)  # every reading, pose, command and tick
+    assert _servers_of(procs.env["ROS_DOMAIN_ID"]) == []
+
+
+def _servers_of(domain: str, name: bytes = b"colcos-discovery-server") -> list[int]:
+    """Live processes of this test's ROS domain whose command line holds ``name``."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            cmd = (entry / "cmdline").read_bytes()
+            env = (entry / "environ").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if name in cmd and f"ROS_DOMAIN_ID={domain}".encode() in env:
+            found.append(int(entry.name))
+    return found
+
+
+def test_a_hangup_of_deploy_sh_leaves_no_server_arena_or_robot(procs, tmp_path):
+    out = tmp_path / "run"
+    deploy = procs.start("deploy", [str(ROOT / "scripts" / "deploy.sh"), "--robots", "2",
+                                    "--out", str(out), "--no-plot", "--discovery-server"])
+    domain = procs.env["ROS_DOMAIN_ID"]
+    deadline = time.monotonic() + 60
+    while "t =" not in (out / "logs" / "arena.log").read_text(errors="replace") if (
+            out / "logs" / "arena.log").exists() else True:
+        assert deploy.poll() is None and time.monotonic() < deadline, \
+            deploy.log_path.read_text()
+        time.sleep(0.1)
+    assert _servers_of(domain) != []
+    deploy.send_signal(signal.SIGHUP)
+    assert deploy.wait(timeout=15) == 129
+    assert "interrupted" in deploy.log_path.read_text()
+    for name in (b"colcos-discovery-server", b"colcos-arena", b"colcos-robot"):
+        assert _servers_of(domain, name) == [], name
 
 
 def test_34_robot_processes_find_the_arena_through_the_server_that_deploy_starts(
@@ -115,7 +152,4 @@ def test_34_robot_processes_find_the_arena_through_the_server_that_deploy_starts
     ros = result.reproducible_part(record)
     for key in batch:
         assert ros[key] == batch[key], key
-    # The server went with the others.
-    left = subprocess.run(["pgrep", "-f", "colcos-discovery-server"], capture_output=True,
-                          text=True, check=False)
-    assert left.stdout == ""
+    assert _servers_of(procs.env["ROS_DOMAIN_ID"]) == []  # it went with the others
