@@ -21,6 +21,7 @@ import atexit
 import json
 import os
 import resource
+import signal
 import statistics
 import subprocess
 import sys
@@ -48,17 +49,21 @@ except BaseException:
 """
 
 
-def _start_discovery_server(env: dict[str, str]) -> str:
-    """Start colcos-discovery-server (it ends with this process); its address."""
+def _start_discovery_server(env: dict[str, str], log: Path) -> str:
+    """Start colcos-discovery-server (stopped when this process exits); its address."""
     address = subprocess.run([str(BIN / "colcos-discovery-server"), "--address"], env=env,
                              capture_output=True, text=True, check=True).stdout.strip()
-    server = subprocess.Popen([str(BIN / "colcos-discovery-server")], env=env,
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    with open(log, "wb") as out:
+        server = subprocess.Popen([str(BIN / "colcos-discovery-server")], env=env,
+                                  stdout=out, stderr=subprocess.STDOUT)
     atexit.register(server.terminate)
-    for line in server.stdout:  # type: ignore[union-attr]
-        if "listening on" in line:
-            return address
-    raise RuntimeError(f"colcos-discovery-server exited with status {server.wait()}")
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # so that atexit runs
+    deadline = time.monotonic() + 30
+    while "listening on" not in log.read_text(errors="replace"):
+        if server.poll() is not None or time.monotonic() > deadline:
+            raise RuntimeError(f"colcos-discovery-server did not start: {log.read_text()}")
+        time.sleep(0.1)
+    return address
 
 
 def _isolated() -> bool:
@@ -262,7 +267,8 @@ def main() -> int:
                ROS_DOMAIN_ID="42",
                PATH=f"{BIN}:{os.environ.get('PATH', '')}", PYTHONUNBUFFERED="1")
     if args.discovery == "server":  # every process below is its client, as with deploy.sh
-        env["ROS_DISCOVERY_SERVER"] = _start_discovery_server(env)
+        log = Path(tempfile.mkdtemp(prefix="bench-ros-")) / "discovery_server.log"
+        env["ROS_DISCOVERY_SERVER"] = _start_discovery_server(env, log)
     os.environ.update(env)
     print(f"machine: {os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f}; "
           f"loopback-only network namespace, discovery range {args.discovery}")

@@ -81,6 +81,12 @@ def test_the_server_listens_on_its_port_and_binds_udp_on_127_0_0_1_only(procs, r
     sockets = _udp_sockets(server.pid)
     assert f"127.0.0.1:{port}" in sockets
     assert sockets and all(s.startswith("127.0.0.1:") for s in sockets), sockets
+    # A second server in the same domain says why it cannot start.
+    second = procs.run([str(BIN / "colcos-discovery-server")], timeout=60)
+    assert second.returncode == 1
+    assert (f"colcos-discovery-server: cannot serve discovery on 127.0.0.1:{port}: is "
+            "another discovery server running in this ROS_DOMAIN_ID?") in second.stderr
+    assert "Traceback" not in second.stderr
 
 
 def test_deploy_discovery_server_runs_and_records_two_robots_through_it(procs, tmp_path):

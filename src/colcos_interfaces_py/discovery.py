@@ -33,6 +33,10 @@ ADDRESS_ENV = "ROS_DISCOVERY_SERVER"
 NODE = "discovery_server"
 
 
+class PortInUseError(RuntimeError):
+    """The server's participant could not be created (its port is taken)."""
+
+
 def port(environ: Mapping[str, str] = os.environ) -> int:
     """The server's UDP port: 11811 + ROS_DOMAIN_ID (0 when unset)."""
     raw = environ.get("ROS_DOMAIN_ID", "") or "0"
@@ -112,13 +116,21 @@ def main(argv: list[str] | None = None) -> int:
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
 
         def make() -> object:
+            from rclpy.impl.implementation_singleton import rclpy_implementation
             from rclpy.node import Node
 
-            node = Node(NODE)
+            try:
+                node = Node(NODE)
+            except rclpy_implementation.RCLError as err:  # Fast DDS could not bind the port
+                raise PortInUseError(
+                    f"cannot serve discovery on {address(server_port)}: is another "
+                    "discovery server running in this ROS_DOMAIN_ID? (Fast DDS: "
+                    f"{str(err).splitlines()[0]})") from err
             node.get_logger().info(f"discovery server listening on {address(server_port)}")
             return node
 
-        return spin_node("colcos-discovery-server", make, [argv[0]])
+        return spin_node("colcos-discovery-server", make, [argv[0]], fatal=(PortInUseError,),
+                         fatal_code=1)
 
 
 if __name__ == "__main__":
