@@ -35,6 +35,18 @@ def context(ros_env: dict[str, str]) -> Iterator[Context]:
 
 
 @pytest.fixture
+def lean(context: Context) -> Iterator[tuple[Node, LeanExecutor]]:
+    """A node spun by a LeanExecutor of its own, destroyed after the test."""
+    node = Node("lean", context=context)
+    executor = LeanExecutor(context=context)
+    executor.add_node(node)
+    try:
+        yield node, executor
+    finally:
+        node.destroy_node()
+
+
+@pytest.fixture
 def waits(monkeypatch: pytest.MonkeyPatch) -> list[int]:
     """Counts every rcl wait of this process (one element per wait)."""
     counted: list[int] = []
@@ -56,10 +68,8 @@ def _spin_until(executor: LeanExecutor | SingleThreadedExecutor, done, timeout: 
         executor.spin_once(timeout_sec=0.1)
 
 
-def test_timer_subscription_service_client_and_done_callback_all_run(context):
-    node = Node("lean", context=context)
-    executor = LeanExecutor(context=context)
-    executor.add_node(node)
+def test_timer_subscription_service_client_and_done_callback_all_run(lean):
+    node, executor = lean
     events: list[str] = []
     pub = node.create_publisher(JointState, "/lean/cmd", qos.COMMAND_QOS)
     node.create_subscription(JointState, "/lean/cmd",
@@ -83,7 +93,6 @@ def test_timer_subscription_service_client_and_done_callback_all_run(context):
     _spin_until(executor, lambda: len(ticks) >= 3)
     timer.cancel()
     assert events == ["cmd 0", "cmd 1", "cmd 2", "served", "answered"]
-    node.destroy_node()
 
 
 def test_one_wait_per_message_where_rclpys_executor_takes_two(context, waits):
@@ -117,10 +126,8 @@ def test_one_wait_per_message_where_rclpys_executor_takes_two(context, waits):
     node.destroy_node()
 
 
-def test_a_coroutine_callback_that_awaits_is_finished_later(context):
-    node = Node("lean_async", context=context)
-    executor = LeanExecutor(context=context)
-    executor.add_node(node)
+def test_a_coroutine_callback_that_awaits_is_finished_later(lean):
+    node, executor = lean
     gate = Future()
     steps: list[str] = []
 
@@ -138,13 +145,10 @@ def test_a_coroutine_callback_that_awaits_is_finished_later(context):
     gate.set_result(7)
     _spin_until(executor, lambda: len(steps) == 2)
     assert steps == ["started", "resumed with 7"]
-    node.destroy_node()
 
 
-def test_an_exception_in_a_callback_reaches_the_spinner(context):
-    node = Node("lean_raise", context=context)
-    executor = LeanExecutor(context=context)
-    executor.add_node(node)
+def test_an_exception_in_a_callback_reaches_the_spinner(lean):
+    node, executor = lean
 
     def fail() -> None:
         raise RuntimeError("boom in a timer")
@@ -152,13 +156,10 @@ def test_an_exception_in_a_callback_reaches_the_spinner(context):
     node.create_timer(0.01, fail)
     with pytest.raises(RuntimeError, match="boom in a timer"):
         _spin_until(executor, lambda: False, timeout=5.0)
-    node.destroy_node()
 
 
-def test_entities_destroyed_in_a_callback_are_not_waited_on_again(context):
-    node = Node("lean_destroy", context=context)
-    executor = LeanExecutor(context=context)
-    executor.add_node(node)
+def test_entities_destroyed_in_a_callback_are_not_waited_on_again(lean):
+    node, executor = lean
     fired: list[str] = []
     timers = []
 
@@ -170,7 +171,6 @@ def test_entities_destroyed_in_a_callback_are_not_waited_on_again(context):
     node.create_timer(0.03, lambda: fired.append("other"))
     _spin_until(executor, lambda: fired.count("other") >= 3)
     assert fired.count("once") == 1
-    node.destroy_node()
 
 
 def test_shutting_the_context_down_ends_spin_from_another_thread(context):
@@ -197,21 +197,16 @@ def test_shutting_the_context_down_ends_spin_from_another_thread(context):
     assert ended in (["returned"], ["external shutdown"])
 
 
-def test_spin_until_future_complete_returns_at_its_timeout(context):
-    node = Node("lean_timeout", context=context)
-    executor = LeanExecutor(context=context)
-    executor.add_node(node)
+def test_spin_until_future_complete_returns_at_its_timeout(lean):
+    _, executor = lean
     start = time.monotonic()
     executor.spin_until_future_complete(Future(), timeout_sec=0.3)
     took = time.monotonic() - start
     assert 0.3 <= took < 3.0
-    node.destroy_node()
 
 
-def test_a_timer_cancelled_by_an_earlier_callback_of_the_same_wait_does_not_run(context):
-    node = Node("lean_cancel", context=context)
-    executor = LeanExecutor(context=context)
-    executor.add_node(node)
+def test_a_timer_cancelled_by_an_earlier_callback_of_the_same_wait_does_not_run(lean):
+    node, executor = lean
     fired: list[str] = []
     timers = []
 
@@ -227,13 +222,10 @@ def test_a_timer_cancelled_by_an_earlier_callback_of_the_same_wait_does_not_run(
     for _ in range(3):
         executor.spin_once(timeout_sec=0.06)
     assert fired == ["first"]
-    node.destroy_node()
 
 
-def test_a_guard_condition_triggered_from_another_thread_runs_once_per_trigger(context):
-    node = Node("lean_guard", context=context)
-    executor = LeanExecutor(context=context)
-    executor.add_node(node)
+def test_a_guard_condition_triggered_from_another_thread_runs_once_per_trigger(lean):
+    node, executor = lean
     fired: list[int] = []
     guard = node.create_guard_condition(lambda: fired.append(len(fired)))
 
@@ -249,13 +241,10 @@ def test_a_guard_condition_triggered_from_another_thread_runs_once_per_trigger(c
     for _ in range(3):
         executor.spin_once(timeout_sec=0.05)
     assert fired == [0, 1, 2]
-    node.destroy_node()
 
 
-def test_shutdown_from_a_callback_stops_the_rest_of_its_wait(context):
-    node = Node("lean_stop", context=context)
-    executor = LeanExecutor(context=context)
-    executor.add_node(node)
+def test_shutdown_from_a_callback_stops_the_rest_of_its_wait(lean):
+    node, executor = lean
     fired: list[str] = []
 
     def stop() -> None:
@@ -268,4 +257,3 @@ def test_shutdown_from_a_callback_stops_the_rest_of_its_wait(context):
     executor.spin_once(timeout_sec=1.0)
     executor.spin_once(timeout_sec=0.1)  # shut down: returns at once
     assert fired == ["stop"]
-    node.destroy_node()
