@@ -63,7 +63,8 @@ class LeanExecutor(SingleThreadedExecutor):
             if self._is_shutdown or not self._context.ok():
                 return  # shut down by an earlier callback of this batch, or by a signal
             if take == self._take_timer and not _timer_still_ready(entity):
-                continue  # cancelled (or reset) by an earlier callback of this batch
+                continue  # not due (rcl's cancelled-timer quirk), or cancelled or reset by
+                # an earlier callback of this batch
             call = take(entity)
             if call is None:
                 continue
@@ -110,15 +111,9 @@ class LeanExecutor(SingleThreadedExecutor):
             clis = _enter(clients, entered)
             srvs = _enter(services, entered)
             gcs = _enter(guards + [self._guard, self._sigint_gc], entered)
+            wts = _enter(waitables, entered, lambda waitable: waitable)
             count = NumberOfEntities(len(subs), len(gcs), len(tmrs), len(clis), len(srvs))
-            wts = []
-            for waitable in waitables:
-                try:
-                    waitable.__enter__()
-                except InvalidHandle:  # destroyed meanwhile: not waited on
-                    continue
-                entered.append(waitable)
-                wts.append(waitable)
+            for waitable in wts:
                 count += waitable.get_num_entities()
             self._context.handle.__enter__()
             entered.append(self._context.handle)
@@ -151,8 +146,8 @@ class LeanExecutor(SingleThreadedExecutor):
                     gc._executor_triggered = True
             ready += [(w, self._take_waitable) for w in wts if w.is_ready(wait_set)]
             ready_timers = wait_set.get_ready_entities("timer")
-            ready += [(t, self._take_timer) for t in tmrs
-                      if t.handle.pointer in ready_timers and t.handle.is_timer_ready()]
+            ready += [(t, self._take_timer) for t in tmrs  # is_timer_ready: at the take
+                      if t.handle.pointer in ready_timers]
             ready_subs = wait_set.get_ready_entities("subscription")
             ready += [(s, self._take_subscription) for s in subs
                       if s.handle.pointer in ready_subs]
@@ -178,14 +173,16 @@ def _timer_still_ready(timer: Any) -> bool:
         return False
 
 
-def _enter(entities: list[Any], entered: list[Any]) -> list[Any]:
+def _enter(entities: list[Any], entered: list[Any],
+           handle: Callable[[Any], Any] = lambda entity: entity.handle) -> list[Any]:
     """The entities whose handle could be entered (kept alive for the wait), in order."""
     kept = []
     for entity in entities:
+        held = handle(entity)
         try:
-            entity.handle.__enter__()
+            held.__enter__()
         except InvalidHandle:  # destroyed meanwhile: not waited on
             continue
-        entered.append(entity.handle)
+        entered.append(held)
         kept.append(entity)
     return kept
