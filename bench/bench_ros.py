@@ -51,8 +51,8 @@ except BaseException:
 
 def _start_discovery_server(env: dict[str, str], log: Path) -> str:
     """Start colcos-discovery-server (stopped when this process exits); its address."""
-    address = subprocess.run([str(BIN / "colcos-discovery-server"), "--address"], env=env,
-                             capture_output=True, text=True, check=True).stdout.strip()
+    from colcos_interfaces_py import discovery
+
     with open(log, "wb") as out:
         server = subprocess.Popen([str(BIN / "colcos-discovery-server")], env=env,
                                   stdout=out, stderr=subprocess.STDOUT)
@@ -63,7 +63,7 @@ def _start_discovery_server(env: dict[str, str], log: Path) -> str:
         if server.poll() is not None or time.monotonic() > deadline:
             raise RuntimeError(f"colcos-discovery-server did not start: {log.read_text()}")
         time.sleep(0.1)
-    return address
+    return discovery.address(discovery.port(env))
 
 
 def _isolated() -> bool:

@@ -43,7 +43,7 @@ def port(environ: Mapping[str, str] = os.environ) -> int:
     try:
         domain = int(raw)
     except ValueError:
-        raise ValueError(f"ROS_DOMAIN_ID = {raw!r}: expected an integer 0 .. 232") from None
+        domain = -1  # refused below, with the value
     if not 0 <= domain <= 232:
         raise ValueError(f"ROS_DOMAIN_ID = {raw!r}: expected an integer 0 .. 232")
     return BASE_PORT + domain
