@@ -108,6 +108,7 @@ stop_all() {
     done
     for pid in "${pids[@]}"; do kill -KILL "$pid" 2>/dev/null; done
     wait 2>/dev/null
+    pids=()  # all reaped: a later call (the EXIT trap) must not signal their reused pids
 }
 on_signal() {
     echo "deploy.sh: interrupted; stopping the arena and ${n} robots" >&2
