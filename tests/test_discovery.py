@@ -7,7 +7,6 @@ import json
 import re
 import signal
 import subprocess
-import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -16,6 +15,7 @@ import yaml
 from conftest import BIN, ROOT
 from test_bag import assert_complete
 from test_bag import deploy as deploy_recorded
+from test_ros_system import wait_for_line
 
 from colcos_arena import config as world_config
 from colcos_arena import engine, result
@@ -72,12 +72,7 @@ def test_the_server_listens_on_its_port_and_binds_udp_on_127_0_0_1_only(procs, r
                              env=ros_env, capture_output=True, text=True, check=True)
     assert address.stdout == f"127.0.0.1:{port}\n"
     server = procs.start("server", [str(BIN / "colcos-discovery-server")])
-    deadline = time.monotonic() + 30
-    while "listening on" not in server.log_path.read_text():
-        assert server.poll() is None and time.monotonic() < deadline, \
-            server.log_path.read_text()
-        time.sleep(0.1)
-    assert f"discovery server listening on 127.0.0.1:{port}" in server.log_path.read_text()
+    wait_for_line(server.log_path, f"discovery server listening on 127.0.0.1:{port}", 30)
     sockets = _udp_sockets(server.pid)
     assert f"127.0.0.1:{port}" in sockets
     assert sockets and all(s.startswith("127.0.0.1:") for s in sockets), sockets
@@ -120,12 +115,7 @@ def test_a_hangup_of_deploy_sh_leaves_no_server_arena_or_robot(procs, tmp_path):
     deploy = procs.start("deploy", [str(ROOT / "scripts" / "deploy.sh"), "--robots", "2",
                                     "--out", str(out), "--no-plot", "--discovery-server"])
     domain = procs.env["ROS_DOMAIN_ID"]
-    deadline = time.monotonic() + 60
-    while "t =" not in (out / "logs" / "arena.log").read_text(errors="replace") if (
-            out / "logs" / "arena.log").exists() else True:
-        assert deploy.poll() is None and time.monotonic() < deadline, \
-            deploy.log_path.read_text()
-        time.sleep(0.1)
+    wait_for_line(out / "logs" / "arena.log", "t =", 60)  # the trial runs
     assert _servers_of(domain) != []
     deploy.send_signal(signal.SIGHUP)
     assert deploy.wait(timeout=15) == 129
