@@ -53,7 +53,7 @@ class LoopWorld:
         poses = world.initial_poses(replace_path(config, "trial.seed", seed, "world"), spec)
         self.robots = [Robot(p, robot_rng(seed, i + 1)) for i, p in enumerate(poses)]
         self.goals = [tuple(float(v) for v in g) for g in world.goal_positions(config)]
-        self.releases: list[tuple[float, float] | None] = [None] * len(self.robots)
+        self.releases: list[tuple[float, float] | None] = []  # in the order they were made
 
     # --- sensing -------------------------------------------------------------------
     def level(self, x: float, y: float, sources: list[tuple[float, float] | None],
@@ -229,7 +229,7 @@ class LoopWorld:
             if self.control(r, colours, ranges, u) and not r.released and \
                     r.left == 0 and r.right == 0 and self.cfg.repellent.enabled:
                 r.released = True
-                self.releases[i] = (r.x, r.y)
+                self.releases.append((r.x, r.y))
         self.judge()
         self.advance()
 

@@ -218,30 +218,31 @@ def realtime_latency(env: dict[str, str], robots: int, rate_hz: float, seconds: 
     return _result(out), latencies[robots * 2:]  # the first steps include the robots' matching
 
 
-def release_to_image_ms(repeats: int = 5) -> float:
-    """The arena's own work from a release to the encoded 1920x1080 image (median ms).
+def release_to_image_ms(repeats: int = 5) -> tuple[float, float]:
+    """The arena's own work from a release to the encoded 1920x1080 image: (median, max)
+    ms over the releases of ``repeats`` paper worlds, each releasing its six robots in a
+    random order, one a step, and rendering after each, as the arena does."""
+    import numpy as np
 
-    As in a run, the image is rendered after every earlier release too (the arena publishes
-    it at the step after each), so the render can extend the last repellent sum.
-    """
     from colcos_arena import config as world_config
     from colcos_arena.sim import Simulation
     from colcos_interfaces_py import codec
     from colcos_interfaces_py.spec import DEFAULT_SPEC
 
     cfg = world_config.load(None)
+    order = np.random.default_rng(5)
     times = []
     for k in range(repeats):
         sim = Simulation(cfg, [k + 1], DEFAULT_SPEC)
         sim.image(0)  # the goals' layer is cached after the first image, as in a run
-        for i in range(k % 5):
-            sim.release(0, i)
-            sim.image(0)
-        start = time.perf_counter()
-        sim.release(0, 5)
-        codec.encode_rgb_image(sim.image(0), 0)
-        times.append(time.perf_counter() - start)
-    return 1e3 * statistics.median(times)
+        for robot in order.permutation(cfg.robots.count):
+            sim.advance()  # the robots stand still (zero wheels): they may release
+            start = time.perf_counter()
+            if sim.release(0, int(robot)) != (True, "released"):
+                raise RuntimeError(f"robot {robot} could not release")
+            codec.encode_rgb_image(sim.image(0), 0)
+            times.append(time.perf_counter() - start)
+    return 1e3 * statistics.median(times), 1e3 * max(times)
 
 
 def main() -> int:
@@ -304,9 +305,10 @@ def main() -> int:
               f"({p50 / floor:.1f}x the ping-pong), p99 {p99 * 1e3:.2f} ms; {missed} later "
               f"than one period; the arena counted {record['late_commands']} late commands, "
               f"real-time factor {record['real_time_factor']:.3f}")
-    image = release_to_image_ms()
-    print(f"\n4. Release to the encoded 1920x1080 image, in the arena process: {image:.1f} ms "
-          f"(= {image / (floor * 1e3):.0f}x the ping-pong; publishing it adds the transport)")
+    image, worst = release_to_image_ms()
+    print(f"\n4. Release to the encoded 1920x1080 image, in the arena process (30 releases, "
+          f"robots in random order): median {image:.1f} ms (= {image / (floor * 1e3):.0f}x the "
+          f"ping-pong), max {worst:.1f} ms; publishing it adds the transport")
     return 0
 
 

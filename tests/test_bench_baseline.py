@@ -51,7 +51,8 @@ def test_loop_world_reproduces_the_engine(baseline: ModuleType, paper: WorldConf
     assert np.abs(run.trajectory[STEPS, 0, :, :2] - run.trajectory[0, 0, :, :2]).max() > 0.05
     # The releases (and so the repellent the robots sense) agree too.
     released = run.sim.released[0]
-    assert [r is not None for r in loop.releases] == released.tolist()
+    assert [r.released for r in loop.robots] == released.tolist()
     assert released.any()
-    for i in np.flatnonzero(released):
-        np.testing.assert_allclose(loop.releases[i], run.sim.release_xy[0, i], rtol=0, atol=1e-12)
+    made = np.flatnonzero(released)  # in the order they were made, as the layer sums them
+    made = made[np.argsort(run.sim.release_step[0, made], kind="stable")]
+    np.testing.assert_allclose(loop.releases, run.sim.release_xy[0, made], rtol=0, atol=1e-12)

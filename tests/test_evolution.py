@@ -228,11 +228,19 @@ def test_species_sources_follow_goals_and_releases() -> None:
     cfg = _world(species=[{"name": "g", "source": "goals", "channel": "green"},
                           {"name": "r", "source": "release", "channel": "green"}])
     sim = Simulation(cfg, [1], DEFAULT_SPEC)
+    sim.step = 3
+    assert sim.release(0, 1) == (True, "released")
+    sim.step = 5
+    assert sim.release(0, 0) == (True, "released")
     layers = pheromones.layers(cfg, sim.goals, sim.release_xy, sim.released,
                                sim.release_step * cfg.dt)
     assert [(lay.channel, lay.fixed) for lay in layers] == [(BLUE, True), (RED, False),
                                                             (GREEN, True), (GREEN, False)]
-    assert layers[2].sources is sim.goals and layers[3].active is sim.released
+    assert layers[2].sources is sim.goals
+    for layer in layers[1], layers[3]:  # the releases, in the order they were made
+        assert layer.sources[0].tolist() == sim.release_xy[0, [1, 0]].tolist()
+        assert layer.active.tolist() == [[True, True]]
+        assert layer.t0.tolist() == [[3 * cfg.dt, 5 * cfg.dt]]
     assert [s.source for s in cfg.species] == [Source.GOALS, Source.RELEASE]
 
 

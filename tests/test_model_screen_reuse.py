@@ -1,14 +1,18 @@
 """The repellent layer's sum is reused across renders when a release only adds sources
-after the last render's, and the image is exactly the image rendered from zero."""
+after the last render's (a run's releases always do: deposits sum in the order they were
+made), and the image is exactly the image rendered from zero."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from colcos_arena import screen
+from colcos_arena import config as world_config
+from colcos_arena import screen, sensors
 from colcos_arena.config import ArenaConfig, PheromoneConfig
-from colcos_arena.screen import render
+from colcos_arena.screen import pixel_of, render
+from colcos_arena.sim import Simulation
+from colcos_interfaces_py.spec import DEFAULT_SPEC, RED
 
 ARENA = ArenaConfig()  # 1920 x 1080
 SMALL = ArenaConfig(width_m=0.48, height_m=0.32, pixels_x=240, pixels_y=160)
@@ -41,18 +45,51 @@ def test_renders_after_each_release_equal_renders_from_zero(order: list[int]) ->
         _render(sources, active, SMALL)  # the cache now holds this render's sum
 
 
-def test_a_later_release_extends_the_last_sum_in_place_and_an_earlier_one_starts_over():
+def test_a_later_source_extends_the_last_sum_in_place_and_an_earlier_one_starts_over():
+    # All made at t = 0 (screen.render): the layer keeps the robots' order, so a source
+    # before the last sum's last one means a sum from zero. (A run's releases come at
+    # later times and so always come last: see the next test.)
     sources = np.array([[0.1, 0.1], [0.2, 0.1], [0.3, 0.2], [0.4, 0.3]])
     screen._SUMS.clear()
     _render(sources, np.array([True, True, False, False]), SMALL)
-    (indices, _, total), = screen._SUMS.values()
-    assert indices.tolist() == [0, 1]
+    (indices, positions, total), = screen._SUMS.values()
+    assert indices.tolist() == [0, 1] and positions.tolist() == sources[:2].tolist()
     _render(sources, np.array([True, True, False, True]), SMALL)
-    (indices, _, extended), = screen._SUMS.values()
-    assert indices.tolist() == [0, 1, 3] and extended is total  # only source 3 was added
+    (indices, positions, extended), = screen._SUMS.values()
+    assert positions.tolist() == sources[[0, 1, 3]].tolist()
+    assert extended is total  # only robot 3's source was added
     _render(sources, np.array([True, True, True, True]), SMALL)  # 2 < 3: summed from zero
-    (indices, _, fresh), = screen._SUMS.values()
-    assert indices.tolist() == [0, 1, 2, 3] and fresh is not total
+    (indices, positions, fresh), = screen._SUMS.values()
+    assert positions.tolist() == sources.tolist() and fresh is not total
+
+
+@pytest.mark.parametrize("order", [[3, 0, 5, 1, 4, 2], [5, 4, 3, 2, 1, 0]])
+def test_a_runs_releases_in_any_robot_order_each_extend_the_last_sum(order: list[int]) -> None:
+    """Deposits sum in the order they were made (pheromones.release_layer), so each release
+    adds one source's term to the kept sum, whichever robot made it; the image still equals
+    the image from zero, and the screen sensors still read exactly its pixels."""
+    config = world_config.load(None)
+    sim = Simulation(config, [1], DEFAULT_SPEC)
+    screen._SUMS.clear()
+    sim.image(0)
+    last = None
+    for robot in order:
+        sim.step += 1  # one release a step, as robots stop one after the other
+        assert sim.release(0, robot) == (True, "released")
+        image = sim.image(0)
+        (_, positions, total), = screen._SUMS.values()
+        assert last is None or total is last  # extended in place
+        assert positions[-1].tolist() == sim.poses[0, robot, :2].tolist()
+        last = total
+        cached = screen._SUMS.copy()
+        screen._SUMS.clear()
+        assert np.array_equal(image, sim.image(0))  # the image from zero
+        screen._SUMS.update(cached)
+    row, col = pixel_of(sensors.sensor_points(sim.poses, DEFAULT_SPEC), config.arena)
+    red = sim.readings()[0][0, :, :, RED]
+    assert red.min() > 0  # every sensor lies in some repellent
+    assert np.array_equal(red, sensors.counts(image[row, col].astype(np.float64)[0],
+                                              DEFAULT_SPEC)[..., RED])
 
 
 def test_a_moved_source_is_not_taken_from_the_cache():

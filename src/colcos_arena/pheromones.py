@@ -56,8 +56,24 @@ def paper_layers(attractive: PheromoneConfig, repellent: PheromoneConfig, goals:
     out = [Layer(attractive, BLUE, goals, np.ones(goals.shape[:2], dtype=bool),
                  np.zeros(goals.shape[:2]), fixed=True)]
     if repellent.enabled:
-        out.append(Layer(repellent, RED, release_xy, released, release_t0))
+        out.append(release_layer(repellent, RED, release_xy, released, release_t0))
     return out
+
+
+def release_layer(spec: PheromoneConfig, channel: int, release_xy: np.ndarray,
+                  released: np.ndarray, release_t0: np.ndarray) -> Layer:
+    """The layer of the robots' releases ``[B, N, 2]``, its deposits in the order they were
+    made: by release time, robots of the same step by index, robots not released last.
+
+    Every sum over a layer's deposits (sensing and the screen) goes in layer order, so each
+    new release comes last and the screen adds just its term to the last image's sum, the
+    same additions as a sum from zero (``screen._channel_levels``), whichever robot it is.
+    """
+    when = np.where(released, release_t0, np.inf)
+    order = np.argsort(when, axis=1, kind="stable")
+    return Layer(spec, channel, np.take_along_axis(release_xy, order[..., None], axis=1),
+                 np.take_along_axis(released, order, axis=1),
+                 np.take_along_axis(release_t0, order, axis=1))
 
 
 def layers(config: WorldConfig, goals: np.ndarray, release_xy: np.ndarray,
@@ -76,7 +92,7 @@ def layers(config: WorldConfig, goals: np.ndarray, release_xy: np.ndarray,
         if species.source is Source.GOALS:
             out.append(Layer(species, channel, goals, every_goal, at_start, fixed=True))
         elif species.source is Source.RELEASE:
-            out.append(Layer(species, channel, release_xy, released, release_t0))
+            out.append(release_layer(species, channel, release_xy, released, release_t0))
         else:
             points = np.array(species.points, dtype=np.float64).reshape(-1, 3)
             shape = (batch, points.shape[0])
