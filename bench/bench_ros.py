@@ -273,6 +273,8 @@ def main() -> int:
     os.environ.update(env)
     print(f"machine: {os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f}; "
           f"loopback-only network namespace, discovery range {args.discovery}")
+    # First, while none of the deployments' processes (which take seconds to exit) runs.
+    image, worst = release_to_image_ms()
     trips = ping_pong(env)
     floor = statistics.median(trips)
     trips.sort()
@@ -305,7 +307,6 @@ def main() -> int:
               f"({p50 / floor:.1f}x the ping-pong), p99 {p99 * 1e3:.2f} ms; {missed} later "
               f"than one period; the arena counted {record['late_commands']} late commands, "
               f"real-time factor {record['real_time_factor']:.3f}")
-    image, worst = release_to_image_ms()
     print(f"\n4. Release to the encoded 1920x1080 image, in the arena process (30 releases, "
           f"robots in random order): median {image:.1f} ms (= {image / (floor * 1e3):.0f}x the "
           f"ping-pong), max {worst:.1f} ms; publishing it adds the transport")
