@@ -408,4 +408,5 @@ def test_a_recorded_evolving_world_holds_every_image_the_screen_showed(udp_only,
         sim.step = k  # the screen at the start of step k: releases made before it
         sim.released = final.released & (steps < k)
         sim.release_step = np.where(sim.released, steps, -1)
+        sim.order_deposits()
         assert (image == sim.image(0)).all(), f"image stamped at step {k}"

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from colcos_arena import config as world_config
-from colcos_arena import screen, sensors
+from colcos_arena import pheromones, screen, sensors
 from colcos_arena.config import ArenaConfig, PheromoneConfig
 from colcos_arena.screen import pixel_of, render
 from colcos_arena.sim import Simulation
@@ -111,3 +111,22 @@ def test_full_screen_releases_in_order_equal_renders_from_zero() -> None:
         assert np.array_equal(_render(sources, active, ARENA),
                               _from_zero(sources, active, ARENA))
         _render(sources, active, ARENA)
+
+
+def test_the_simulation_keeps_its_deposits_in_the_order_made() -> None:
+    sim = Simulation(world_config.load(None), [1, 2], DEFAULT_SPEC)
+    sim.poses[..., :2] += np.arange(6)[:, None] * 0.01  # every robot somewhere else
+    for step, robots in ((2, [4]), (5, [3, 1]), (7, [0])):  # two requests in one step
+        sim.step = step
+        assert sim.release_all(np.zeros(len(robots), dtype=int), np.array(robots)) == \
+            [""] * len(robots)
+    order = [4, 1, 3, 0, 2, 5]  # by step, the same step by number, the rest last
+    assert sim.deposit_made[0].tolist() == [True] * 4 + [False] * 2
+    assert sim.deposit_step[0].tolist() == [2, 5, 5, 7, -1, -1]
+    assert sim.deposit_xy[0].tolist() == sim.release_xy[0, order].tolist()
+    assert not sim.deposit_made[1].any()  # the other trial released nothing
+    sub = sim.subset(np.array([0]))  # the engine's compaction carries them
+    assert sub.deposit_step.tolist() == [[2, 5, 5, 7, -1, -1]]
+    layer = pheromones.release_layer(REPELLENT, RED, sim.release_xy, sim.released,
+                                     sim.release_step.astype(float))
+    assert np.array_equal(layer.sources, sim.deposit_xy)  # the same order as the layer's

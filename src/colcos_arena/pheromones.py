@@ -63,17 +63,31 @@ def paper_layers(attractive: PheromoneConfig, repellent: PheromoneConfig, goals:
 def release_layer(spec: PheromoneConfig, channel: int, release_xy: np.ndarray,
                   released: np.ndarray, release_t0: np.ndarray) -> Layer:
     """The layer of the robots' releases ``[B, N, 2]``, its deposits in the order they were
-    made: by release time, robots of the same step by index, robots not released last.
+    made (:func:`release_order`).
 
     Every sum over a layer's deposits (sensing and the screen) goes in layer order, so each
     new release comes last and the screen adds just its term to the last image's sum, the
     same additions as a sum from zero (``screen._channel_levels``), whichever robot it is.
+    (``Simulation`` keeps its releases in that order already: then nothing is moved.)
     """
     when = np.where(released, release_t0, np.inf)
-    order = np.argsort(when, axis=1, kind="stable")
-    return Layer(spec, channel, np.take_along_axis(release_xy, order[..., None], axis=1),
-                 np.take_along_axis(released, order, axis=1),
-                 np.take_along_axis(release_t0, order, axis=1))
+    if when.shape[1] < 2 or (when[:, 1:] >= when[:, :-1]).all():  # in order already
+        return Layer(spec, channel, release_xy, released, release_t0)
+    batch, robots = when.shape
+    order = release_order(released, release_t0)
+    order += np.arange(0, batch * robots, robots)[:, None]  # flat: take is the fast gather
+    order = order.reshape(-1)
+    return Layer(spec, channel, release_xy.reshape(-1, 2).take(order, axis=0).reshape(
+                     release_xy.shape),
+                 released.reshape(-1).take(order).reshape(when.shape),
+                 release_t0.reshape(-1).take(order).reshape(when.shape))
+
+
+def release_order(released: np.ndarray, when: np.ndarray) -> np.ndarray:
+    """``[B, N]`` each trial's robots in the order their deposits were made: by ``when``
+    (time or step of the release), robots of the same ``when`` by number, robots that have
+    not released (``released[B, N]`` false) last, by number."""
+    return np.argsort(np.where(released, when, np.inf), axis=1, kind="stable")
 
 
 def layers(config: WorldConfig, goals: np.ndarray, release_xy: np.ndarray,

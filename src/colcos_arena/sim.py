@@ -37,8 +37,8 @@ _REFUSALS = ("", UNKNOWN, DISABLED, FINISHED, UNRESPONSIVE, ALREADY_RELEASED, MO
 
 # Per-trial state: arrays with a leading batch axis (what ``subset`` and ``update`` move).
 _PER_TRIAL = ("goals", "poses", "wheels", "released", "release_xy", "stop_step",
-              "release_step", "responsive", "lost_step", "rejoin_step", "finished", "success",
-              "finish_step")
+              "release_step", "deposit_xy", "deposit_made", "deposit_step", "responsive",
+              "lost_step", "rejoin_step", "finished", "success", "finish_step")
 
 
 class Simulation:
@@ -61,6 +61,12 @@ class Simulation:
         self.release_xy = np.zeros((b, n, 2))
         self.stop_step = np.full((b, n), -1, dtype=np.int64)
         self.release_step = np.full((b, n), -1, dtype=np.int64)
+        # The same releases as deposits, in the order they were made (robots of one step by
+        # number; robots yet to release last), as sensing and the screen sum them
+        # (pheromones.release_layer); kept here so that no step has to sort them.
+        self.deposit_xy = self.release_xy.copy()
+        self.deposit_made = self.released.copy()
+        self.deposit_step = self.release_step.copy()
         self.responsive = np.ones((b, n), dtype=bool)
         self.lost_step = np.full((b, n), -1, dtype=np.int64)
         self.rejoin_step = np.full((b, n), -1, dtype=np.int64)  # when it last answered again
@@ -123,8 +129,8 @@ class Simulation:
         few = max(self.goals.shape[1], self.released.shape[1]) <= FEW_SOURCES
         last = self._sensed
         if last is None or not few or self.evolving or last[0].shape != self.poses.shape:
-            raw = self._counts_at(self.poses, self.goals, self.release_xy, self.released,
-                                  self.release_step)
+            raw = self._counts_at(self.poses, self.goals, self.deposit_xy, self.deposit_made,
+                                  self.deposit_step)
         else:
             poses, released, raw = last
             stale = ((self.poses[..., 0] != poses[..., 0]) | (self.poses[..., 1] != poses[..., 1])
@@ -132,19 +138,20 @@ class Simulation:
                      | (self.released != released).any(axis=-1, keepdims=True))
             b, i = np.nonzero(stale)
             if 2 * b.size > stale.size:  # most moved: one pass over all is cheaper
-                raw = self._counts_at(self.poses, self.goals, self.release_xy, self.released,
-                                      self.release_step)
+                raw = self._counts_at(self.poses, self.goals, self.deposit_xy,
+                                      self.deposit_made, self.deposit_step)
             elif b.size:
                 raw = raw.copy()
                 raw[b, i] = self._counts_at(self.poses[b, i][:, None], self.goals[b],
-                                            self.release_xy[b], self.released[b],
-                                            self.release_step[b])[:, 0]
+                                            self.deposit_xy[b], self.deposit_made[b],
+                                            self.deposit_step[b])[:, 0]
         self._sensed = (self.poses.copy(), self.released.copy(), raw)
         return raw
 
     def _counts_at(self, poses: np.ndarray, goals: np.ndarray, release_xy: np.ndarray,
                    released: np.ndarray, release_step: np.ndarray) -> np.ndarray:
-        """Colour counts of robots at ``poses[B', R, 3]`` in trials with these sources."""
+        """Colour counts of robots at ``poses[B', R, 3]`` in trials with these sources (the
+        releases as deposits, ``deposit_*``)."""
         cfg = self.config
         points = sensors.sensor_points(poses, self.spec)
         layers = pheromones.layers(cfg, goals, release_xy, released, release_step * cfg.dt)
@@ -187,8 +194,18 @@ class Simulation:
             self.released[t, r] = True
             self.release_xy[t, r] = self.poses[t, r, :2]
             self.release_step[t, r] = self.step
+            self.order_deposits(np.unique(t))
             self.field_version += int(ok.sum())
         return [_REFUSALS[k] for k in refusal]
+
+    def order_deposits(self, trials: np.ndarray | slice = slice(None)) -> None:
+        """Rewrite ``deposit_*`` of ``trials`` from their releases, in the order made (done by
+        every release; call it after writing ``released`` or ``release_*`` yourself)."""
+        order = pheromones.release_order(self.released[trials], self.release_step[trials])
+        self.deposit_xy[trials] = np.take_along_axis(self.release_xy[trials], order[..., None],
+                                                     axis=1)
+        self.deposit_made[trials] = np.take_along_axis(self.released[trials], order, axis=1)
+        self.deposit_step[trials] = np.take_along_axis(self.release_step[trials], order, axis=1)
 
     def apply(self, wheels: np.ndarray) -> None:
         """Take the commands ``[B, N, 2]`` (rad/s) that answer t_k; lost robots stand still."""
@@ -276,9 +293,9 @@ class Simulation:
         """The screen image ``[H, W, 3]`` uint8 of one trial."""
         cfg = self.config
         t = trial + 1
-        steps = self.release_step[trial:t]
-        layers = pheromones.layers(cfg, self.goals[trial:t], self.release_xy[trial:t],
-                                   self.released[trial:t], steps * cfg.dt)
+        steps = self.deposit_step[trial:t]
+        layers = pheromones.layers(cfg, self.goals[trial:t], self.deposit_xy[trial:t],
+                                   self.deposit_made[trial:t], steps * cfg.dt)
         shown = pheromones.image_steps(cfg, self.step, steps)[0] * cfg.dt
         return render_layers(layers, float(shown), cfg.arena)
 
