@@ -118,14 +118,15 @@ def _world(robots: int, rate_hz: float, t_out: float, timing: str = "lockstep") 
                       "timing": timing}}
 
 
-def _rss_mb(pid: int) -> float:
+def _memory_mb(pid: int) -> tuple[float, float]:
+    """(resident, proportional) MB of a process: RSS counts every page it maps in full, PSS
+    divides each shared page (libraries, shared memory) among the processes that map it."""
     try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024
-    except OSError:
-        pass
-    return 0.0
+        fields = dict(line.split(":", 1) for line in
+                      Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines()[1:])
+        return int(fields["Rss"].split()[0]) / 1024, int(fields["Pss"].split()[0]) / 1024
+    except (OSError, KeyError, ValueError):
+        return 0.0, 0.0
 
 
 def _deploy(env: dict[str, str], world: dict, tag: str,
@@ -157,11 +158,12 @@ def _children_cpu_s() -> float:
 
 def deployment(env: dict[str, str], robots: int, rate_hz: float, t_out: float,
                tmp: Path) -> tuple[dict, dict[str, float]]:
-    """One lockstep deployment; (result.json, peak resident MB of the arena and a robot,
+    """One lockstep deployment; (result.json, peak resident MB of the arena and a robot
+    (and under "arena pss", "robot pss" their peak proportional MB),
     and under "cpu" the CPU seconds of all its processes, their start-up included)."""
     cpu = _children_cpu_s()
     proc, out = _deploy(env, _world(robots, rate_hz, t_out), str(robots), tmp)
-    peak = {"arena": 0.0, "robot": 0.0}
+    peak = {"arena": 0.0, "robot": 0.0, "arena pss": 0.0, "robot pss": 0.0}
 
     mine = f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}".encode()
 
@@ -176,7 +178,9 @@ def deployment(env: dict[str, str], robots: int, rate_hz: float, t_out: float,
                 kind = "arena" if b"colcos-arena" in cmd else "robot" if \
                     b"colcos-robot" in cmd else None
                 if kind and ours:
-                    peak[kind] = max(peak[kind], _rss_mb(int(entry.name)))
+                    rss, pss = _memory_mb(int(entry.name))
+                    peak[kind] = max(peak[kind], rss)
+                    peak[f"{kind} pss"] = max(peak[f"{kind} pss"], pss)
             time.sleep(0.2)
     watcher = threading.Thread(target=sample, daemon=True)
     watcher.start()
@@ -295,7 +299,8 @@ def main() -> int:
             step_s = record["wall_time_s"] / steps
             print(f"   N = {n:2d}: real-time factor {record['real_time_factor']:6.1f}x, "
                   f"step {step_s * 1e3:6.2f} ms = {step_s / floor:5.1f}x the ping-pong, "
-                  f"resident memory arena {peak['arena']:5.0f} MB, robot {peak['robot']:4.0f} MB, "
+                  f"resident memory arena {peak['arena']:5.0f} MB, robot {peak['robot']:4.0f} MB "
+                  f"(proportional: {peak['arena pss']:.0f} and {peak['robot pss']:.0f} MB), "
                   f"CPU {peak['cpu']:5.1f} s (all processes, start-up included)")
         rate, seconds = 20.0, 30.0
         record, lat = realtime_latency(env, 12, rate, seconds, Path(tmp))
