@@ -53,17 +53,14 @@ class LoopWorld:
         poses = world.initial_poses(replace_path(config, "trial.seed", seed, "world"), spec)
         self.robots = [Robot(p, robot_rng(seed, i + 1)) for i, p in enumerate(poses)]
         self.goals = [tuple(float(v) for v in g) for g in world.goal_positions(config)]
-        self.releases: list[tuple[float, float] | None] = []  # in the order they were made
+        self.releases: list[tuple[float, float]] = []  # in the order they were made
 
     # --- sensing -------------------------------------------------------------------
-    def level(self, x: float, y: float, sources: list[tuple[float, float] | None],
+    def level(self, x: float, y: float, sources: list[tuple[float, float]],
               p: PheromoneConfig) -> float:
         reach2 = cutoff_m(p) ** 2
         total = 0.0
-        for source in sources:
-            if source is None:
-                continue
-            sx, sy = source
+        for sx, sy in sources:
             dx, dy = x - sx, y - sy
             if dx * dx + dy * dy <= reach2:
                 total += gauss(dx, dy, p)

@@ -35,6 +35,7 @@ from bench_ros import BIN, _deploy, _isolated, _world
 PARTS = (
     ("Executor.spin", "executor: rclpy / LeanExecutor Python"),
     ("LeanExecutor.", "executor: rclpy / LeanExecutor Python"),
+    ("await_or_execute (", "executor: rclpy / LeanExecutor Python"),
     ("ArenaNode.", "node: arena Python (referee, bookkeeping)"),
     ("colcos_arena/node.py", "node: arena Python (referee, bookkeeping)"),
     ("RobotNode.", "node: robot Python (pairing, bookkeeping)"),
@@ -43,9 +44,12 @@ PARTS = (
     ("colcos_robot/controller.py", "model: controller step (numpy)"),
     ("colcos_interfaces_py/codec.py", "messages: build and decode (codec, message classes)"),
     ("Publisher.publish", "publish: rclpy + Fast DDS write"),
-    ("_take_subscription", "take: rclpy take + conversion to Python"),
-    ("_take_service", "take: rclpy take + conversion to Python"),
-    ("rcl_wait", "waiting (blocked in rcl_wait)"),
+    ("Service.send_response", "publish: rclpy + Fast DDS write"),
+    # The frames themselves, not the callbacks' ``Executor._take_*.<locals>._execute``
+    # wrappers, and not rcl_wait_set_* (building the wait set is the executor's work).
+    ("Executor._take_subscription (", "take: rclpy take + conversion to Python"),
+    ("Executor._take_service (", "take: rclpy take + conversion to Python"),
+    ("rcl_wait (", "waiting (blocked in rcl_wait)"),
 )
 OTHER = "other"
 

@@ -130,3 +130,29 @@ def test_the_simulation_keeps_its_deposits_in_the_order_made() -> None:
     layer = pheromones.release_layer(REPELLENT, RED, sim.release_xy, sim.released,
                                      sim.release_step.astype(float))
     assert np.array_equal(layer.sources, sim.deposit_xy)  # the same order as the layer's
+
+
+def test_two_species_that_follow_the_releases_each_extend_their_own_sum() -> None:
+    # The repellent (red) and a static green species also laid at every release, wider:
+    # each channel keeps its own sum, so neither starts from zero at the next release.
+    config = world_config.load(None, {"species": [{
+        "name": "trail", "source": "release", "channel": "green",
+        "sigma_x_m": 0.09, "sigma_y_m": 0.09}]})
+    sim = Simulation(config, [1], DEFAULT_SPEC)
+    screen._SUMS.clear()
+    sim.image(0)
+    kept = None
+    for robot in (2, 0, 4):
+        sim.step += 1
+        assert sim.release(0, robot) == (True, "released")
+        image = sim.image(0)
+        sums = {key[0].sigma_x_m: total for key, (_, _, total) in screen._SUMS.items()}
+        assert sorted(sums) == [0.075, 0.09]  # the repellent's and the trail's
+        assert kept is None or all(sums[k] is kept[k] for k in sums)  # both extended
+        kept = sums
+        cached = screen._SUMS.copy()
+        screen._SUMS.clear()
+        assert np.array_equal(image, sim.image(0))  # the image from zero
+        screen._SUMS.clear()
+        screen._SUMS.update(cached)
+    assert image[..., 1].max() > 0 and image[..., 0].max() > 0

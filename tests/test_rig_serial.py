@@ -210,7 +210,13 @@ def test_robot_controller_drives_through_the_bridge(procs, ros_env):
                 "/robot_1/colour_sensors") == 1, 30.0), "robot never subscribed"
         finally:
             probe.close()
-        assert radio.requests.count(3) > 0 and not radio.wheel_commands()
+        # The bridge polls from its start, but under load its first poll can come after the
+        # robot has subscribed (CI saw none yet at that moment): wait for one.
+        deadline = time.monotonic() + 10.0
+        while not radio.requests.count(3) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert radio.requests.count(3) > 0, "the bridge never polled robot 3"
+        assert not radio.wheel_commands()  # no reading yet (the script is empty): no command
         free = wire_telemetry(3, ZERO)
         # The bridge may match the robot's subscriptions later than the probe saw them:
         # readings before that are lost (as on the rig), so warm up until one is answered.

@@ -52,11 +52,13 @@ def _pixel_axes(arena: ArenaConfig) -> tuple[np.ndarray, np.ndarray]:
     return xs, ys
 
 
-# The last per-channel sum of ``_channel_levels``: (spec, arena) -> (indices of the active
-# sources, their positions, the float sum). A later call whose active sources extend it
-# by higher indices only adds the new ones' blocks: the very same additions, in the same
-# order, as a sum from zero (so every pixel stays equal to what the sensors read).
+# The last sums of ``_channel_levels``, one per (spec, arena), at most _KEPT_SUMS, the
+# newest last: (indices of the active sources, their positions, the float sum). A later
+# call whose active sources extend one by higher indices only adds the new ones' blocks:
+# the very same additions, in the same order, as a sum from zero (so every pixel stays
+# equal to what the sensors read).
 _SUMS: dict[tuple[PheromoneConfig, ArenaConfig], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+_KEPT_SUMS = 3  # one a screen channel: a layer on each can extend its own
 
 
 def _channel_levels(sources: np.ndarray, active: np.ndarray, spec: PheromoneConfig,
@@ -90,8 +92,10 @@ def _channel_levels(sources: np.ndarray, active: np.ndarray, spec: PheromoneConf
         bx, by = dx[block[1]][None, :], dy[block[0]][:, None]
         total[block] += np.where(in_reach(bx * bx + by * by, spec), gaussian(bx, by, spec), 0.0)
     if reuse:
-        _SUMS.clear()  # one sum kept: 16 MB at 1920x1080
+        _SUMS.pop((spec, arena), None)
         _SUMS[(spec, arena)] = (indices, positions, total)
+        while len(_SUMS) > _KEPT_SUMS:  # the oldest goes: 16 MB each at 1920x1080
+            del _SUMS[next(iter(_SUMS))]
     return levels(total)
 
 
