@@ -49,6 +49,24 @@ except BaseException:
 """
 
 
+_IMAGE_ACK = """
+import rclpy
+from rclpy.node import Node
+from sensor_msgs.msg import Image, JointState
+from colcos_interfaces_py import names, qos, rosmain
+rosmain.init(None)
+node = Node("image_ack")
+pub = node.create_publisher(JointState, "/image_ack", qos.COMMAND_QOS)
+def ack(image):
+    pub.publish(JointState(header=image.header))
+node.create_subscription(Image, names.PHEROMONE_IMAGE, ack, qos.PHEROMONE_IMAGE_QOS)
+try:
+    rclpy.spin(node)
+except BaseException:
+    pass
+"""
+
+
 def _start_discovery_server(env: dict[str, str], log: Path) -> str:
     """Start colcos-discovery-server (stopped when this process exits); its address."""
     from colcos_interfaces_py import discovery
@@ -249,6 +267,66 @@ def release_to_image_ms(repeats: int = 5) -> tuple[float, float]:
     return 1e3 * statistics.median(times), 1e3 * max(times)
 
 
+def release_to_received_ms(env: dict[str, str],
+                           repeats: int = 5) -> tuple[float, float, float]:
+    """From a release to the image published (``publish`` returned: rendered, encoded and
+    written with the arena's image QoS to a listener in another process), and to the image
+    received there, end to end: the listener's take of 6 MB, plus its small answer (about
+    half a ping-pong). (median to published, median and max to received) ms, releases as
+    in :func:`release_to_image_ms`."""
+    import numpy as np
+    import rclpy
+    from rclpy.node import Node
+    from sensor_msgs.msg import Image, JointState
+
+    from colcos_arena import config as world_config
+    from colcos_arena.sim import Simulation
+    from colcos_interfaces_py import codec, names, qos, rosmain
+    from colcos_interfaces_py.spec import DEFAULT_SPEC
+
+    listener = subprocess.Popen([sys.executable, "-c", _IMAGE_ACK], env=env)
+    rosmain.init(None)
+    node = Node("image_source")
+    pub = node.create_publisher(Image, names.PHEROMONE_IMAGE, qos.PHEROMONE_IMAGE_QOS)
+    acked: list[int] = []
+    node.create_subscription(JointState, "/image_ack",
+                             lambda m: acked.append(codec.stamp_ns(m.header.stamp)),
+                             qos.COMMAND_QOS)
+    try:
+        deadline = time.monotonic() + 30
+        while (pub.get_subscription_count() < 1 or not node.count_publishers("/image_ack")) \
+                and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        time.sleep(0.5)
+        cfg = world_config.load(None)
+        order = np.random.default_rng(5)
+        times, published = [], []
+        stamp = 0
+        for k in range(repeats):
+            sim = Simulation(cfg, [k + 1], DEFAULT_SPEC)
+            sim.image(0)
+            for robot in order.permutation(cfg.robots.count):
+                sim.advance()
+                stamp += 1
+                start = time.perf_counter()
+                if sim.release(0, int(robot)) != (True, "released"):
+                    raise RuntimeError(f"robot {robot} could not release")
+                pub.publish(codec.encode_rgb_image(sim.image(0), stamp))
+                published.append(time.perf_counter() - start)
+                while stamp not in acked and time.perf_counter() - start < 5.0:
+                    rclpy.spin_once(node, timeout_sec=0.01)
+                if stamp not in acked:
+                    raise RuntimeError("the listener did not receive the image within 5 s")
+                times.append(time.perf_counter() - start)
+        return (1e3 * statistics.median(published), 1e3 * statistics.median(times),
+                1e3 * max(times))
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+        listener.terminate()
+        listener.wait(timeout=10)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--full", action="store_true", help="also N = 24 and 48")
@@ -285,6 +363,7 @@ def main() -> int:
     p99 = trips[int(0.99 * (len(trips) - 1))]
     print(f"\n1. Transport floor: rclpy ping-pong between two processes, {len(trips)} round "
           f"trips: p50 {floor * 1e3:.2f} ms, p99 {p99 * 1e3:.2f} ms (= 1.0x)")
+    published, received, received_worst = release_to_received_ms(env)  # before them too
 
     print("\n2. Lockstep deployments (20 Hz control, 30 s of sim time)")
     sizes = args.sizes if args.sizes is not None else [1, 6, 12] + ([24, 48] if args.full else [])
@@ -314,7 +393,9 @@ def main() -> int:
               f"real-time factor {record['real_time_factor']:.3f}")
     print(f"\n4. Release to the encoded 1920x1080 image, in the arena process (30 releases, "
           f"robots in random order): median {image:.1f} ms (= {image / (floor * 1e3):.0f}x the "
-          f"ping-pong), max {worst:.1f} ms; publishing it adds the transport")
+          f"ping-pong), max {worst:.1f} ms; published to a listener in another process: median "
+          f"{published:.1f} ms; received there (and its small answer back): median "
+          f"{received:.1f} ms, max {received_worst:.1f} ms")
     return 0
 
 
