@@ -28,7 +28,9 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -240,30 +242,43 @@ def realtime_latency(env: dict[str, str], robots: int, rate_hz: float, seconds: 
     return _result(out), latencies[robots * 2:]  # the first steps include the robots' matching
 
 
-def release_to_image_ms(repeats: int = 5) -> tuple[float, float]:
-    """The arena's own work from a release to the encoded 1920x1080 image: (median, max)
-    ms over the releases of ``repeats`` paper worlds, each releasing its six robots in a
-    random order, one a step, and rendering after each, as the arena does."""
+def _releasing_worlds(repeats: int) -> Iterator[tuple[Any, int]]:
+    """(simulation, robot) ready for each release of ``repeats`` paper worlds: each world's
+    six robots in a random order, one a step, standing still (zero wheels), the goals'
+    layer already rendered once (it is cached after the first image, as in a run)."""
     import numpy as np
 
     from colcos_arena import config as world_config
     from colcos_arena.sim import Simulation
-    from colcos_interfaces_py import codec
     from colcos_interfaces_py.spec import DEFAULT_SPEC
 
     cfg = world_config.load(None)
     order = np.random.default_rng(5)
-    times = []
     for k in range(repeats):
         sim = Simulation(cfg, [k + 1], DEFAULT_SPEC)
-        sim.image(0)  # the goals' layer is cached after the first image, as in a run
+        sim.image(0)
         for robot in order.permutation(cfg.robots.count):
-            sim.advance()  # the robots stand still (zero wheels): they may release
-            start = time.perf_counter()
-            if sim.release(0, int(robot)) != (True, "released"):
-                raise RuntimeError(f"robot {robot} could not release")
-            codec.encode_rgb_image(sim.image(0), 0)
-            times.append(time.perf_counter() - start)
+            sim.advance()
+            yield sim, int(robot)
+
+
+def _release(sim: Any, robot: int) -> None:
+    if sim.release(0, robot) != (True, "released"):
+        raise RuntimeError(f"robot {robot} could not release")
+
+
+def release_to_image_ms(repeats: int = 5) -> tuple[float, float]:
+    """The arena's own work from a release to the encoded 1920x1080 image: (median, max)
+    ms over the releases of :func:`_releasing_worlds`, rendering after each, as the arena
+    does."""
+    from colcos_interfaces_py import codec
+
+    times = []
+    for sim, robot in _releasing_worlds(repeats):
+        start = time.perf_counter()
+        _release(sim, robot)
+        codec.encode_rgb_image(sim.image(0), 0)
+        times.append(time.perf_counter() - start)
     return 1e3 * statistics.median(times), 1e3 * max(times)
 
 
@@ -272,17 +287,13 @@ def release_to_received_ms(env: dict[str, str],
     """From a release to the image published (``publish`` returned: rendered, encoded and
     written with the arena's image QoS to a listener in another process), and to the image
     received there, end to end: the listener's take of 6 MB, plus its small answer (about
-    half a ping-pong). (median to published, median and max to received) ms, releases as
-    in :func:`release_to_image_ms`."""
-    import numpy as np
+    half a ping-pong). (median to published, median and max to received) ms, over the
+    releases of :func:`_releasing_worlds`."""
     import rclpy
     from rclpy.node import Node
     from sensor_msgs.msg import Image, JointState
 
-    from colcos_arena import config as world_config
-    from colcos_arena.sim import Simulation
     from colcos_interfaces_py import codec, names, qos, rosmain
-    from colcos_interfaces_py.spec import DEFAULT_SPEC
 
     listener = subprocess.Popen([sys.executable, "-c", _IMAGE_ACK], env=env)
     rosmain.init(None)
@@ -298,26 +309,17 @@ def release_to_received_ms(env: dict[str, str],
                 and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
         time.sleep(0.5)
-        cfg = world_config.load(None)
-        order = np.random.default_rng(5)
         times, published = [], []
-        stamp = 0
-        for k in range(repeats):
-            sim = Simulation(cfg, [k + 1], DEFAULT_SPEC)
-            sim.image(0)
-            for robot in order.permutation(cfg.robots.count):
-                sim.advance()
-                stamp += 1
-                start = time.perf_counter()
-                if sim.release(0, int(robot)) != (True, "released"):
-                    raise RuntimeError(f"robot {robot} could not release")
-                pub.publish(codec.encode_rgb_image(sim.image(0), stamp))
-                published.append(time.perf_counter() - start)
-                while stamp not in acked and time.perf_counter() - start < 5.0:
-                    rclpy.spin_once(node, timeout_sec=0.01)
-                if stamp not in acked:
-                    raise RuntimeError("the listener did not receive the image within 5 s")
-                times.append(time.perf_counter() - start)
+        for stamp, (sim, robot) in enumerate(_releasing_worlds(repeats), start=1):
+            start = time.perf_counter()
+            _release(sim, robot)
+            pub.publish(codec.encode_rgb_image(sim.image(0), stamp))
+            published.append(time.perf_counter() - start)
+            while stamp not in acked and time.perf_counter() - start < 5.0:
+                rclpy.spin_once(node, timeout_sec=0.01)
+            if stamp not in acked:
+                raise RuntimeError("the listener did not receive the image within 5 s")
+            times.append(time.perf_counter() - start)
         return (1e3 * statistics.median(published), 1e3 * statistics.median(times),
                 1e3 * max(times))
     finally:
