@@ -92,6 +92,32 @@ def _isolated() -> bool:
     return names == ["lo"]
 
 
+def rerun_isolated(multicast: bool = False) -> int | None:
+    """Run this script again inside a loopback-only network namespace with its own /dev/shm
+    (as ./test.sh; with ``multicast``, multicast switched on for lo) and give its exit
+    status; None when already inside one."""
+    if _isolated():
+        return None
+    # A private /dev/shm too, so no other run's shared memory is met.
+    script = ('mount -t tmpfs -o mode=1777 tmpfs /dev/shm && ip link set lo up && '
+              + ('ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && '
+                 if multicast else "") + 'exec "$0" "$@"')
+    return subprocess.call(["unshare", "-n", "-m", "bash", "-c", script, sys.executable,
+                            *sys.argv])
+
+
+def _wait_matched(node: Any, pub: Any, answers: str) -> None:
+    """Spin ``node`` until ``pub`` has a listener and someone publishes ``answers`` (at most
+    30 s), then a moment more for the rest of discovery."""
+    import rclpy
+
+    deadline = time.monotonic() + 30
+    while (pub.get_subscription_count() < 1 or not node.count_publishers(answers)) and \
+            time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    time.sleep(0.5)
+
+
 def ping_pong(env: dict[str, str], rounds: int = 400) -> list[float]:
     """Round trips (s) of a JointState to an echo process and back."""
     import rclpy
@@ -108,11 +134,7 @@ def ping_pong(env: dict[str, str], rounds: int = 400) -> list[float]:
     node.create_subscription(JointState, "/pong", lambda m: got.append(time.perf_counter()),
                              qos.COMMAND_QOS)
     try:
-        deadline = time.monotonic() + 30
-        while (pub.get_subscription_count() < 1 or not node.count_publishers("/pong")) and \
-                time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        time.sleep(0.5)
+        _wait_matched(node, pub, "/pong")
         trips = []
         for k in range(rounds + 20):
             got.clear()
@@ -171,6 +193,20 @@ def _result(out: Path) -> dict:
     return json.loads((out / "result.json").read_text())
 
 
+def domain_processes(domain: str) -> Iterator[tuple[int, bytes]]:
+    """(pid, command line with spaces) of every running process whose environment has
+    ``ROS_DOMAIN_ID=domain``."""
+    mine = f"ROS_DOMAIN_ID={domain}".encode()
+    for entry in Path("/proc").iterdir():
+        try:
+            cmd = (entry / "cmdline").read_bytes()
+            ours = mine in (entry / "environ").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if ours and entry.name.isdigit():
+            yield int(entry.name), cmd.replace(b"\0", b" ")
+
+
 def _children_cpu_s() -> float:
     used = resource.getrusage(resource.RUSAGE_CHILDREN)
     return used.ru_utime + used.ru_stime
@@ -185,20 +221,13 @@ def deployment(env: dict[str, str], robots: int, rate_hz: float, t_out: float,
     proc, out = _deploy(env, _world(robots, rate_hz, t_out), str(robots), tmp)
     peak = {"arena": 0.0, "robot": 0.0, "arena pss": 0.0, "robot pss": 0.0}
 
-    mine = f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}".encode()
-
     def sample() -> None:  # peak resident memory of this deployment's processes
         while proc.poll() is None:
-            for entry in Path("/proc").iterdir():
-                try:
-                    cmd = (entry / "cmdline").read_bytes()
-                    ours = mine in (entry / "environ").read_bytes().split(b"\0")
-                except OSError:
-                    continue
+            for pid, cmd in domain_processes(env["ROS_DOMAIN_ID"]):
                 kind = "arena" if b"colcos-arena" in cmd else "robot" if \
                     b"colcos-robot" in cmd else None
-                if kind and ours:
-                    rss, pss = _memory_mb(int(entry.name))
+                if kind:
+                    rss, pss = _memory_mb(pid)
                     peak[kind] = max(peak[kind], rss)
                     peak[f"{kind} pss"] = max(peak[f"{kind} pss"], pss)
             time.sleep(0.2)
@@ -304,11 +333,7 @@ def release_to_received_ms(env: dict[str, str],
                              lambda m: acked.append(codec.stamp_ns(m.header.stamp)),
                              qos.COMMAND_QOS)
     try:
-        deadline = time.monotonic() + 30
-        while (pub.get_subscription_count() < 1 or not node.count_publishers("/image_ack")) \
-                and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        time.sleep(0.5)
+        _wait_matched(node, pub, "/image_ack")
         times, published = [], []
         for stamp, (sim, robot) in enumerate(_releasing_worlds(repeats), start=1):
             start = time.perf_counter()
@@ -340,13 +365,9 @@ def main() -> int:
                         "(deploy.sh --discovery-server), for N > 30; subnet: multicast "
                         "discovery on the namespace's loopback (multicast switched on for lo)")
     args = parser.parse_args()
-    if not _isolated():
-        # A private /dev/shm too (as ./test.sh), so no other run's shared memory is met.
-        script = ('mount -t tmpfs -o mode=1777 tmpfs /dev/shm && ip link set lo up && '
-                  + ('ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && '
-                     if args.discovery == "subnet" else "") + 'exec "$0" "$@"')
-        return subprocess.call(["unshare", "-n", "-m", "bash", "-c", script, sys.executable,
-                                *sys.argv])
+    code = rerun_isolated(multicast=args.discovery == "subnet")
+    if code is not None:
+        return code
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE=(
                    "SUBNET" if args.discovery == "subnet" else "LOCALHOST"),
                ROS_DOMAIN_ID="42",

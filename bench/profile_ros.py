@@ -28,7 +28,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_ros import BIN, _deploy, _isolated, _world
+from bench_ros import BIN, _deploy, _world, domain_processes, rerun_isolated
 
 # (frame marker, part): the deepest frame of a stack that holds a marker names its part;
 # within one frame the first marker listed here wins.
@@ -80,15 +80,9 @@ def _wait_for_start(log: Path, proc: subprocess.Popen[bytes], timeout_s: float) 
 
 
 def _pid_of(pattern: bytes, domain: str) -> int:
-    mine = f"ROS_DOMAIN_ID={domain}".encode()
-    for entry in Path("/proc").iterdir():
-        try:
-            cmd = (entry / "cmdline").read_bytes().replace(b"\0", b" ")
-            env = (entry / "environ").read_bytes().split(b"\0")
-        except OSError:
-            continue
-        if pattern in cmd and mine in env and b"python" in cmd:
-            return int(entry.name)
+    for pid, cmd in domain_processes(domain):
+        if pattern in cmd and b"python" in cmd:
+            return pid
     raise RuntimeError(f"no process {pattern.decode()!r} in domain {domain}")
 
 
@@ -119,11 +113,9 @@ def main() -> int:
         print(f"profile_ros: --robots {args.robots}, --seconds {args.seconds}, --rate "
               f"{args.rate}: expected integers >= 1", file=sys.stderr)
         return 2
-    if not _isolated():
-        script = ('mount -t tmpfs -o mode=1777 tmpfs /dev/shm && ip link set lo up && '
-                  'exec "$0" "$@"')
-        return subprocess.call(["unshare", "-n", "-m", "bash", "-c", script, sys.executable,
-                                *sys.argv])
+    code = rerun_isolated()
+    if code is not None:
+        return code
     out = args.out or Path(tempfile.mkdtemp(prefix="colcos-profile-"))
     out.mkdir(parents=True, exist_ok=True)
     domain = "43"
