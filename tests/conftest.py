@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import fcntl
+import importlib
 import itertools
 import os
 import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from types import ModuleType
 
 import pytest
 
@@ -25,6 +27,17 @@ BIN = Path(sys.executable).parent
 SHM = Path("/dev/shm")
 # Domain ids 1..100 (valid for Fast DDS on one host); one per test, in order.
 _DOMAINS = itertools.cycle(range(1, 101))
+
+
+@pytest.fixture(scope="module")
+def bench_module() -> Iterator[Callable[[str], ModuleType]]:
+    """Imports a module of bench/ (e.g. ``bench_module("baseline")``) for one test module."""
+    bench = str(ROOT / "bench")
+    sys.path.insert(0, bench)
+    try:
+        yield importlib.import_module
+    finally:
+        sys.path.remove(bench)
 
 
 def loopback_only() -> bool:

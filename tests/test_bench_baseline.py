@@ -3,10 +3,7 @@ speed comparison in bench/ compares the same model."""
 
 from __future__ import annotations
 
-import importlib
-import sys
-from collections.abc import Iterator
-from pathlib import Path
+from collections.abc import Callable
 from types import ModuleType
 
 import numpy as np
@@ -17,17 +14,12 @@ from colcos_arena.config import WorldConfig, load
 from colcos_interfaces_py.settings import replace_path
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 
-BENCH = Path(__file__).resolve().parents[1] / "bench"
 STEPS = 50
 
 
 @pytest.fixture(scope="module")
-def baseline() -> Iterator[ModuleType]:
-    sys.path.insert(0, str(BENCH))
-    try:
-        yield importlib.import_module("baseline")
-    finally:
-        sys.path.remove(str(BENCH))
+def baseline(bench_module: Callable[[str], ModuleType]) -> ModuleType:
+    return bench_module("baseline")
 
 
 @pytest.fixture(scope="module")

@@ -2,27 +2,19 @@
 
 from __future__ import annotations
 
-import importlib
-import sys
-from collections.abc import Iterator
-from pathlib import Path
+from collections.abc import Callable
 from types import ModuleType
 
 import pytest
 
-BENCH = Path(__file__).resolve().parents[1] / "bench"
 ROOT = "<module> (colcos-arena:6);main (colcos_arena/node.py:551)"
 FINISH = (ROOT + ";LeanExecutor._spin_once_impl (colcos_interfaces_py/executor.py:73)"
           ";ArenaNode._finish_step (colcos_arena/node.py:391)")
 
 
 @pytest.fixture(scope="module")
-def profile() -> Iterator[ModuleType]:
-    sys.path.insert(0, str(BENCH))
-    try:
-        yield importlib.import_module("profile_ros")
-    finally:
-        sys.path.remove(str(BENCH))
+def profile(bench_module: Callable[[str], ModuleType]) -> ModuleType:
+    return bench_module("profile_ros")
 
 
 def test_the_deepest_marked_frame_names_the_part(profile: ModuleType) -> None:
