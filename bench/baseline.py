@@ -14,12 +14,12 @@ import math
 
 import numpy as np
 
-from colcos_arena import world
-from colcos_arena.config import PheromoneConfig, Sensing, WorldConfig
+from colcos_arena import placement
+from colcos_interfaces_py.world import PheromoneConfig, Sensing, WorldConfig
 from colcos_arena.field import cutoff_m
 from colcos_interfaces_py.seeding import robot_rng
 from colcos_interfaces_py.spec import ADC_MAX, SENSOR_ANGLES_RAD, RobotSpec
-from colcos_robot.controller import Mode
+from colcos_robot.controller import State
 
 TAU = 2.0 * math.pi
 
@@ -39,7 +39,7 @@ class Robot:
     def __init__(self, pose: np.ndarray, rng: np.random.Generator) -> None:
         self.x, self.y, self.th = (float(v) for v in pose)
         self.rng = rng
-        self.mode = Mode.START
+        self.state = State.START
         self.turn_left = 0.0
         self.timer = 0.0
         self.left = self.right = 0.0
@@ -50,9 +50,9 @@ class LoopWorld:
     def __init__(self, config: WorldConfig, seed: int, spec: RobotSpec) -> None:
         from colcos_interfaces_py.settings import replace_path
         self.cfg, self.spec = config, spec
-        poses = world.initial_poses(replace_path(config, "trial.seed", seed, "world"), spec)
+        poses = placement.initial_poses(replace_path(config, "trial.seed", seed, "world"), spec)
         self.robots = [Robot(p, robot_rng(seed, i + 1)) for i, p in enumerate(poses)]
-        self.goals = [tuple(float(v) for v in g) for g in world.goal_positions(config)]
+        self.goals = [tuple(float(v) for v in g) for g in placement.goal_positions(config)]
         self.releases: list[tuple[float, float]] = []  # in the order they were made
 
     # --- sensing -------------------------------------------------------------------
@@ -114,35 +114,35 @@ class LoopWorld:
         a = [c[0] for c in colours]
         rep = [c[1] for c in colours]
         a_mean = sum(a) / 4.0
-        mode = r.mode
-        moving = mode in (Mode.START, Mode.WANDER, Mode.GUIDED, Mode.AVOID_STRAIGHT)
-        seeking = mode in (Mode.START, Mode.WANDER, Mode.GUIDED)
+        mode = r.state
+        moving = mode in (State.START, State.WANDER, State.GUIDED, State.AVOID_STRAIGHT)
+        seeking = mode in (State.START, State.WANDER, State.GUIDED)
         stop_now = seeking and a_mean >= p.stop_threshold
         near_i = min(range(len(ranges)), key=lambda k: ranges[k])
         near = moving and not stop_now and ranges[near_i] <= p.avoid_range_m
-        release = mode == Mode.STOPPING
-        if stop_now or mode in (Mode.STOPPING, Mode.STOPPED):
-            r.mode = (Mode.STOPPING if p.release else Mode.STOPPED) if stop_now else Mode.STOPPED
+        release = mode == State.STOPPING
+        if stop_now or mode in (State.STOPPING, State.STOPPED):
+            r.state = (State.STOPPING if p.release else State.STOPPED) if stop_now else State.STOPPED
             r.left = r.right = 0.0
             return release
-        if near or mode == Mode.AVOID_TURN:
+        if near or mode == State.AVOID_TURN:
             if near:
                 side = math.copysign(1.0, spec.proximity_angles_rad[near_i]) if \
                     spec.proximity_angles_rad[near_i] != 0 else (1.0 if u[3] < 0.5 else -1.0)
                 r.turn_left = -side * (p.avoid_turn_min_rad + u[2] * (
                     p.avoid_turn_max_rad - p.avoid_turn_min_rad))
-                r.mode = Mode.AVOID_TURN
+                r.state = State.AVOID_TURN
             rate = math.copysign(min(p.max_turn_rate_rad_s, abs(r.turn_left) / dt), r.turn_left)
             half = rate * spec.wheel_base_m / 2.0
             if abs(r.turn_left - rate * dt) <= 1e-9:
-                r.mode, r.timer = Mode.AVOID_STRAIGHT, p.avoid_straight_s
+                r.state, r.timer = State.AVOID_STRAIGHT, p.avoid_straight_s
             r.turn_left -= rate * dt
             r.left, r.right = -half / spec.wheel_radius_m, half / spec.wheel_radius_m
             return False
-        if mode == Mode.AVOID_STRAIGHT:
+        if mode == State.AVOID_STRAIGHT:
             r.timer -= dt
             if r.timer <= 1e-9:
-                r.mode = Mode.WANDER
+                r.state = State.WANDER
             self.drive(r, 0.0)
             return False
         if a_mean >= p.guide_threshold:
@@ -153,14 +153,14 @@ class LoopWorld:
             ua, ur = unit(a), unit(rep)
             r_mean = sum(rep) / 4.0
             mx, my = a_mean * ua[0] - r_mean * ur[0], a_mean * ua[1] - r_mean * ur[1]
-            r.mode = Mode.GUIDED
+            r.state = State.GUIDED
             self.drive(r, math.atan2(my, mx))
             return False
-        if mode == Mode.GUIDED:
+        if mode == State.GUIDED:
             r.turn_left = 0.0
         if u[0] < -math.expm1(-dt / p.wander_interval_s):
             r.turn_left = (2.0 * u[1] - 1.0) * p.wander_turn_max_rad
-        r.mode = Mode.WANDER
+        r.state = State.WANDER
         turn_rate = self.drive(r, r.turn_left)
         r.turn_left -= turn_rate * dt
         return False

@@ -39,7 +39,7 @@ _ECHO = """
 import rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from colcos_interfaces_py import qos, rosmain
+from colcos_runtime import qos, rosmain
 rosmain.init(None)
 node = Node("echo")
 pub = node.create_publisher(JointState, "/pong", qos.COMMAND_QOS)
@@ -55,7 +55,8 @@ _IMAGE_ACK = """
 import rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import Image, JointState
-from colcos_interfaces_py import names, qos, rosmain
+from colcos_interfaces_py import names
+from colcos_runtime import qos, rosmain
 rosmain.init(None)
 node = Node("image_ack")
 pub = node.create_publisher(JointState, "/image_ack", qos.COMMAND_QOS)
@@ -71,7 +72,7 @@ except BaseException:
 
 def _start_discovery_server(env: dict[str, str], log: Path) -> str:
     """Start colcos-discovery-server (stopped when this process exits); its address."""
-    from colcos_interfaces_py import discovery
+    from colcos_runtime import discovery
 
     with open(log, "wb") as out:
         server = subprocess.Popen([str(BIN / "colcos-discovery-server")], env=env,
@@ -124,7 +125,7 @@ def ping_pong(env: dict[str, str], rounds: int = 400) -> list[float]:
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
-    from colcos_interfaces_py import qos, rosmain
+    from colcos_runtime import qos, rosmain
 
     echo = subprocess.Popen([sys.executable, "-c", _ECHO], env=env)
     rosmain.init(None)
@@ -250,7 +251,8 @@ def realtime_latency(env: dict[str, str], robots: int, rate_hz: float, seconds: 
     import rclpy
     from sensor_msgs.msg import JointState
 
-    from colcos_interfaces_py import codec, names, qos, rosmain
+    from colcos_interfaces_py import codec, names
+    from colcos_runtime import qos, rosmain
 
     rosmain.init(None)
     node = rclpy.create_node("latency_probe")
@@ -277,8 +279,8 @@ def _releasing_worlds(repeats: int) -> Iterator[tuple[Any, int]]:
     layer already rendered once (it is cached after the first image, as in a run)."""
     import numpy as np
 
-    from colcos_arena import config as world_config
-    from colcos_arena.sim import Simulation
+    from colcos_interfaces_py import world as world_config
+    from colcos_arena.trial import Simulation
     from colcos_interfaces_py.spec import DEFAULT_SPEC
 
     cfg = world_config.load(None)
@@ -322,7 +324,8 @@ def release_to_received_ms(env: dict[str, str],
     from rclpy.node import Node
     from sensor_msgs.msg import Image, JointState
 
-    from colcos_interfaces_py import codec, names, qos, rosmain
+    from colcos_interfaces_py import codec, names
+    from colcos_runtime import qos, rosmain
 
     listener = subprocess.Popen([sys.executable, "-c", _IMAGE_ACK], env=env)
     rosmain.init(None)

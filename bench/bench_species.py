@@ -20,7 +20,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from colcos_arena import config, pheromones, screen, sensors
+from colcos_interfaces_py import world as config
+from colcos_arena import pheromones, screen, sensors
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 
 DEPOSITS = 100

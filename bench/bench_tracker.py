@@ -13,7 +13,7 @@ import time
 import cv2
 import numpy as np
 
-from colcos_arena.config import ArenaConfig
+from colcos_interfaces_py.world import ArenaConfig
 from colcos_rig import synthetic, tracking
 
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 
-from colcos_arena import config as world_config
-from colcos_arena.config import WorldConfig
+from colcos_interfaces_py import world as world_config
+from colcos_interfaces_py.world import WorldConfig
 
 PAPER_ROBOTS = 10  # the paper's 5 x 2 grid in its 1.43 x 0.80 m arena
 

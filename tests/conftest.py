@@ -16,10 +16,10 @@ from types import ModuleType
 
 import pytest
 
-from colcos_interfaces_py import dds
+from colcos_runtime import dds
 
 # In-test participants (tests/rosprobe.py) and child scripts run with the colcos Fast DDS
-# profile, as every colcos process does (colcos_interfaces_py.rosmain.init).
+# profile, as every colcos process does (colcos_runtime.rosmain.init).
 dds.use_profile()
 
 ROOT = Path(__file__).resolve().parents[1]

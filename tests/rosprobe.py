@@ -14,7 +14,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import Image, JointState, LaserScan
 from std_srvs.srv import Trigger
 
-from colcos_interfaces_py import codec, names, qos
+from colcos_interfaces_py import codec, names
+from colcos_runtime import qos
 
 
 def spin_all(parts: list[_Participant], condition: Any, timeout: float) -> bool:

@@ -8,10 +8,10 @@ import sys
 MODEL_MODULES = [
     "colcos_arena.field", "colcos_arena.screen", "colcos_arena.kinematics",
     "colcos_arena.collisions", "colcos_arena.sensors", "colcos_arena.referee",
-    "colcos_arena.world", "colcos_arena.sim", "colcos_arena.engine", "colcos_arena.result",
-    "colcos_arena.config", "colcos_robot.controller", "colcos_interfaces_py.codec",
+    "colcos_arena.placement", "colcos_arena.trial", "colcos_experiments.engine", "colcos_arena.result",
+    "colcos_interfaces_py.world", "colcos_robot.controller", "colcos_interfaces_py.codec",
     "colcos_interfaces_py.names", "colcos_interfaces_py.spec", "colcos_interfaces_py.seeding",
-    "colcos_interfaces_py.settings", "colcos_interfaces_py.dds", "colcos_robot.readings",
+    "colcos_interfaces_py.settings", "colcos_runtime.dds", "colcos_robot.readings",
 ]
 
 

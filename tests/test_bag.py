@@ -22,14 +22,16 @@ from std_srvs.srv import Trigger
 
 from colcos_bag import definitions, reader
 from colcos_bag.errors import BagError
-from colcos_bag.qos import INFINITE, Qos, dump_profiles, load_profiles, playback_profile
+from colcos_interfaces_py.qos import INFINITE, Qos
+from colcos_bag.metadata_qos import dump_profiles, load_profiles, playback_profile
 from colcos_bag.recover import recover
 from colcos_bag.writer import BagWriter
-from colcos_interfaces_py import names, qos
+from colcos_interfaces_py import names
+from colcos_runtime import qos
 
 JAZZY = get_typestore(Stores.ROS2_JAZZY)
 SHORT_WORLD = {"robots": {"count": 2}, "trial": {"t_out_s": 6.0, "seed": 3}}
-PLAIN_MODULES = ["colcos_bag.definitions", "colcos_bag.qos", "colcos_bag.writer",
+PLAIN_MODULES = ["colcos_bag.definitions", "colcos_bag.metadata_qos", "colcos_bag.writer",
                  "colcos_bag.reader", "colcos_bag.recover", "colcos_bag.selection",
                  "colcos_bag.report"]
 
@@ -228,7 +230,7 @@ def publisher_script(count: int, period: float) -> str:
     return (
         "import sys, time, rclpy\n"
         "from std_msgs.msg import String\n"
-        "from colcos_interfaces_py import qos\n"
+        "from colcos_runtime import qos\n"
         "rclpy.init()\n"
         "node = rclpy.create_node('talker')\n"
         "pub = node.create_publisher(String, '/talk', qos.SENSOR_QOS)\n"
@@ -378,8 +380,9 @@ def test_a_recorded_evolving_world_holds_every_image_the_screen_showed(udp_only,
     # Issue 7: "bags replay the same field". The arena re-renders an evolving world's screen
     # once an image period and at releases; every image is recorded, stamped with its step,
     # and equal to the screen the batch engine's simulation shows at that step.
-    from colcos_arena import config as world_config
-    from colcos_arena import engine, pheromones
+    from colcos_interfaces_py import world as world_config
+    from colcos_experiments import engine
+    from colcos_arena import pheromones
     from colcos_interfaces_py import codec
 
     world = tmp_path / "world.yaml"

@@ -19,10 +19,11 @@ import pytest
 from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 
-from colcos_arena import engine, result, trajectory
-from colcos_arena.config import WorldConfig, load
+from colcos_experiments import engine
+from colcos_arena import result, trajectory
+from colcos_interfaces_py.world import WorldConfig, load
 from colcos_arena.screen import render
-from colcos_bag.qos import Qos
+from colcos_interfaces_py.qos import Qos
 from colcos_bag.writer import BagWriter
 from colcos_experiments import plot
 from colcos_interfaces_py import codec, names

@@ -22,7 +22,7 @@ from sensor_msgs.msg import JointState
 from test_bag import joint_state, wait_for
 
 from colcos_bag import reader
-from colcos_bag.qos import Qos
+from colcos_interfaces_py.qos import Qos
 from colcos_bag.writer import BagWriter
 
 JAZZY = get_typestore(Stores.ROS2_JAZZY)
@@ -110,7 +110,7 @@ _STALLED = """
 import sys, rclpy
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
-from colcos_interfaces_py import rosmain
+from colcos_runtime import rosmain
 rosmain.init(None)
 node = rclpy.create_node("stalled_listener")
 node.create_subscription(JointState, sys.argv[1], lambda m: None, QoSProfile(depth=1000))
@@ -227,7 +227,7 @@ def sim_publisher(ticks_count: int, gap: float, clock_readers: int) -> str:
         "import time, rclpy\n"
         "from rosgraph_msgs.msg import Clock\n"
         "from std_msgs.msg import String\n"
-        "from colcos_interfaces_py import codec, qos\n"
+        "from colcos_interfaces_py import codec\nfrom colcos_runtime import qos\n"
         "rclpy.init()\n"
         "node = rclpy.create_node('sim_talker')\n"
         "clock = node.create_publisher(Clock, '/clock', qos.CLOCK_QOS)\n"

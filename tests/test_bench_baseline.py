@@ -9,8 +9,8 @@ from types import ModuleType
 import numpy as np
 import pytest
 
-from colcos_arena import engine
-from colcos_arena.config import WorldConfig, load
+from colcos_experiments import engine
+from colcos_interfaces_py.world import WorldConfig, load
 from colcos_interfaces_py.settings import replace_path
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 

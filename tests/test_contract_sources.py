@@ -64,14 +64,16 @@ from test_rig_frames import wire_telemetry
 from test_rig_serial import ZERO, FakeRadio
 
 from colcos_bag import reader
-from colcos_bag.qos import Qos
+from colcos_interfaces_py.qos import Qos
 from colcos_bag.writer import BagWriter
-from colcos_interfaces_py import codec, names, qos
+from colcos_interfaces_py import codec, names
+from colcos_runtime import qos
 from colcos_interfaces_py.errors import MessageFormatError
 from colcos_interfaces_py.seeding import robot_rng
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_robot import controller
-from colcos_robot.controller import ControllerParams, ControllerState
+from colcos_interfaces_py.controller_params import ControllerParams
+from colcos_robot.controller import Memory
 
 ROBOT = "robot_1"
 OBSERVER = "contract_observer"
@@ -146,7 +148,7 @@ def expected_commands(readings: list[tuple[int, Image, LaserScan]], seed: int,
     is answered with zero and keeps the controller's new state.
     """
     rng = robot_rng(seed, names.robot_index(ROBOT))
-    state = ControllerState.initial(())
+    state = Memory.initial(())
     commands: list[tuple[int, float, float]] = []
     releases: list[int] = []
     for t, colour, proximity in readings:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from conftest import ROOT
 
-from colcos_interfaces_py import dds
+from colcos_runtime import dds
 
 NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
 
@@ -50,7 +50,7 @@ def test_every_colcos_process_initialises_through_rosmain_init():
 
 PARTICIPANT = ("from std_msgs.msg import String\n"
                "import rclpy\n"
-               "from colcos_interfaces_py import rosmain\n"
+               "from colcos_runtime import rosmain\n"
                "rosmain.init(None)\n"
                "node = rclpy.create_node('profile_check')\n"
                "node.create_publisher(String, '/t', 10)\n"
@@ -84,10 +84,10 @@ import json, tempfile
 from pathlib import Path
 import rclpy
 import rclpy.executors
-from colcos_arena import config
+from colcos_interfaces_py import world as config
 from colcos_arena.node import ArenaNode
-from colcos_interfaces_py import rosmain
-from colcos_robot.controller import ControllerParams
+from colcos_runtime import rosmain
+from colcos_interfaces_py.controller_params import ControllerParams
 from colcos_robot.node import RobotNode
 rosmain.init(["x", "--ros-args", "-r", "__ns:=/robot_1"])
 arena = ArenaNode(config.load(None, {"robots.count": 2, "goals.grid": [2, 1]}),

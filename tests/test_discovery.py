@@ -17,9 +17,10 @@ from test_bag import assert_complete
 from test_bag import deploy as deploy_recorded
 from test_ros_system import wait_for_line
 
-from colcos_arena import config as world_config
-from colcos_arena import engine, result
-from colcos_interfaces_py import discovery
+from colcos_interfaces_py import world as world_config
+from colcos_experiments import engine
+from colcos_arena import result
+from colcos_runtime import discovery
 
 NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
 

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from colcos_arena import paramdoc
+from colcos_experiments import paramdoc
 from conftest import ROOT
 
 
 def test_parameter_tables_in_docs_match_the_settings_records():
     text = (ROOT / "docs" / "parameters.md").read_text(encoding="utf-8")
-    assert paramdoc.tables() in text, "regenerate with: python -m colcos_arena.paramdoc --write"
+    assert paramdoc.tables() in text, "regenerate with: python -m colcos_experiments.paramdoc --write"
 
 
 def test_readme_shows_the_two_commands_first():

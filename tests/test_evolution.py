@@ -10,12 +10,14 @@ import math
 import numpy as np
 import pytest
 
-from colcos_arena import config, engine, evolution, pheromones
-from colcos_arena.config import ArenaConfig, Emission, PheromoneConfig, Sensing, Source
+from colcos_interfaces_py import world as config
+from colcos_experiments import engine
+from colcos_arena import evolution, pheromones
+from colcos_interfaces_py.world import ArenaConfig, Emission, PheromoneConfig, Sensing, Source
 from colcos_arena.field import field, levels, screen_value
 from colcos_arena.screen import pixel_centre
 from colcos_arena.sensors import layer_levels
-from colcos_arena.sim import Simulation
+from colcos_arena.trial import Simulation
 from colcos_interfaces_py.errors import ConfigError
 from colcos_interfaces_py.spec import BLUE, DEFAULT_SPEC, GREEN, RED
 

@@ -1,4 +1,4 @@
-"""LeanExecutor (colcos_interfaces_py.executor): what every colcos node spins.
+"""LeanExecutor (colcos_runtime.executor): what every colcos node spins.
 
 In-process participants, each test in a context and ROS domain of its own (loopback-only, as
 every ROS test here).
@@ -20,8 +20,8 @@ from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from colcos_interfaces_py import qos
-from colcos_interfaces_py.executor import LeanExecutor
+from colcos_runtime import qos
+from colcos_runtime.executor import LeanExecutor
 
 
 @pytest.fixture

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from colcos_arena.config import (
+from colcos_interfaces_py.world import (
     PAPER_GRIDS,
     Sensing,
     WorldConfig,
@@ -18,7 +18,7 @@ from colcos_arena.config import (
     with_repellent,
 )
 from colcos_arena.errors import PlacementError
-from colcos_arena.world import goal_grid, goal_positions, initial_poses
+from colcos_arena.placement import goal_grid, goal_positions, initial_poses
 from colcos_interfaces_py.errors import ConfigError
 from colcos_interfaces_py.settings import check_record, from_mapping, replace_path, to_plain
 from colcos_interfaces_py.spec import DEFAULT_SPEC

@@ -7,17 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from colcos_arena.config import PheromoneConfig
+from colcos_interfaces_py.world import PheromoneConfig
 from colcos_arena.field import field, levels
 from colcos_arena.kinematics import body_velocity, wrap_angle
 from colcos_arena.sensors import sensor_points
 from colcos_interfaces_py.spec import BLUE, DEFAULT_SPEC, GREEN, RED
+from colcos_interfaces_py.controller_params import Channel, ControllerParams
 from colcos_robot.controller import (
     UNIFORMS_PER_STEP,
-    Channel,
-    ControllerParams,
-    ControllerState,
-    Mode,
+    Memory,
+    State,
     fused_heading,
     steer,
     step,
@@ -59,14 +58,14 @@ def _levels(blue: list[float] | None = None, red: list[float] | None = None) -> 
     return out
 
 
-def _step(state: ControllerState, lv: np.ndarray, ranges: np.ndarray = CLEAR,
+def _step(state: Memory, lv: np.ndarray, ranges: np.ndarray = CLEAR,
           u: np.ndarray = NO_DRAW, params: ControllerParams = PARAMS
-          ) -> tuple[ControllerState, np.ndarray, np.ndarray]:
+          ) -> tuple[Memory, np.ndarray, np.ndarray]:
     return step(state, lv, BEAMS, ranges, u, DT, params, SPEC)
 
 
-def _single(mode: Mode, turn_left: float = 0.0, timer: float = 0.0) -> ControllerState:
-    return ControllerState(np.array(mode, dtype=np.int8), np.array(turn_left), np.array(timer))
+def _single(mode: State, turn_left: float = 0.0, timer: float = 0.0) -> Memory:
+    return Memory(np.array(mode, dtype=np.int8), np.array(turn_left), np.array(timer))
 
 
 # --- eq. 6: uphill direction ------------------------------------------------------------
@@ -212,17 +211,17 @@ def test_steer_batch_and_per_element_speed() -> None:
 
 
 def test_initial_state() -> None:
-    state = ControllerState.initial((2, 3))
-    assert state.mode.dtype == np.int8
-    np.testing.assert_array_equal(state.mode, Mode.START)
+    state = Memory.initial((2, 3))
+    assert state.state.dtype == np.int8
+    np.testing.assert_array_equal(state.state, State.START)
     np.testing.assert_array_equal(state.turn_left_rad, 0.0)
     np.testing.assert_array_equal(state.timer_s, 0.0)
     assert UNIFORMS_PER_STEP == 4
 
 
 def test_start_without_pheromone_wanders_straight() -> None:
-    state, wheels, release = _step(_single(Mode.START), _levels())
-    assert int(state.mode) == Mode.WANDER
+    state, wheels, release = _step(_single(State.START), _levels())
+    assert int(state.state) == State.WANDER
     np.testing.assert_array_equal(wheels, [V_WHEEL, V_WHEEL])
     assert not release
 
@@ -231,10 +230,10 @@ def test_wander_turn_draw() -> None:
     # u0 below p_turn = 1 - exp(-dt / 3 s) draws theta_w = (2 u1 - 1) * pi / 3.
     p_turn = -math.expm1(-DT / PARAMS.wander_interval_s)
     u = np.array([p_turn * 0.999, 0.75, 0.5, 0.5])
-    state, wheels, _ = _step(_single(Mode.WANDER), _levels(), u=u)
+    state, wheels, _ = _step(_single(State.WANDER), _levels(), u=u)
     theta_w = math.pi / 6
     g = PARAMS.turn_gain_m_s_rad
-    assert int(state.mode) == Mode.WANDER
+    assert int(state.state) == State.WANDER
     np.testing.assert_allclose(wheels * SPEC.wheel_radius_m, [0.04 - g * theta_w,
                                                               0.04 + g * theta_w], atol=1e-15)
     # The remaining turn shrinks by what this step turned.
@@ -250,14 +249,14 @@ def test_wander_turn_draw() -> None:
 
 def test_guided_when_attractive_mean_reaches_the_threshold() -> None:
     # Mean 40 = guide_threshold (inclusive), uphill to the left: steer left, capped.
-    state, wheels, release = _step(_single(Mode.WANDER), _levels(blue=[50.0, 40.0, 30.0, 40.0]))
-    assert int(state.mode) == Mode.GUIDED
+    state, wheels, release = _step(_single(State.WANDER), _levels(blue=[50.0, 40.0, 30.0, 40.0]))
+    assert int(state.state) == State.GUIDED
     np.testing.assert_allclose(wheels * SPEC.wheel_radius_m, [0.04 - 0.045, 0.04 + 0.045],
                                atol=1e-15)
     assert not release
     # Just below the threshold: still wandering, straight on.
-    state, wheels, _ = _step(_single(Mode.START), _levels(blue=[49.9, 39.9, 29.9, 39.9]))
-    assert int(state.mode) == Mode.WANDER
+    state, wheels, _ = _step(_single(State.START), _levels(blue=[49.9, 39.9, 29.9, 39.9]))
+    assert int(state.state) == State.WANDER
     np.testing.assert_array_equal(wheels, [V_WHEEL, V_WHEEL])
 
 
@@ -268,16 +267,16 @@ def test_guided_steers_to_the_fused_heading() -> None:
     theta = float(fused_heading(np.array(blue), np.array(red)))
     expected = math.atan2(99.0 * 4 / math.hypot(4, 8) + 3.0, 99.0 * 8 / math.hypot(4, 8))
     assert theta == pytest.approx(expected, abs=1e-14)
-    state, wheels, _ = _step(_single(Mode.GUIDED), lv)
+    state, wheels, _ = _step(_single(State.GUIDED), lv)
     g = PARAMS.turn_gain_m_s_rad
-    assert int(state.mode) == Mode.GUIDED
+    assert int(state.state) == State.GUIDED
     np.testing.assert_allclose(wheels * SPEC.wheel_radius_m, [0.04 - g * theta, 0.04 + g * theta],
                                atol=1e-15)
 
 
 def test_guided_back_to_wander_when_the_pheromone_fades() -> None:
-    state, wheels, _ = _step(_single(Mode.GUIDED, turn_left=0.4), _levels(blue=[10.0] * 4))
-    assert int(state.mode) == Mode.WANDER
+    state, wheels, _ = _step(_single(State.GUIDED, turn_left=0.4), _levels(blue=[10.0] * 4))
+    assert int(state.state) == State.WANDER
     assert float(state.turn_left_rad) == 0.0  # a guided turn is not carried into wandering
     np.testing.assert_array_equal(wheels, [V_WHEEL, V_WHEEL])
 
@@ -287,49 +286,49 @@ def test_channels_follow_the_params() -> None:
     lv = np.zeros((4, 3))
     lv[:, RED] = 200.0
     lv[:, GREEN] = 200.0
-    state, _, _ = _step(_single(Mode.START), lv)
-    assert int(state.mode) == Mode.WANDER
+    state, _, _ = _step(_single(State.START), lv)
+    assert int(state.state) == State.WANDER
     swapped = ControllerParams(attractive_channel=Channel.GREEN, repellent_channel=Channel.RED)
-    state, _, _ = _step(_single(Mode.START), lv, params=swapped)
-    assert int(state.mode) == Mode.GUIDED
+    state, _, _ = _step(_single(State.START), lv, params=swapped)
+    assert int(state.state) == State.GUIDED
     assert Channel.RED.index == RED and Channel.GREEN.index == GREEN and Channel.BLUE.index == BLUE
 
 
-@pytest.mark.parametrize("mode", [Mode.START, Mode.WANDER, Mode.GUIDED])
-def test_stop_then_release(mode: Mode) -> None:
+@pytest.mark.parametrize("mode", [State.START, State.WANDER, State.GUIDED])
+def test_stop_then_release(mode: State) -> None:
     state, wheels, release = _step(_single(mode), _levels(blue=[235.0] * 4))
-    assert int(state.mode) == Mode.STOPPING
+    assert int(state.state) == State.STOPPING
     np.testing.assert_array_equal(wheels, [0.0, 0.0])
     assert not release
     # Next reading (whatever it is): request the release, now STOPPED.
     state, wheels, release = _step(state, _levels())
-    assert int(state.mode) == Mode.STOPPED
+    assert int(state.state) == State.STOPPED
     np.testing.assert_array_equal(wheels, [0.0, 0.0])
     assert bool(release) is True
     # STOPPED stays stopped, asks once only, and ignores obstacles.
     for ranges in (CLEAR, np.array([0.0, 0.0, 0.0])):
         state, wheels, release = _step(state, _levels(blue=[255.0] * 4), ranges=ranges)
-        assert int(state.mode) == Mode.STOPPED
+        assert int(state.state) == State.STOPPED
         np.testing.assert_array_equal(wheels, [0.0, 0.0])
         assert not release
 
 
 def test_stop_has_priority_over_avoidance() -> None:
-    state, wheels, _ = _step(_single(Mode.GUIDED), _levels(blue=[240.0] * 4),
+    state, wheels, _ = _step(_single(State.GUIDED), _levels(blue=[240.0] * 4),
                              ranges=np.array([0.0, 0.01, 0.0]))
-    assert int(state.mode) == Mode.STOPPING
+    assert int(state.state) == State.STOPPING
     np.testing.assert_array_equal(wheels, [0.0, 0.0])
 
 
 def test_no_release_params_stop_directly_and_never_request() -> None:
     params = ControllerParams(release=False)
-    state, wheels, release = _step(_single(Mode.GUIDED), _levels(blue=[250.0] * 4), params=params)
-    assert int(state.mode) == Mode.STOPPED
+    state, wheels, release = _step(_single(State.GUIDED), _levels(blue=[250.0] * 4), params=params)
+    assert int(state.state) == State.STOPPED
     np.testing.assert_array_equal(wheels, [0.0, 0.0])
     assert not release
     for _ in range(5):
         state, wheels, release = _step(state, _levels(blue=[250.0] * 4), params=params)
-        assert int(state.mode) == Mode.STOPPED
+        assert int(state.state) == State.STOPPED
         np.testing.assert_array_equal(wheels, [0.0, 0.0])
         assert not release
 
@@ -340,8 +339,8 @@ def test_avoidance_turns_away_then_runs_straight_then_wanders(beam: int, sign: f
     ranges = CLEAR.copy()
     ranges[beam] = 0.02  # within avoid_range_m = 0.03
     u = np.array([0.99, 0.5, 0.5, 0.5])  # avoid angle pi/2 + 0.5 * pi/2 = 3 pi / 4
-    state, wheels, release = _step(_single(Mode.WANDER), _levels(), ranges, u, params)
-    assert int(state.mode) == Mode.AVOID_TURN
+    state, wheels, release = _step(_single(State.WANDER), _levels(), ranges, u, params)
+    assert int(state.state) == State.AVOID_TURN
     assert not release
     # Turning on the spot at the capped rate (3 rad/s): rims at -+0.045 m/s.
     np.testing.assert_allclose(wheels * SPEC.wheel_radius_m, [-sign * 0.045, sign * 0.045],
@@ -349,19 +348,19 @@ def test_avoidance_turns_away_then_runs_straight_then_wanders(beam: int, sign: f
     assert float(state.turn_left_rad) == pytest.approx(sign * (3 * math.pi / 4 - 0.6), abs=1e-12)
     assert np.sign(float(state.turn_left_rad)) == sign
     turned = float(body_velocity(wheels, SPEC)[1]) * DT
-    modes = [int(state.mode)]
+    modes = [int(state.state)]
     # The obstacle is gone; the turn continues whatever the pheromones say.
-    while int(state.mode) == Mode.AVOID_TURN:
+    while int(state.state) == State.AVOID_TURN:
         state, wheels, _ = _step(state, _levels(blue=[200.0, 100.0, 0.0, 100.0]), CLEAR, u,
                                  params)
-        modes.append(int(state.mode))
-        if modes[-2] == Mode.AVOID_TURN:
+        modes.append(int(state.state))
+        if modes[-2] == State.AVOID_TURN:
             speed, rate = body_velocity(wheels, SPEC)
             assert float(speed) == pytest.approx(0.0, abs=1e-15)
             turned += float(rate) * DT
         assert len(modes) < 10
     # 3 pi / 4 at 0.6 rad per step: 3 full steps and a shorter last one.
-    assert modes == [Mode.AVOID_TURN] * 3 + [Mode.AVOID_STRAIGHT]
+    assert modes == [State.AVOID_TURN] * 3 + [State.AVOID_STRAIGHT]
     assert turned == pytest.approx(sign * 3 * math.pi / 4, abs=1e-12)
     assert float(state.timer_s) == pytest.approx(0.6, abs=1e-15)
     # Straight for avoid_straight_s (3 steps of 0.2 s), ignoring the pheromones, then wander.
@@ -370,33 +369,33 @@ def test_avoidance_turns_away_then_runs_straight_then_wanders(beam: int, sign: f
         state, wheels, _ = _step(state, _levels(blue=[200.0, 100.0, 0.0, 100.0]), CLEAR,
                                  NO_DRAW, params)
         np.testing.assert_array_equal(wheels, [V_WHEEL, V_WHEEL])
-        straight_modes.append(int(state.mode))
-    assert straight_modes == [Mode.AVOID_STRAIGHT, Mode.AVOID_STRAIGHT, Mode.WANDER]
+        straight_modes.append(int(state.state))
+    assert straight_modes == [State.AVOID_STRAIGHT, State.AVOID_STRAIGHT, State.WANDER]
 
 
 @pytest.mark.parametrize("seconds, steps", [(0.2, 1), (0.4, 2), (0.5, 3), (0.6, 3), (1.0, 5)])
 def test_straight_run_lasts_avoid_straight_s_rounded_up_to_steps(seconds: float,
                                                                   steps: int) -> None:
     params = ControllerParams(avoid_straight_s=seconds)
-    state = _single(Mode.AVOID_TURN, turn_left=0.3)
+    state = _single(State.AVOID_TURN, turn_left=0.3)
     state, _, _ = _step(state, _levels(), params=params)  # the turn ends within this step
-    assert int(state.mode) == Mode.AVOID_STRAIGHT
+    assert int(state.state) == State.AVOID_STRAIGHT
     count = 0
-    while int(state.mode) == Mode.AVOID_STRAIGHT:
+    while int(state.state) == State.AVOID_STRAIGHT:
         state, wheels, _ = _step(state, _levels(), params=params)
         np.testing.assert_array_equal(wheels, [V_WHEEL, V_WHEEL])
         count += 1
         assert count < 20
-    assert int(state.mode) == Mode.WANDER
+    assert int(state.state) == State.WANDER
     assert count == steps
 
 
 def test_avoidance_straight_ahead_picks_a_side_from_u3() -> None:
     ranges = np.array([np.inf, 0.01, np.inf])
     params = ControllerParams(avoid_turn_max_rad=math.pi)
-    left, _, _ = _step(_single(Mode.WANDER), _levels(), ranges, np.array([0.99, 0.0, 0.0, 0.7]),
+    left, _, _ = _step(_single(State.WANDER), _levels(), ranges, np.array([0.99, 0.0, 0.0, 0.7]),
                        params)
-    right, _, _ = _step(_single(Mode.WANDER), _levels(), ranges,
+    right, _, _ = _step(_single(State.WANDER), _levels(), ranges,
                         np.array([0.99, 0.0, 0.2, 0.3]), params)
     # Turn = avoid_turn_min + u2 * (max - min); u3 >= 0.5: left, else right.
     assert float(left.turn_left_rad) == pytest.approx(math.pi / 2 - 0.6, abs=1e-12)
@@ -406,31 +405,31 @@ def test_avoidance_straight_ahead_picks_a_side_from_u3() -> None:
 
 def test_avoidance_uses_the_nearest_beam() -> None:
     # Left beam nearer than the right beam: turn right.
-    state, _, _ = _step(_single(Mode.GUIDED), _levels(blue=[50.0] * 4),
+    state, _, _ = _step(_single(State.GUIDED), _levels(blue=[50.0] * 4),
                         np.array([0.025, np.inf, 0.01]))
-    assert int(state.mode) == Mode.AVOID_TURN
+    assert int(state.state) == State.AVOID_TURN
     assert float(state.turn_left_rad) < 0.0
     # Beyond avoid_range_m: no avoidance.
-    state, _, _ = _step(_single(Mode.GUIDED), _levels(blue=[50.0] * 4),
+    state, _, _ = _step(_single(State.GUIDED), _levels(blue=[50.0] * 4),
                         np.array([0.031, 0.04, np.inf]))
-    assert int(state.mode) == Mode.GUIDED
+    assert int(state.state) == State.GUIDED
 
 
 def test_obstacle_during_the_straight_run_restarts_avoidance() -> None:
-    state, wheels, _ = _step(_single(Mode.AVOID_STRAIGHT, timer=0.4), _levels(),
+    state, wheels, _ = _step(_single(State.AVOID_STRAIGHT, timer=0.4), _levels(),
                              np.array([0.01, np.inf, np.inf]))
-    assert int(state.mode) == Mode.AVOID_TURN
+    assert int(state.state) == State.AVOID_TURN
     assert float(state.turn_left_rad) > 0.0  # obstacle on the right: turn left
     np.testing.assert_allclose(wheels * SPEC.wheel_radius_m, [-0.045, 0.045], atol=1e-15)
 
 
 def _random_batch(rng: np.random.Generator, shape: tuple[int, ...]
-                  ) -> tuple[ControllerState, np.ndarray, np.ndarray, np.ndarray]:
-    mode = rng.integers(0, len(Mode), shape).astype(np.int8)
+                  ) -> tuple[Memory, np.ndarray, np.ndarray, np.ndarray]:
+    mode = rng.integers(0, len(State), shape).astype(np.int8)
     turn = rng.uniform(-3.0, 3.0, shape)
     turn = np.where(rng.random(shape) < 0.2, 0.0, turn)
     timer = rng.uniform(0.0, 0.6, shape)
-    state = ControllerState(mode, turn, timer)
+    state = Memory(mode, turn, timer)
     lv = rng.uniform(0.0, 255.0, shape + (4, 3))
     lv[..., BLUE] += rng.choice([-200.0, 0.0, 100.0], shape)[..., None]
     lv = np.clip(lv, 0.0, 255.0)
@@ -446,22 +445,22 @@ def test_batch_gives_the_per_robot_results() -> None:
     beams = np.broadcast_to(BEAMS, shape + (3,))
     for _ in range(6):  # a few steps, so several transitions happen
         new, wheels, release = step(state, lv, beams, ranges, u, DT, PARAMS, SPEC)
-        assert new.mode.shape == shape and wheels.shape == shape + (2,)
+        assert new.state.shape == shape and wheels.shape == shape + (2,)
         assert release.shape == shape
         for i in range(3):
             for j in range(4):
-                one = ControllerState(state.mode[i, j:j + 1], state.turn_left_rad[i, j:j + 1],
+                one = Memory(state.state[i, j:j + 1], state.turn_left_rad[i, j:j + 1],
                                       state.timer_s[i, j:j + 1])
                 s1, w1, r1 = step(one, lv[i, j:j + 1], BEAMS[None], ranges[i, j:j + 1],
                                   u[i, j:j + 1], DT, PARAMS, SPEC)
-                assert s1.mode[0] == new.mode[i, j]
+                assert s1.state[0] == new.state[i, j]
                 assert s1.turn_left_rad[0] == new.turn_left_rad[i, j]
                 assert s1.timer_s[0] == new.timer_s[i, j]
                 np.testing.assert_array_equal(w1[0], wheels[i, j])
                 assert r1[0] == release[i, j]
         state = new
         _, lv, ranges, u = _random_batch(rng, shape)
-    assert len(set(state.mode.ravel().tolist())) > 2
+    assert len(set(state.state.ravel().tolist())) > 2
 
 
 def test_params_reject_inconsistent_thresholds() -> None:

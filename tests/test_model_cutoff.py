@@ -10,8 +10,8 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from colcos_arena import neighbours, world
-from colcos_arena.config import PheromoneConfig, load
+from colcos_arena import neighbours, placement
+from colcos_interfaces_py.world import PheromoneConfig, load
 from colcos_arena.field import cutoff_m, field, gaussian, in_reach, levels, screen_value
 from colcos_arena.screen import pixel_centre, render, static_layer
 
@@ -152,7 +152,7 @@ def test_field_by_cells_equals_field_by_all_pairs(monkeypatch: pytest.MonkeyPatc
 @pytest.fixture(scope="module")
 def paper_screen() -> dict[str, np.ndarray]:
     cfg = load(None)
-    goals = world.goal_positions(cfg)
+    goals = placement.goal_positions(cfg)
     releases = np.array([goals[0] + [0.012, -0.02], goals[4], [0.05, 0.75], [1.4, 0.02],
                          [0.7, 0.4]])
     active = np.array([True, True, True, True, False])

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from colcos_arena import engine
+from colcos_experiments import engine
 from colcos_arena.collisions import overlaps
-from colcos_arena.config import WorldConfig, load
+from colcos_interfaces_py.world import WorldConfig, load
 from colcos_interfaces_py.seeding import placement_rng, robot_rng
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from colcos_arena.config import PheromoneConfig
+from colcos_interfaces_py.world import PheromoneConfig
 from colcos_arena.field import field, gaussian, levels, screen_value
 
 OFFSETS = [(0.0, 0.0), (0.01, 0.0), (0.0, -0.03), (0.04, 0.05), (-0.06, 0.06), (0.2, -0.1),

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from colcos_arena import collisions, neighbours, sensors
-from colcos_arena.config import ArenaConfig
+from colcos_interfaces_py.world import ArenaConfig
 from colcos_arena.neighbours import Pairs, sum_over, within
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 

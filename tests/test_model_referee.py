@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from colcos_arena.config import load
+from colcos_interfaces_py.world import load
 from colcos_arena.referee import Verdict, assign_goals, deployed, occupancy, verdict
-from colcos_arena.sim import Simulation
-from colcos_arena.world import goal_positions
+from colcos_arena.trial import Simulation
+from colcos_arena.placement import goal_positions
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 
 T, F = True, False

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from colcos_arena import collisions, config, engine, result
-from colcos_arena.sim import Simulation
+from colcos_arena import collisions, result
+from colcos_interfaces_py import world as config
+from colcos_experiments import engine
+from colcos_arena.trial import Simulation
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 
 

@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from colcos_arena.config import ArenaConfig, PheromoneConfig, Sensing, load
+from colcos_interfaces_py.world import ArenaConfig, PheromoneConfig, Sensing, load
 from colcos_arena.field import field, levels, screen_value
 from colcos_arena.screen import pixel_centre, pixel_of, render, snap_to_pixels
 from colcos_arena.sensors import colour_levels, sensor_points
-from colcos_arena.world import goal_positions
+from colcos_arena.placement import goal_positions
 from colcos_interfaces_py.spec import BLUE, DEFAULT_SPEC, GREEN, RED
 
 ARENA = ArenaConfig()  # 1.43 x 0.80 m, 1920 x 1080 px

@@ -7,11 +7,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from colcos_arena import config as world_config
+from colcos_interfaces_py import world as world_config
 from colcos_arena import pheromones, screen, sensors
-from colcos_arena.config import ArenaConfig, PheromoneConfig
+from colcos_interfaces_py.world import ArenaConfig, PheromoneConfig
 from colcos_arena.screen import pixel_of, render
-from colcos_arena.sim import Simulation
+from colcos_arena.trial import Simulation
 from colcos_interfaces_py.spec import DEFAULT_SPEC, RED
 
 ARENA = ArenaConfig()  # 1920 x 1080

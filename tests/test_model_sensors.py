@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from colcos_arena.config import ArenaConfig, PheromoneConfig, Sensing
+from colcos_interfaces_py.world import ArenaConfig, PheromoneConfig, Sensing
 from colcos_arena.field import field, levels
 from colcos_arena.sensors import colour_levels, counts, proximity, sensor_points
 from colcos_interfaces_py.codec import counts_to_levels

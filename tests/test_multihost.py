@@ -20,8 +20,9 @@ import pytest
 import yaml
 from conftest import ROOT, Processes, loopback_only
 
-from colcos_arena import config as world_config
-from colcos_arena import engine, result
+from colcos_interfaces_py import world as world_config
+from colcos_experiments import engine
+from colcos_arena import result
 
 ARENA_IP, ROBOTS_IP = "10.99.0.1", "10.99.0.2"
 # Two robots 8 cm from their goals, facing them: a few seconds of sim time (lockstep).

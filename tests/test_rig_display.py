@@ -10,8 +10,9 @@ from rosprobe import _Participant
 from sensor_msgs.msg import Image
 from std_srvs.srv import SetBool, Trigger
 
-from colcos_arena.config import ArenaConfig
-from colcos_interfaces_py import codec, names, qos
+from colcos_interfaces_py.world import ArenaConfig
+from colcos_interfaces_py import codec, names
+from colcos_runtime import qos
 
 ARENA = ArenaConfig()
 

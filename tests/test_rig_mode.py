@@ -12,8 +12,8 @@ import yaml
 from conftest import BIN, Processes
 from rosprobe import FakeTracker
 
-from colcos_arena import config as world_config
-from colcos_arena import sim, world
+from colcos_interfaces_py import world as world_config
+from colcos_arena import trial, placement
 from colcos_arena.screen import render
 from colcos_interfaces_py import codec, names
 from colcos_interfaces_py.errors import ConfigError
@@ -51,7 +51,7 @@ def test_rig_mode_needs_realtime_timing():
 def test_tracked_simulation_loses_and_finds_a_stale_robot():
     cfg = world_config.load(None, {"robots.count": 2, "trial.mode": "rig",
                                    "trial.timing": "realtime", "trial.pose_timeout_s": 0.5})
-    rig = sim.TrackedSimulation(cfg, [1], DEFAULT_SPEC)
+    rig = trial.TrackedSimulation(cfg, [1], DEFAULT_SPEC)
     start = np.array([[[0.3, 0.2, 0.0], [0.8, 0.4, 1.0]]])
     rig.place(start)
     moved = start + [[[0.01, 0.0, 0.1], [0.02, 0.0, 0.0]]]
@@ -60,7 +60,7 @@ def test_tracked_simulation_loses_and_finds_a_stale_robot():
     assert rig.poses.tolist() == [[moved[0, 0].tolist(), start[0, 1].tolist()]]
     assert rig.pose_lost.tolist() == [[False, True]]
     assert (rig.pose_lost_step.tolist(), rig.losses.tolist()) == ([[-1, 1]], [[0, 1]])
-    assert rig.release(0, 1) == (False, sim.POSE_LOST)
+    assert rig.release(0, 1) == (False, trial.POSE_LOST)
     rig.track(moved, np.array([[0.1, 0.5]]))  # 0.5 s is within the timeout: tracked again
     assert rig.pose_lost.tolist() == [[False, False]]
     assert rig.poses.tolist() == moved.tolist()
@@ -72,7 +72,7 @@ def test_tracked_simulation_loses_and_finds_a_stale_robot():
 def test_rig_release_on_a_goal_shows_repellent_and_the_referee_succeeds(procs, tmp_path,
                                                                       ros_env):
     path, cfg = rig_world(tmp_path)
-    goals = world.goal_positions(cfg)
+    goals = placement.goal_positions(cfg)
     out = tmp_path / "run"
     arena = start_arena(procs, path, out)
     tracker = FakeTracker(ROBOTS, int(ros_env["ROS_DOMAIN_ID"]))
@@ -94,7 +94,7 @@ def test_rig_release_on_a_goal_shows_repellent_and_the_referee_succeeds(procs, t
                 names.robot_topic(robot, names.TRACKED_POSE))
             assert [p.node_name for p in pose_subs] == [names.ARENA_NODE]
         moving = tracker.release("robot_1")
-        assert (moving.success, moving.message) == (False, sim.MOVING)
+        assert (moving.success, moving.message) == (False, trial.MOVING)
         first = tracker.release("robot_2")
         assert (first.success, first.message) == (True, "released")
         # The screen shows robot_2's repellent at its tracked position, pixel for pixel.
@@ -142,7 +142,7 @@ def test_robot_whose_tracked_pose_stops_is_reported_lost(procs, tmp_path, ros_en
         assert time.monotonic() - stopped >= 0.5  # not before trial.pose_timeout_s
         assert tracker.status_level == 1  # WARN
         refused = tracker.release("robot_2")
-        assert (refused.success, refused.message) == (False, sim.POSE_LOST)
+        assert (refused.success, refused.message) == (False, trial.POSE_LOST)
         tracker.poses["robot_2"] = (0.80, 0.60, 0.0)  # seen again ...
         assert tracker.spin_until(lambda: tracker.status.get("lost") == "", 5.0)
         tracker.poses["robot_2"] = None  # ... and lost again until the time-out

@@ -20,7 +20,8 @@ from rosprobe import _Participant
 from sensor_msgs.msg import Image, JointState, LaserScan
 from test_rig_frames import wire_telemetry
 
-from colcos_interfaces_py import codec, names, qos
+from colcos_interfaces_py import codec, names
+from colcos_runtime import qos
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 
 ZERO = {"front": (0, 0, 0), "back": (0, 0, 0), "left": (0, 0, 0), "right": (0, 0, 0)}

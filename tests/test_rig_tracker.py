@@ -15,8 +15,9 @@ from geometry_msgs.msg import PoseStamped
 from rosprobe import _Participant
 from sensor_msgs.msg import Image
 
-from colcos_arena.config import ArenaConfig
-from colcos_interfaces_py import codec, names, qos
+from colcos_interfaces_py.world import ArenaConfig
+from colcos_interfaces_py import codec, names
+from colcos_runtime import qos
 from colcos_rig import synthetic, tracking
 
 ARENA = ArenaConfig()

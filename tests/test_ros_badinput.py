@@ -24,8 +24,9 @@ from sensor_msgs.msg import Image, JointState, LaserScan
 from std_srvs.srv import Trigger
 from test_ros_system import write_world
 
-from colcos_arena import sim
-from colcos_interfaces_py import codec, names, qos
+from colcos_arena import trial
+from colcos_interfaces_py import codec, names
+from colcos_runtime import qos
 
 DT = 200_000_000  # ns, the default 5 Hz control period
 FAR_WORLD = {  # robots far from their goals: no trial ends by itself before T_out
@@ -327,7 +328,7 @@ def test_refused_release_calls_leave_the_pheromone_image_unchanged(procs, tmp_pa
             arena.log_path.read_text())
         before = images[-1]
         moving = robot.release()
-        assert (moving.success, moving.message) == (False, sim.MOVING)
+        assert (moving.success, moving.message) == (False, trial.MOVING)
         robot.command = (0.0, 0.0)
         steps(3)
         assert images == [before]  # no new image: the field did not change
@@ -337,7 +338,7 @@ def test_refused_release_calls_leave_the_pheromone_image_unchanged(procs, tmp_pa
         after = images[-1]
         assert after != before  # the repellent is on the screen
         again = robot.release()
-        assert (again.success, again.message) == (False, sim.ALREADY_RELEASED)
+        assert (again.success, again.message) == (False, trial.ALREADY_RELEASED)
         steps(3)
         assert images == [before, after]
         # A robot the world does not have: no such service (the arena serves robot_1..N).

@@ -13,8 +13,9 @@ from sensor_msgs.msg import Image
 from std_srvs.srv import Trigger
 from test_ros_system import wait_for_line, write_world
 
-from colcos_arena import sim
-from colcos_interfaces_py import names, qos
+from colcos_arena import trial
+from colcos_interfaces_py import names
+from colcos_runtime import qos
 
 WORLD = {"arena": {"pixels_x": 286, "pixels_y": 160},  # small images: cheap to watch
          "robots": {"count": 2, "poses": [[0.2, 0.2, 0.0], [0.2, 0.6, 0.0]]},
@@ -58,7 +59,7 @@ def test_restarted_robot_rejoins_and_never_deposits_twice(procs, tmp_path: Path,
         again = second.client.call_async(Trigger.Request())
         assert spin_all(parts, again.done, 10.0)
         assert (again.result().success, again.result().message) == (False,
-                                                                    sim.ALREADY_RELEASED)
+                                                                    trial.ALREADY_RELEASED)
         steps = len(other.stamps)
         assert spin_all(parts, lambda: len(other.stamps) >= steps + 5, 10.0)
         assert len(images) == 2  # no second deposit: the screen never changed again

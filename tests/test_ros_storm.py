@@ -17,7 +17,8 @@ from rosprobe import _Participant
 from sensor_msgs.msg import Image, JointState, LaserScan
 from std_srvs.srv import Trigger
 
-from colcos_interfaces_py import names, qos
+from colcos_interfaces_py import names
+from colcos_runtime import qos
 
 EXAMPLES = 80
 PER_EXAMPLE = 40  # messages and calls a batch: 3200 in all

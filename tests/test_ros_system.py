@@ -11,8 +11,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from colcos_arena import config as world_config
-from colcos_arena import engine, result, sim
+from colcos_interfaces_py import world as world_config
+from colcos_experiments import engine
+from colcos_arena import result, trial
 from conftest import BIN, ROOT, Processes
 from rosprobe import FakeRobot
 
@@ -144,14 +145,14 @@ def test_release_service_rejects_a_moving_robot_with_its_reason(procs, tmp_path,
         robot.command = (2.0, 2.0)
         assert robot.spin_until(lambda: len(robot.stamps) >= 3, 30.0), arena.log_path.read_text()
         moving = robot.release()
-        assert (moving.success, moving.message) == (False, sim.MOVING)
+        assert (moving.success, moving.message) == (False, trial.MOVING)
         robot.command = (0.0, 0.0)
         seen = len(robot.stamps)
         assert robot.spin_until(lambda: len(robot.stamps) >= seen + 2, 10.0)
         first = robot.release()
         assert (first.success, first.message) == (True, "released")
         again = robot.release()
-        assert (again.success, again.message) == (False, sim.ALREADY_RELEASED)
+        assert (again.success, again.message) == (False, trial.ALREADY_RELEASED)
     finally:
         robot.close()
 

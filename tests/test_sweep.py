@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from colcos_arena import config as world_config
+from colcos_interfaces_py import world as world_config
 from colcos_experiments import cli, figures
 from colcos_experiments.errors import SweepError
 from colcos_experiments.experiments import custom_points, paper_points

@@ -8,8 +8,9 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from colcos_arena import engine, result, trajectory, world
-from colcos_arena.config import WorldConfig, load
+from colcos_experiments import engine
+from colcos_arena import result, trajectory, placement
+from colcos_interfaces_py.world import WorldConfig, load
 from colcos_arena.trajectory import COLUMNS, Recorder, Trajectory
 from colcos_experiments import plot
 from colcos_interfaces_py.settings import replace_path
@@ -149,7 +150,7 @@ def test_load_run_reads_the_world_and_the_path(run_dir: tuple[Path, engine.Batch
     view = plot.load_run(out)
     assert view.arena == config.arena
     assert view.attractive == config.attractive and view.repellent == config.repellent
-    np.testing.assert_array_equal(view.goals, world.goal_positions(config))
+    np.testing.assert_array_equal(view.goals, placement.goal_positions(config))
     assert run.trajectory is not None
     np.testing.assert_array_equal(view.path.poses, run.trajectory[:, 0])
     end = int(run.sim.finish_step[0])

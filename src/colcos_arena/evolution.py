@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from colcos_arena.config import Emission, PheromoneConfig
+from colcos_interfaces_py.world import Emission, PheromoneConfig
 
 NODES = 8  # Gauss-Legendre nodes per panel of a continuous emitter's time integral
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(NODES)

@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from colcos_arena import neighbours
-from colcos_arena.config import PheromoneConfig
+from colcos_interfaces_py.world import PheromoneConfig
 
 FEW_SOURCES = 16  # up to this many sources a trial, every point meets every source (no search)
 

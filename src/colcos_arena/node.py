@@ -27,13 +27,14 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, JointState, LaserScan
 from std_srvs.srv import Trigger
 
-from colcos_arena import config as world_config
+from colcos_interfaces_py import world as world_config
 from colcos_arena import result, trajectory
-from colcos_arena.config import Mode, Timing, WorldConfig
-from colcos_arena.sim import Simulation, TrackedSimulation
-from colcos_interfaces_py import codec, names, qos, rosmain
+from colcos_interfaces_py.world import ArenaMode, Timing, WorldConfig
+from colcos_arena.trial import Simulation, TrackedSimulation
+from colcos_interfaces_py import codec, names
+from colcos_runtime import qos, rosmain
 from colcos_interfaces_py.errors import ConfigError, InterfaceError, MessageFormatError
-from colcos_interfaces_py.ros_params import (
+from colcos_runtime.parameters import (
     Knob,
     declare_knobs,
     refuse_unknown_parameters,
@@ -77,7 +78,7 @@ class ArenaNode(Node):
             description="run directory for result.json and trajectory.csv (--out)")).value)
         refuse_unknown_parameters(self)
         self.spec = DEFAULT_SPEC
-        self.rig = self.config.trial.mode is Mode.RIG
+        self.rig = self.config.trial.mode is ArenaMode.RIG
         self.sim = (TrackedSimulation if self.rig else Simulation)(
             self.config, [self.config.trial.seed], self.spec)
         self.finished: Future = Future()
@@ -480,7 +481,7 @@ class ArenaNode(Node):
         """result.json fields of rig mode: which robots' tracked poses were lost, and when."""
         sim = self.sim
         dt = self.config.dt
-        return {"arena_mode": Mode.RIG.value, "tracking": {
+        return {"arena_mode": ArenaMode.RIG.value, "tracking": {
             "pose_timeout_s": self.config.trial.pose_timeout_s,
             "lost": self.lost_robots(),
             "robots": [{"name": r, "lost": bool(sim.pose_lost[0, i]),

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from colcos_arena import evolution
-from colcos_arena.config import PheromoneConfig, Source, WorldConfig
+from colcos_interfaces_py.world import PheromoneConfig, Source, WorldConfig
 from colcos_arena.field import field
 from colcos_interfaces_py.spec import BLUE, RED
 

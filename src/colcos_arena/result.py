@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from colcos_arena.sim import Simulation
+from colcos_arena.trial import Simulation
 from colcos_interfaces_py.names import robot_name
 from colcos_interfaces_py.settings import to_plain
 

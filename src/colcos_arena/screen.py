@@ -12,7 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from colcos_arena import evolution
-from colcos_arena.config import ArenaConfig, PheromoneConfig
+from colcos_interfaces_py.world import ArenaConfig, PheromoneConfig
 from colcos_arena.field import cutoff_m, gaussian, in_reach, levels, screen_value
 from colcos_arena.pheromones import Layer, by_channel, paper_layers
 

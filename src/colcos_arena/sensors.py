@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from colcos_arena import neighbours
-from colcos_arena.config import ArenaConfig, PheromoneConfig, Sensing
+from colcos_interfaces_py.world import ArenaConfig, PheromoneConfig, Sensing
 from colcos_arena.field import levels, screen_value
 from colcos_arena.kinematics import wrap_angle
 from colcos_arena.pheromones import Layer, by_channel, paper_layers

@@ -90,7 +90,7 @@ def _record(args: argparse.Namespace, argv: list[str]) -> int:
     from colcos_bag.recorder import RecorderNode
     from colcos_bag.selection import TopicSelection
     from colcos_bag.writer import BagWriter
-    from colcos_interfaces_py import rosmain
+    from colcos_runtime import rosmain
 
     selection = TopicSelection.of(args.topics, args.all, args.exclude)
     _positive(args.flush_period, "--flush-period")
@@ -135,7 +135,7 @@ def _play(args: argparse.Namespace, argv: list[str]) -> int:
     from rclpy.executors import ExternalShutdownException
 
     from colcos_bag.player import PlayerNode, PlayOptions
-    from colcos_interfaces_py import rosmain
+    from colcos_runtime import rosmain
 
     _positive(args.rate, "--rate")
     if args.clock is not None:

@@ -1,7 +1,7 @@
 """The player node: republishes a bag's serialized messages with their recorded timing.
 
 Message k is published at ``start + (t_k - t_0) / rate`` on the steady clock, with each
-topic's recorded QoS (:func:`colcos_bag.qos.playback_profile`); ``t_0`` is the first played
+topic's recorded QoS (:func:`colcos_bag.metadata_qos.playback_profile`); ``t_0`` is the first played
 message's log time. With ``clock_hz`` it also publishes ``/clock`` with the playback time
 (the bag's log time): tick j carries ``t_0 + j * rate / clock_hz`` and goes out when the
 playback reaches it, before any message due at the same moment, up to the last message; the
@@ -19,9 +19,11 @@ from typing import Any
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from colcos_bag import reader, rosqos
+from colcos_bag import reader
 from colcos_bag.errors import BagError
-from colcos_bag.qos import Qos, playback_profile
+from colcos_bag.metadata_qos import playback_profile
+from colcos_interfaces_py.qos import Qos
+from colcos_runtime import qos as rosqos
 from colcos_bag.recorder import message_class
 
 PLAYER_NODE = "colcos_bag_player"

@@ -28,7 +28,8 @@ from rosbags.typesys import Stores, get_typestore
 
 from colcos_bag import definitions
 from colcos_bag.errors import BagFormatError, NotABagError
-from colcos_bag.qos import Qos, load_profiles
+from colcos_bag.metadata_qos import load_profiles
+from colcos_interfaces_py.qos import Qos
 
 
 @dataclass(frozen=True)

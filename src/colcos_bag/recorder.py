@@ -29,7 +29,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from colcos_bag import rosqos
+from colcos_runtime import qos as rosqos
 from colcos_bag.selection import TopicSelection
 from colcos_bag.writer import BagWriter
 from colcos_interfaces_py import names

@@ -20,7 +20,7 @@ from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from colcos_bag.errors import BagError, NotABagError
-from colcos_bag.qos import load_profiles
+from colcos_bag.metadata_qos import load_profiles
 from colcos_bag.writer import (McapStorage, Summary, TopicRecord, WriteThrough, metadata_dict,
                                write_metadata)
 

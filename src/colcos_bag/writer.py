@@ -22,7 +22,8 @@ from mcap.writer import CompressionType, Writer
 
 from colcos_bag import definitions
 from colcos_bag.errors import BagError
-from colcos_bag.qos import Qos, dump_profiles
+from colcos_bag.metadata_qos import dump_profiles
+from colcos_interfaces_py.qos import Qos
 
 VERSION = 9
 ROS_DISTRO = "jazzy"

@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from colcos_arena import config as world_config
+from colcos_interfaces_py import world as world_config
 from colcos_experiments import figures
 from colcos_experiments.experiments import EXPERIMENTS, custom_points, paper_points
 from colcos_experiments.sweep import Progress, default_workers, run_points, write_outputs

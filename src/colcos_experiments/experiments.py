@@ -9,9 +9,9 @@ from typing import Any
 
 import yaml
 
-from colcos_arena import config as world_config
-from colcos_arena import world
-from colcos_arena.config import PAPER_GRIDS, WorldConfig
+from colcos_interfaces_py import world as world_config
+from colcos_arena import placement
+from colcos_interfaces_py.world import PAPER_GRIDS, WorldConfig
 from colcos_experiments.errors import SweepError
 from colcos_interfaces_py.errors import ConfigError
 
@@ -38,7 +38,7 @@ def _point(experiment: str, params: dict[str, Any], overrides: dict[str, Any],
         cfg = world_config.with_overrides(base, overrides)
     except ConfigError as err:
         raise SweepError(f"{experiment} point {params}: {err}") from err
-    goals = len(world.goal_positions(cfg))
+    goals = len(placement.goal_positions(cfg))
     if cfg.robots.count > goals:
         raise SweepError(f"{experiment} point {params}: robots.count = {cfg.robots.count} is "
                          f"larger than the {goals} goals")

@@ -32,7 +32,7 @@ import numpy as np
 
 from colcos_arena import pheromones
 from colcos_arena import trajectory as trajectory_file
-from colcos_arena.config import (
+from colcos_interfaces_py.world import (
     ArenaConfig,
     PheromoneConfig,
     SpeciesConfig,

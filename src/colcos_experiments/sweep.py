@@ -17,8 +17,8 @@ from typing import Any
 
 import yaml
 
-from colcos_arena import engine
-from colcos_arena.config import WorldConfig
+from colcos_experiments import engine
+from colcos_interfaces_py.world import WorldConfig
 from colcos_experiments.errors import SweepError
 from colcos_experiments.experiments import Point
 from colcos_experiments.stats import summarise

@@ -20,9 +20,10 @@ from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import Image
 from std_srvs.srv import SetBool, Trigger
 
-from colcos_interfaces_py import codec, names, qos
+from colcos_interfaces_py import codec, names
+from colcos_runtime import qos
 from colcos_interfaces_py.errors import InterfaceError, MessageFormatError
-from colcos_interfaces_py.rosmain import spin_node
+from colcos_runtime.rosmain import spin_node
 from colcos_rig import tracking
 from colcos_rig.screen_out import Screen, compose
 

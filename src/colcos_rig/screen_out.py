@@ -14,7 +14,7 @@ import numpy as np
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 import pygame
 
-from colcos_arena.config import ArenaConfig
+from colcos_interfaces_py.world import ArenaConfig
 from colcos_rig.tracking import CalibrationLayout, draw_calibration_markers
 
 

@@ -23,9 +23,10 @@ from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import Image, JointState, LaserScan
 
-from colcos_interfaces_py import codec, names, qos
+from colcos_interfaces_py import codec, names
+from colcos_runtime import qos
 from colcos_interfaces_py.errors import InterfaceError, MessageFormatError
-from colcos_interfaces_py.rosmain import spin_node
+from colcos_runtime.rosmain import spin_node
 from colcos_rig.bridge import Bridge, BridgeConfig, load_config, parse_assignment
 from colcos_rig.errors import ConfigError, FrameError, RigError
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from colcos_arena.config import ArenaConfig
+from colcos_interfaces_py.world import ArenaConfig
 from colcos_rig.tracking import get_dictionary
 
 _RES_M = 0.0001  # robot-top texture resolution (0.1 mm per texel)

@@ -22,10 +22,11 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import Image
 
-from colcos_interfaces_py import codec, names, qos
+from colcos_interfaces_py import codec, names
+from colcos_runtime import qos
 from colcos_interfaces_py.errors import InterfaceError, MessageFormatError
-from colcos_interfaces_py.ros_params import reject_changes
-from colcos_interfaces_py.rosmain import spin_node
+from colcos_runtime.parameters import reject_changes
+from colcos_runtime.rosmain import spin_node
 from colcos_rig import tracking
 from colcos_rig.errors import CalibrationError, ConfigError
 

@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 import yaml
 
-from colcos_arena.config import ArenaConfig
+from colcos_interfaces_py.world import ArenaConfig
 from colcos_interfaces_py import names
 from colcos_interfaces_py.settings import from_mapping, setting
 from colcos_rig.errors import CalibrationError, ConfigError

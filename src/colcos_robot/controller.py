@@ -17,14 +17,14 @@ from typing import Any
 
 import numpy as np
 
-from colcos_interfaces_py.settings import setting
-from colcos_interfaces_py.spec import BLUE, RED, RobotSpec
+from colcos_interfaces_py.controller_params import ControllerParams
+from colcos_interfaces_py.spec import RobotSpec
 
 UNIFORMS_PER_STEP = 4
 _WANDER_DRAW, _WANDER_ANGLE, _AVOID_ANGLE, _AVOID_SIDE = range(UNIFORMS_PER_STEP)
 
 
-class Mode(enum.IntEnum):
+class State(enum.IntEnum):
     """States of the FSM (paper Fig. 3); avoidance has a turn and a straight phase."""
 
     START = 0
@@ -36,116 +36,34 @@ class Mode(enum.IntEnum):
     STOPPED = 6
 
 
-class Channel(enum.Enum):
-    """Screen colour channel that carries a pheromone type."""
-
-    RED = "red"
-    GREEN = "green"
-    BLUE = "blue"
-
-    @property
-    def index(self) -> int:
-        return {"red": RED, "green": 1, "blue": BLUE}[self.value]
-
-
-@dataclass(frozen=True, kw_only=True)
-class ControllerParams:
-    """The robot's behaviour parameters (docs/parameters.md gives each source)."""
-
-    base_speed_m_s: float = setting(0.04, "v_b, forward speed (eq. 9-10) and V0 (wandering)",
-                                    lo=0.0, hi=0.1, lo_open=True,
-                                    source="paper III-A: 4 cm/s")
-    turn_gain_m_s_rad: float = setting(0.06, "G_t of eq. 9-10: wheel speed difference / 2 "
-                                       "per rad of heading error (4 rad/s per rad)",
-                                       lo=0.0, hi=1.0, lo_open=True,
-                                       source="chosen (CALIBRATION.md)")
-    max_turn_rate_rad_s: float = setting(3.0, "cap on the turn rate", lo=0.0, hi=20.0,
-                                         lo_open=True, source="chosen (CALIBRATION.md)")
-    guide_threshold: float = setting(40.0, "attractive mean (0-255 levels) that enters "
-                                     "pheromone-guided motion", lo=0.0, hi=255.0,
-                                     source="chosen (CALIBRATION.md)")
-    stop_threshold: float = setting(235.0, "attractive mean (0-255 levels) that stops the "
-                                    "robot", lo=0.0, hi=255.0,
-                                    source="chosen (CALIBRATION.md)")
-    wander_turn_max_rad: float = setting(math.pi / 3, "wander turn theta_w ~ U(-max, max)",
-                                         lo=0.0, hi=math.pi, source="chosen (CALIBRATION.md)")
-    wander_interval_s: float = setting(8.0, "mean of the exponential time between wander "
-                                       "turns", lo=0.0, hi=1e6, lo_open=True,
-                                       source="calibrated (docs/calibration.md; prior "
-                                       "study: 3)")
-    avoid_range_m: float = setting(0.03, "proximity range (surface to surface) that "
-                                   "triggers avoidance", lo=0.0, hi=1.0,
-                                   source="chosen (CALIBRATION.md)")
-    avoid_turn_min_rad: float = setting(math.pi / 2, "avoidance turn ~ U(min, max) away "
-                                        "from the obstacle", lo=0.0, hi=2 * math.pi,
-                                        source="chosen (CALIBRATION.md)")
-    avoid_turn_max_rad: float = setting(2.356, "see avoid_turn_min_rad (2.356 rad = 135 deg)",
-                                        lo=0.0, hi=2 * math.pi,
-                                        source="calibrated (docs/calibration.md; prior "
-                                        "study: pi)")
-    avoid_straight_s: float = setting(0.3, "straight run after the avoidance turn, "
-                                      "ignoring pheromones (runs ceil(s / dt) steps: 2 at "
-                                      "5 Hz)", lo=0.0, hi=60.0,
-                                      source="calibrated (docs/calibration.md; prior "
-                                      "study: 0.5)")
-    release: bool = setting(True, "release repellent when stopped (false: the paper's "
-                            "single-pheromone ablation)", source="paper IV-B")
-    attractive_channel: Channel = setting(Channel.BLUE, "screen channel of the attractive "
-                                          "pheromone", source="paper III-B text (erratum 1)")
-    repellent_channel: Channel = setting(Channel.RED, "screen channel of the repellent "
-                                         "pheromone", source="paper III-B text (erratum 1)")
-
-    def __post_init__(self) -> None:
-        if self.avoid_turn_min_rad > self.avoid_turn_max_rad:
-            raise ValueError(f"avoid_turn_min_rad {self.avoid_turn_min_rad!r} must be <= "
-                             f"avoid_turn_max_rad {self.avoid_turn_max_rad!r}")
-        if self.guide_threshold > self.stop_threshold:
-            raise ValueError(f"guide_threshold {self.guide_threshold!r} must be <= "
-                             f"stop_threshold {self.stop_threshold!r}")
-
-
-def release_follows_repellent(world: dict[str, Any]) -> dict[str, Any]:
-    """A world mapping whose ``repellent: {enabled: false}`` also stops robots releasing.
-
-    Returns the mapping with ``controller.release`` set from ``repellent.enabled`` unless
-    the controller section sets it itself (the YAML-level twin of ``with_repellent``).
-    """
-    repellent = world.get("repellent")
-    controller = world.get("controller") or {}
-    if isinstance(repellent, dict) and "enabled" in repellent and isinstance(
-            controller, dict) and "release" not in controller:
-        world = {**world, "controller": {**controller, "release": repellent["enabled"]}}
-    return world
-
-
-def _table(*modes: Mode) -> np.ndarray:
-    table = np.zeros(len(Mode), dtype=bool)
-    table[list(modes)] = True
+def _table(*states: State) -> np.ndarray:
+    table = np.zeros(len(State), dtype=bool)
+    table[list(states)] = True
     return table
 
 
-_MOVING = _table(Mode.START, Mode.WANDER, Mode.GUIDED, Mode.AVOID_STRAIGHT)  # wheels turning
-_SEEKING = _table(Mode.START, Mode.WANDER, Mode.GUIDED)  # looking for a goal
-_STILL = ~_table(Mode.START, Mode.WANDER, Mode.GUIDED, Mode.AVOID_TURN, Mode.AVOID_STRAIGHT)
-# Next mode when no condition fires: seeking robots wander, the others keep their mode.
+_MOVING = _table(State.START, State.WANDER, State.GUIDED, State.AVOID_STRAIGHT)  # wheels turning
+_SEEKING = _table(State.START, State.WANDER, State.GUIDED)  # looking for a goal
+_STILL = ~_table(State.START, State.WANDER, State.GUIDED, State.AVOID_TURN, State.AVOID_STRAIGHT)
+# Next state when no condition fires: seeking robots wander, the others keep their state.
 _WANDER, _GUIDED, _AVOID_TURN, _AVOID_STRAIGHT, _STOPPING, _STOPPED = (
-    int(m) for m in (Mode.WANDER, Mode.GUIDED, Mode.AVOID_TURN, Mode.AVOID_STRAIGHT,
-                     Mode.STOPPING, Mode.STOPPED))  # plain ints: enum look-ups are slow
-_NEXT = np.array([Mode.WANDER, Mode.WANDER, Mode.WANDER, Mode.AVOID_TURN, Mode.AVOID_STRAIGHT,
-                  Mode.STOPPED, Mode.STOPPED], dtype=np.int8)
+    int(m) for m in (State.WANDER, State.GUIDED, State.AVOID_TURN, State.AVOID_STRAIGHT,
+                     State.STOPPING, State.STOPPED))  # plain ints: enum look-ups are slow
+_NEXT = np.array([State.WANDER, State.WANDER, State.WANDER, State.AVOID_TURN, State.AVOID_STRAIGHT,
+                  State.STOPPED, State.STOPPED], dtype=np.int8)
 
 
 @dataclass(frozen=True)
-class ControllerState:
+class Memory:
     """Per-robot controller memory, arrays of one batch shape."""
 
-    mode: np.ndarray  # int8, Mode values
+    state: np.ndarray  # int8, State values
     turn_left_rad: np.ndarray  # remaining wander or avoidance turn (+ = left)
     timer_s: np.ndarray  # remaining straight run after an avoidance turn
 
     @classmethod
-    def initial(cls, shape: tuple[int, ...]) -> ControllerState:
-        return cls(np.full(shape, Mode.START, dtype=np.int8), np.zeros(shape), np.zeros(shape))
+    def initial(cls, shape: tuple[int, ...]) -> Memory:
+        return cls(np.full(shape, State.START, dtype=np.int8), np.zeros(shape), np.zeros(shape))
 
 
 def uphill_angle(values: np.ndarray) -> np.ndarray:
@@ -202,13 +120,13 @@ def steer(heading_error: np.ndarray, speed: np.ndarray | float, params: Controll
     return wheels, 2.0 * diff / spec.wheel_base_m
 
 
-def step(state: ControllerState, levels: np.ndarray, beam_angles: np.ndarray,
+def step(memory: Memory, levels: np.ndarray, beam_angles: np.ndarray,
          ranges: np.ndarray, u: np.ndarray, dt: float, params: ControllerParams,
-         spec: RobotSpec) -> tuple[ControllerState, np.ndarray, np.ndarray]:
+         spec: RobotSpec) -> tuple[Memory, np.ndarray, np.ndarray]:
     """One control step for every robot of the batch.
 
     Args:
-        state: memory from the previous step.
+        memory: the controller's memory from the previous step.
         levels: ``[..., 4, 3]`` screen levels (0-255 scale) of R, G, B under each sensor.
         beam_angles: ``[..., K]`` proximity beam directions in the robot frame (rad).
         ranges: ``[..., K]`` proximity ranges, surface to surface (m), +inf = nothing.
@@ -216,34 +134,34 @@ def step(state: ControllerState, levels: np.ndarray, beam_angles: np.ndarray,
         dt: control period (s).
 
     Returns:
-        ``(new state, wheel speeds [..., 2] (left, right) in rad/s, release request [...])``.
+        ``(new memory, wheel speeds [..., 2] (left, right) in rad/s, release request [...])``.
     """
-    lead = state.mode.shape
+    lead = memory.state.shape
     k = ranges.shape[-1]
-    mode = state.mode.reshape(-1)
+    state = memory.state.reshape(-1)
     colours = levels.reshape(-1, 4, levels.shape[-1])
     attractive = colours[..., params.attractive_channel.index]
     a_mean = _mean4(attractive)
     u = u.reshape(-1, UNIFORMS_PER_STEP)
-    turn_left = state.turn_left_rad.reshape(-1).copy()
-    timer = state.timer_s.reshape(-1).copy()
+    turn_left = memory.turn_left_rad.reshape(-1).copy()
+    timer = memory.timer_s.reshape(-1).copy()
 
     # The conditions of Fig. 3 as masks, each robot in exactly one branch (stop_now is
     # within seeking, seeking within moving, guide_threshold <= stop_threshold).
-    seeking = _SEEKING[mode]
+    seeking = _SEEKING[state]
     stop_now = seeking & (a_mean >= params.stop_threshold)
     beam_ranges = ranges.reshape(-1, k)
     nearest_range = beam_ranges[:, 0]
     for beam in range(1, k):  # the nearest of the beams (a minimum over a short axis is slow)
         nearest_range = np.minimum(nearest_range, beam_ranges[:, beam])
-    near = (_MOVING[mode] ^ stop_now) & (nearest_range <= params.avoid_range_m)
+    near = (_MOVING[state] ^ stop_now) & (nearest_range <= params.avoid_range_m)
     free = seeking & ~(stop_now | near)
     guided = free & (a_mean >= params.guide_threshold)
     wander = free ^ guided
-    release = mode == _STOPPING
-    new_mode = _NEXT[mode]
-    new_mode[guided] = _GUIDED
-    new_mode[stop_now] = _STOPPING if params.release else _STOPPED
+    release = state == _STOPPING
+    new_state = _NEXT[state]
+    new_state[guided] = _GUIDED
+    new_state[stop_now] = _STOPPING if params.release else _STOPPED
 
     # Avoidance: a sharp turn away from the obstacle, on the spot, then a straight run.
     hit = near.nonzero()[0]
@@ -256,24 +174,24 @@ def step(state: ControllerState, levels: np.ndarray, beam_angles: np.ndarray,
         avoid_angle = params.avoid_turn_min_rad + u_hit[:, _AVOID_ANGLE] * (
             params.avoid_turn_max_rad - params.avoid_turn_min_rad)
         turn_left[hit] = -side * avoid_angle
-        new_mode[hit] = _AVOID_TURN
-    turning = ((mode == _AVOID_TURN) | near).nonzero()[0]
+        new_state[hit] = _AVOID_TURN
+    turning = ((state == _AVOID_TURN) | near).nonzero()[0]
     if turning.size:
         left = turn_left[turning]
         rate = np.sign(left) * np.minimum(params.max_turn_rate_rad_s, np.abs(left) / dt)
         half = rate * spec.wheel_base_m / 2.0
         left = left - rate * dt
         turn_done = turning[np.abs(left) <= 1e-9]
-        new_mode[turn_done] = _AVOID_STRAIGHT
+        new_state[turn_done] = _AVOID_STRAIGHT
         timer[turn_done] = params.avoid_straight_s
-    straight = ((mode == _AVOID_STRAIGHT) & ~near).nonzero()[0]
+    straight = ((state == _AVOID_STRAIGHT) & ~near).nonzero()[0]
     if straight.size:
         timer[straight] -= dt
-        new_mode[straight[timer[straight] <= 1e-9]] = _WANDER
+        new_state[straight[timer[straight] <= 1e-9]] = _WANDER
 
     # Wandering: a random turn theta_w at exponential intervals, steered like eq. 9-10.
     p_turn = -math.expm1(-dt / params.wander_interval_s)
-    turn_left[wander & (mode == _GUIDED)] = 0.0
+    turn_left[wander & (state == _GUIDED)] = 0.0
     draw = (wander & (u[:, _WANDER_DRAW] < p_turn)).nonzero()[0]
     turn_left[draw] = (2.0 * u[draw, _WANDER_ANGLE] - 1.0) * params.wander_turn_max_rad
     # Pheromone-guided motion: steer to the fused heading of eq. 4-5.
@@ -290,8 +208,8 @@ def step(state: ControllerState, levels: np.ndarray, beam_angles: np.ndarray,
         turn_left[turning] = left
         wheels[turning, 0] = -half
         wheels[turning, 1] = half
-    wheels[_STILL[mode] | stop_now] = 0.0
+    wheels[_STILL[state] | stop_now] = 0.0
     wheels /= spec.wheel_radius_m
-    new_state = ControllerState(new_mode.reshape(lead), turn_left.reshape(lead),
-                                timer.reshape(lead))
-    return new_state, wheels.reshape(lead + (2,)), release.reshape(lead)
+    new_memory = Memory(new_state.reshape(lead), turn_left.reshape(lead),
+                        timer.reshape(lead))
+    return new_memory, wheels.reshape(lead + (2,)), release.reshape(lead)

@@ -20,22 +20,23 @@ from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import Image, JointState, LaserScan
 from std_srvs.srv import Trigger
 
-from colcos_interfaces_py import codec, names, qos
+from colcos_interfaces_py import codec, names
+from colcos_runtime import qos
 from colcos_interfaces_py.errors import ConfigError, InterfaceError, MessageFormatError
-from colcos_interfaces_py.ros_params import (
+from colcos_runtime.parameters import (
     Knob,
     declare_knobs,
     refuse_unknown_parameters,
     reject_changes,
 )
-from colcos_interfaces_py.rosmain import spin_node
+from colcos_runtime.rosmain import spin_node
 from colcos_interfaces_py.seeding import robot_rng
 from colcos_interfaces_py.settings import from_mapping, replace_path
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_robot import controller
-from colcos_robot.controller import ControllerParams, ControllerState
+from colcos_robot.controller import ControllerParams, Memory
 from colcos_robot.readings import ReadingPairer
-from colcos_robot.runtime import RobotRuntime
+from colcos_interfaces_py.robot_process import RobotRuntime
 
 KNOBS = [Knob(f.name, (f.name,)) for f in ControllerParams.__dataclass_fields__.values()]
 RUNTIME_KNOBS = [Knob(f.name, (f.name,)) for f in RobotRuntime.__dataclass_fields__.values()]
@@ -67,7 +68,7 @@ class RobotNode(Node):
                                   "--ros-args -r __ns:=/robot_<n> or -p index:=<n>") from err
         self.index = index
         self.rng = robot_rng(seed, index)
-        self.state = ControllerState.initial(())
+        self.state = Memory.initial(())
         self.readings = ReadingPairer()
         self.releasing = False
         self.faults: set[str] = set()
@@ -174,7 +175,7 @@ class RobotNode(Node):
         self.state = new_state
         self._send(stamp, float(wheels[0]), float(wheels[1]))
 
-    def _on_released(self, future: Any, stamp: int, new_state: ControllerState) -> None:
+    def _on_released(self, future: Any, stamp: int, new_state: Memory) -> None:
         self.releasing = False
         answer = future.result()
         if answer is not None and (answer.success or answer.message == _ALREADY_RELEASED):

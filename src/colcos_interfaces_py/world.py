@@ -19,7 +19,7 @@ import yaml
 from colcos_interfaces_py.errors import ConfigError
 from colcos_interfaces_py.settings import check_record, from_mapping, replace_path, setting
 from colcos_interfaces_py.spec import DEFAULT_SPEC
-from colcos_robot.controller import Channel, ControllerParams, release_follows_repellent
+from colcos_interfaces_py.controller_params import Channel, ControllerParams, release_follows_repellent
 
 # Paper IV-C: goal grids 2x1 ... 4x3 for N = 2 ... 12 (columns along x, rows along y).
 PAPER_GRIDS = {2: (2, 1), 4: (2, 2), 6: (3, 2), 8: (4, 2), 10: (5, 2), 12: (4, 3)}
@@ -39,7 +39,7 @@ class Sensing(enum.Enum):
     ANALYTIC = "analytic"  # the raw field at the sensor's point (paper's simulation)
 
 
-class Mode(enum.Enum):
+class ArenaMode(enum.Enum):
     """Where poses and readings come from."""
 
     SIM = "sim"  # the arena simulates physics, colour sensors and proximity
@@ -176,7 +176,7 @@ class TrialConfig:
                              source="chosen (CALIBRATION.md)")
     control_rate_hz: float = setting(5.0, "control steps per second", lo=0.1, hi=1000.0,
                                      source="chosen (CALIBRATION.md)")
-    mode: Mode = setting(Mode.SIM, "sim: simulated physics and sensors; rig: poses from "
+    mode: ArenaMode = setting(ArenaMode.SIM, "sim: simulated physics and sensors; rig: poses from "
                          "/<robot>/tracked_pose, no physics and no simulated sensors "
                          "(needs timing realtime)")
     timing: Timing = setting(Timing.LOCKSTEP, "lockstep (deterministic) or realtime")
@@ -225,7 +225,7 @@ class WorldConfig:
         if abs(dt_ns - round(dt_ns)) > 1e-6:
             raise ConfigError(f"world.trial.control_rate_hz = {self.trial.control_rate_hz!r}: "
                               "expected a rate whose period is a whole number of ns")
-        if self.trial.mode is Mode.RIG and self.trial.timing is not Timing.REALTIME:
+        if self.trial.mode is ArenaMode.RIG and self.trial.timing is not Timing.REALTIME:
             raise ConfigError(f"world.trial.timing = {self.trial.timing.value!r} with "
                               "world.trial.mode = 'rig': expected 'realtime' (real robots "
                               "move on the wall clock; set trial.timing: realtime)")

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from colcos_arena.config import WorldConfig
-from colcos_arena.sim import Simulation
+from colcos_interfaces_py.world import WorldConfig
+from colcos_arena.trial import Simulation
 from colcos_interfaces_py import codec
 from colcos_interfaces_py.seeding import robot_rng
 from colcos_interfaces_py.spec import DEFAULT_SPEC, RobotSpec
@@ -77,7 +77,7 @@ def run(config: WorldConfig, seeds: Sequence[int], spec: RobotSpec = DEFAULT_SPE
     n = config.robots.count
     live = np.arange(len(sim.seeds))
     streams = RobotStreams(sim.seeds, n, math.ceil(config.trial.t_out_s / config.dt) + 1)
-    state = controller.ControllerState.initial((len(sim.seeds), n))
+    state = controller.Memory.initial((len(sim.seeds), n))
     beams = np.asarray(spec.proximity_angles_rad)
     trajectory = [sim.poses.copy()] if record else None
     while True:
@@ -108,7 +108,7 @@ def run(config: WorldConfig, seeds: Sequence[int], spec: RobotSpec = DEFAULT_SPE
             keep = ~sim.finished
             sim, live = sim.subset(np.flatnonzero(keep)), live[keep]
             streams.subset(keep)
-            state = controller.ControllerState(state.mode[keep], state.turn_left_rad[keep],
+            state = controller.Memory(state.state[keep], state.turn_left_rad[keep],
                                                state.timer_s[keep])
         sim.advance()
         if trajectory is not None:
@@ -118,8 +118,8 @@ def run(config: WorldConfig, seeds: Sequence[int], spec: RobotSpec = DEFAULT_SPE
     return BatchRun(result, np.array(trajectory) if trajectory is not None else None)
 
 
-def _keep(new: controller.ControllerState, old: controller.ControllerState,
-          mask: np.ndarray) -> controller.ControllerState:
-    return controller.ControllerState(np.where(mask, old.mode, new.mode),
+def _keep(new: controller.Memory, old: controller.Memory,
+          mask: np.ndarray) -> controller.Memory:
+    return controller.Memory(np.where(mask, old.state, new.state),
                                       np.where(mask, old.turn_left_rad, new.turn_left_rad),
                                       np.where(mask, old.timer_s, new.timer_s))

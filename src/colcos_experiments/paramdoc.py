@@ -5,12 +5,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from colcos_arena.config import SpeciesConfig, WorldConfig
+from colcos_interfaces_py.world import SpeciesConfig, WorldConfig
 from colcos_interfaces_py.settings import describe, markdown_table
 from colcos_interfaces_py.spec import DEFAULT_SPEC
-from colcos_robot.runtime import RobotRuntime
+from colcos_interfaces_py.robot_process import RobotRuntime
 
-BEGIN = "<!-- BEGIN GENERATED TABLES (python -m colcos_arena.paramdoc --write) -->"
+BEGIN = "<!-- BEGIN GENERATED TABLES (python -m colcos_experiments.paramdoc --write) -->"
 END = "<!-- END GENERATED TABLES -->"
 DOC = Path(__file__).resolve().parents[2] / "docs" / "parameters.md"
 

@@ -10,8 +10,8 @@ from typing import Any
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
-from colcos_interfaces_py import dds
-from colcos_interfaces_py.executor import LeanExecutor
+from colcos_runtime import dds
+from colcos_runtime.executor import LeanExecutor
 
 
 def init(argv: list[str] | None, **kwargs: Any) -> None:

@@ -1,12 +1,15 @@
-"""Conversions between rclpy QoS profiles and the bag's plain :class:`~colcos_bag.qos.Qos`."""
+"""rclpy QoS profiles: the contract's plain :class:`~colcos_interfaces_py.qos.Qos` records
+converted to and from rclpy's ``QoSProfile``, and the graph's profiles as rclpy objects."""
 
 from __future__ import annotations
 
 from rclpy.duration import Duration
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
-from colcos_bag.qos import INFINITE, Qos
+from colcos_interfaces_py import qos as contract
+from colcos_interfaces_py.qos import INFINITE, Qos
 
 _INFINITE_NS = INFINITE[0] * 1_000_000_000 + INFINITE[1]
 
@@ -49,3 +52,19 @@ def to_rclpy(qos: Qos) -> QoSProfile:
         liveliness=LivelinessPolicy[qos.liveliness.upper()],
         liveliness_lease_duration=_ros_duration(qos.liveliness_lease_duration),
         avoid_ros_namespace_conventions=qos.avoid_ros_namespace_conventions)
+
+
+PHEROMONE_IMAGE_QOS = to_rclpy(contract.PHEROMONE_IMAGE)
+SENSOR_QOS = to_rclpy(contract.SENSOR)
+COMMAND_QOS = to_rclpy(contract.COMMAND)
+POSE_QOS = to_rclpy(contract.POSE)
+CLOCK_QOS = to_rclpy(contract.CLOCK)
+STATUS_QOS = to_rclpy(contract.STATUS)
+
+# The per-robot, per-step endpoints of arena and robot are created without rclpy's default
+# QoS-event handlers (an incompatible-QoS or incompatible-type warning): every handler is a
+# waitable the executor adds to its wait set on every spin, and the arena has five
+# endpoints a robot (bench/README.md: "Event handlers"). A peer with incompatible QoS is
+# still told by its own handlers; our side stays silent.
+QUIET_PUBLISHER = PublisherEventCallbacks(use_default_callbacks=False)
+QUIET_SUBSCRIPTION = SubscriptionEventCallbacks(use_default_callbacks=False)

@@ -25,7 +25,7 @@ import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
-from colcos_interfaces_py import dds
+from colcos_runtime import dds
 
 BASE_PORT = 11811
 SERVER_PREFIX = "44.53.00.5f.45.50.52.4f.53.49.4d.41"  # server id 0 (third byte)
@@ -89,7 +89,7 @@ def server_profile(server_port: int) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from colcos_interfaces_py.rosmain import spin_node
+    from colcos_runtime.rosmain import spin_node
 
     argv = list(sys.argv if argv is None else argv)
     parser = argparse.ArgumentParser(prog="colcos-discovery-server",

@@ -18,8 +18,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from colcos_arena import collisions, kinematics, pheromones, referee, sensors, world
-from colcos_arena.config import Sensing, WorldConfig
+from colcos_arena import collisions, kinematics, pheromones, placement, referee, sensors
+from colcos_interfaces_py.world import Sensing, WorldConfig
 from colcos_arena.field import FEW_SOURCES
 from colcos_arena.screen import render_layers
 from colcos_interfaces_py.spec import RobotSpec
@@ -50,9 +50,9 @@ class Simulation:
         self.seeds = tuple(int(s) for s in seeds)
         b = len(self.seeds)
         n = config.robots.count
-        goals = world.goal_positions(config)
+        goals = placement.goal_positions(config)
         self.goals = np.broadcast_to(goals, (b,) + goals.shape).copy()
-        self.poses = np.stack([world.initial_poses(config, spec, seed=s, goals=goals)
+        self.poses = np.stack([placement.initial_poses(config, spec, seed=s, goals=goals)
                                for s in self.seeds])
         if self.poses.shape != (b, n, 3):
             raise ValueError(f"initial poses {self.poses.shape}, expected {(b, n, 3)}")

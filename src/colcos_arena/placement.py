@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from colcos_arena.config import PAPER_GRIDS, WorldConfig
+from colcos_interfaces_py.world import PAPER_GRIDS, WorldConfig
 from colcos_arena.errors import ConfigError, PlacementError
 from colcos_interfaces_py.seeding import placement_rng
 from colcos_interfaces_py.spec import RobotSpec
