@@ -1,0 +1,151 @@
+"""A run as its figures see it: the world of its result.json, every robot's path, the screen.
+
+A run directory (written by the arena) holds ``result.json`` and ``trajectory.csv``; its
+screen at a trajectory row is rendered by the World's renderer from the goals and the
+releases made by then. A bag's view (``bag_view``) carries the recorded images instead.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from colcos_arena import pheromones
+from colcos_arena import trajectory as trajectory_file
+from colcos_arena.screen import render_layers
+from colcos_arena.trajectory import Trajectory
+from colcos_interfaces_py.settings import from_mapping
+from colcos_interfaces_py.world import (
+    ArenaConfig,
+    PheromoneConfig,
+    SpeciesConfig,
+    TrialConfig,
+    WorldConfig,
+)
+
+
+@dataclass(frozen=True)
+class Screens:
+    """Recorded screen images: stamps ``[K]`` (s, ascending) and the images ``[H, W, 3]``."""
+
+    times: np.ndarray
+    images: tuple[np.ndarray, ...]
+
+    def at(self, time_s: float) -> np.ndarray:
+        """The image on the screen at ``time_s``: the last one published by then."""
+        k = int(np.searchsorted(self.times, time_s, side="right")) - 1
+        return self.images[max(k, 0)]
+
+
+@dataclass(frozen=True)
+class RunView:
+    """What the figures need of a run: the world's geometry and every robot's path.
+
+    ``screens`` holds a bag's recorded images; without them (a run directory) the heat map
+    renders the screen from the goals and the releases.
+    """
+
+    arena: ArenaConfig
+    attractive: PheromoneConfig
+    repellent: PheromoneConfig
+    goals: np.ndarray  # [G, 2]
+    path: Trajectory
+    title: str
+    screens: Screens | None = None
+    species: tuple[SpeciesConfig, ...] = ()  # further species (result.json)
+    control_period_s: float = 0.2
+    image_period_s: float = 1.0
+    release_s: tuple[float | None, ...] = ()  # each robot's release time (result.json)
+
+    @property
+    def world(self) -> WorldConfig:
+        """The world's pheromones and timing (what rendering its screen needs)."""
+        return WorldConfig(arena=self.arena, attractive=self.attractive,
+                           repellent=self.repellent, species=self.species,
+                           trial=TrialConfig(control_rate_hz=1.0 / self.control_period_s,
+                                             image_period_s=self.image_period_s))
+
+
+def read_record(run_dir: Path, hint: str = "") -> dict[str, Any]:
+    """A run directory's ``result.json``, with the world the figures need.
+
+    Raises:
+        FileNotFoundError: no result.json (``hint`` says what to give instead).
+        ValueError: it lacks the arena, the pheromones or the goals.
+    """
+    result_path = run_dir / "result.json"
+    if not result_path.is_file():
+        raise FileNotFoundError(f"{run_dir}: no result.json ({hint or 'not a run directory?'})")
+    record: dict[str, Any] = json.loads(result_path.read_text(encoding="utf-8"))
+    for key in ("arena", "pheromones", "goals"):
+        if key not in record:
+            raise ValueError(f"{result_path}: no {key!r} (written by an older colcos?)")
+    return record
+
+
+def run_title(record: dict[str, Any]) -> str:
+    """The figures' title of a result.json record: seed, robots, outcome, T_f."""
+    outcome = "success" if record["success"] else "failure"
+    t_f = record.get("finishing_time_s")
+    return (f"seed {record['seed']}, {len(record['robots'])} robots: {outcome}"
+            + (f", T_f = {t_f:.1f} s" if t_f is not None else ""))
+
+
+def view_of(record: dict[str, Any], path: Trajectory, title: str,
+            screens: Screens | None = None) -> RunView:
+    """The view of a result.json record with the robots' ``path``."""
+    return RunView(from_mapping(ArenaConfig, record["arena"], "arena"),
+                   from_mapping(PheromoneConfig, record["pheromones"]["attractive"],
+                                "pheromones.attractive"),
+                   from_mapping(PheromoneConfig, record["pheromones"]["repellent"],
+                                "pheromones.repellent"),
+                   np.array([g["position"] for g in record["goals"]], dtype=np.float64),
+                   path, title, screens,
+                   tuple(from_mapping(SpeciesConfig, one, f"pheromones.species[{i}]")
+                         for i, one in enumerate(record["pheromones"].get("species", []))),
+                   float(record.get("control_period_s", 0.2)),
+                   float(record.get("image_period_s", 1.0)),
+                   tuple(r.get("release_time_s") for r in record.get("robots", [])))
+
+
+def load_run(run_dir: Path) -> RunView:
+    """Read a run directory (result.json + trajectory.csv)."""
+    run_dir = Path(run_dir)
+    hint = (f"a bag directory: use colcos-plot --bag {run_dir}"
+            if (run_dir / "metadata.yaml").is_file() else "")
+    record = read_record(run_dir, hint)
+    return view_of(record, trajectory_file.read(run_dir), run_title(record))
+
+
+def releases_at(view: RunView, index: int) -> tuple[np.ndarray, np.ndarray]:
+    """(release positions ``[N, 2]``, active ``[N]``) at trajectory row ``index``.
+
+    A released robot stands still, so its repellent lies where it stood when released.
+    """
+    released = view.path.released[index]
+    first = np.argmax(view.path.released, axis=0)  # first row released, per robot
+    xy = view.path.poses[first, np.arange(released.size), :2]
+    return xy, released
+
+
+def screen_at(view: RunView, index: int) -> np.ndarray:
+    """The screen image at trajectory row ``index``: recorded (a bag) or rendered."""
+    if view.screens is not None:
+        return view.screens.at(float(view.path.times[index]))
+    xy, active = releases_at(view, index)
+    world = view.world
+    dt = world.dt
+    if len(view.release_s) == active.size:  # when each release was made (the arena's record)
+        made = np.array([np.nan if s is None else s for s in view.release_s])
+    else:  # no record: the first row that shows it (the node records a release a row late)
+        made = view.path.times[np.argmax(view.path.released, axis=0)]
+    steps = np.where(active, np.rint(np.nan_to_num(made) / dt), -1).astype(np.int64)
+    layers = pheromones.layers(world, view.goals[None], xy[None], active[None],
+                               (steps * dt)[None])
+    step = round(float(view.path.times[index]) / dt)
+    shown = pheromones.image_steps(world, step, steps[None])[0] * dt  # what the screen showed
+    return render_layers(layers, float(shown), view.arena)
