@@ -14,7 +14,11 @@ import cv2
 import numpy as np
 
 from colcos_interfaces_py.world import ArenaConfig
-from colcos_rig import synthetic, tracking
+from colcos_rig import synthetic
+from colcos_rig.calibration import calibrate
+from colcos_rig.markers import draw_calibration_markers
+from colcos_rig.rig_config import get_dictionary, load_rig_config
+from colcos_rig.tracker import Tracker
 
 
 def best_rate(fn, frames: int, repeats: int = 3) -> float:
@@ -38,12 +42,12 @@ def main() -> None:
     cam = synthetic.camera_homography(arena, np.array([[110, 1000], [1800, 1030],
                                                        [1840, 60], [80, 40]], dtype=float))
     robots = {f"robot_{i}": 9 + i for i in range(1, args.robots + 1)}
-    config = tracking.load_rig_config({"robots": robots})
+    config = load_rig_config({"robots": robots})
     screen = np.zeros((1080, 1920, 3), dtype=np.uint8)
     screen[..., 2] = np.linspace(0, 255, 1920, dtype=np.uint8)[None, :]
-    shown = tracking.draw_calibration_markers(screen, config.calibration,
-                                              config.tracker.dictionary, arena)
-    calibration = tracking.calibrate(
+    shown = draw_calibration_markers(screen, config.calibration,
+                                     config.tracker.dictionary, arena)
+    calibration = calibrate(
         synthetic.render_frame(shown, arena, cam, size, np.zeros((0, 3)), [], "DICT_4X4_50"),
         config)
     rng = np.random.default_rng(1)
@@ -51,9 +55,9 @@ def main() -> None:
     poses = np.column_stack([xs, 0.4 + 0.3 * np.sin(7 * xs), rng.uniform(-3, 3, args.robots)])
     frame = synthetic.render_frame(screen, arena, cam, size, poses, list(robots.values()),
                                    "DICT_4X4_50", blur_sigma_px=1.0, noise_sigma=3.0, rng=rng)
-    tracker = tracking.Tracker(config, calibration)
+    tracker = Tracker(config, calibration)
     assert len(tracker.poses(frame)) == args.robots, "not every robot found in the frame"
-    plain = cv2.aruco.ArucoDetector(tracking.get_dictionary("DICT_4X4_50"),
+    plain = cv2.aruco.ArucoDetector(get_dictionary("DICT_4X4_50"),
                                     cv2.aruco.DetectorParameters())
     png = cv2.imencode(".png", frame[..., ::-1])[1]
 

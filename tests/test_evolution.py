@@ -15,7 +15,7 @@ from colcos_experiments import engine
 from colcos_arena import evolution, pheromones
 from colcos_interfaces_py.world import ArenaConfig, Emission, PheromoneConfig, Sensing, Source
 from colcos_arena.field import field, levels, screen_value
-from colcos_arena.screen import pixel_centre
+from colcos_interfaces_py.screen import pixel_centre
 from colcos_arena.sensors import layer_levels
 from colcos_arena.trial import Simulation
 from colcos_interfaces_py.errors import ConfigError

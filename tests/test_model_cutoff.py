@@ -13,7 +13,8 @@ import pytest
 from colcos_arena import neighbours, placement
 from colcos_interfaces_py.world import PheromoneConfig, load
 from colcos_arena.field import cutoff_m, field, gaussian, in_reach, levels, screen_value
-from colcos_arena.screen import pixel_centre, render, static_layer
+from colcos_arena.screen import render, static_layer
+from colcos_interfaces_py.screen import pixel_centre
 
 NO_CUTOFF = 1e6  # cutoff_sigmas far beyond any arena
 

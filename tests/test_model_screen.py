@@ -8,7 +8,8 @@ import pytest
 
 from colcos_interfaces_py.world import ArenaConfig, PheromoneConfig, Sensing, load
 from colcos_arena.field import field, levels, screen_value
-from colcos_arena.screen import pixel_centre, pixel_of, render, snap_to_pixels
+from colcos_arena.screen import render
+from colcos_interfaces_py.screen import pixel_centre, pixel_of, snap_to_pixels
 from colcos_arena.sensors import colour_levels, sensor_points
 from colcos_arena.placement import goal_positions
 from colcos_interfaces_py.spec import BLUE, DEFAULT_SPEC, GREEN, RED

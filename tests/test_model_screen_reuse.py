@@ -10,7 +10,8 @@ import pytest
 from colcos_interfaces_py import world as world_config
 from colcos_arena import pheromones, screen, sensors
 from colcos_interfaces_py.world import ArenaConfig, PheromoneConfig
-from colcos_arena.screen import pixel_of, render
+from colcos_arena.screen import render
+from colcos_interfaces_py.screen import pixel_of
 from colcos_arena.trial import Simulation
 from colcos_interfaces_py.spec import DEFAULT_SPEC, RED
 

@@ -25,9 +25,11 @@ def screen_out(monkeypatch):
 
 
 def test_surface_equals_the_image_and_markers_sit_on_the_layout(screen_out):
-    from colcos_rig import tracking
+    from colcos_rig.detection import MarkerDetector
+    from colcos_rig.markers import calibration_corners_px
+    from colcos_rig.rig_config import CalibrationLayout
     image = np.random.default_rng(3).integers(0, 256, (1080, 1920, 3), dtype=np.uint8)
-    layout = tracking.CalibrationLayout()
+    layout = CalibrationLayout()
     screen = screen_out.Screen(ARENA, fullscreen=True)
     try:
         screen.show(image)
@@ -40,7 +42,7 @@ def test_surface_equals_the_image_and_markers_sit_on_the_layout(screen_out):
     # Outside the markers' white squares the image is untouched.
     expect = image.copy()
     q, s = layout.quiet_px, layout.size_px
-    corners = tracking.calibration_corners_px(layout, ARENA)
+    corners = calibration_corners_px(layout, ARENA)
     for c in corners:
         col, row = c[0].astype(int)
         expect[row - q:row + s + q, col - q:col + s + q] = shown[row - q:row + s + q,
@@ -48,7 +50,7 @@ def test_surface_equals_the_image_and_markers_sit_on_the_layout(screen_out):
     assert np.array_equal(shown, expect)
     # The detector finds each marker with its corners at the layout's pixel edges
     # (OpenCV puts pixel centres at integers, so edges are at -0.5).
-    ids, found = tracking.MarkerDetector("DICT_4X4_50", large=True).detect(shown)
+    ids, found = MarkerDetector("DICT_4X4_50", large=True).detect(shown)
     assert sorted(ids.tolist()) == [0, 1, 2, 3]
     for k, marker in enumerate(layout.ids):
         got = found[ids.tolist().index(marker)]
@@ -68,7 +70,7 @@ def _call(part: _Participant, client, request, timeout: float = 10.0):
 def test_display_node_shows_images_and_markers_on_demand(procs, ros_env, tmp_path, screen_out):
     import cv2
 
-    from colcos_rig import tracking
+    from colcos_rig.rig_config import CalibrationLayout
     shot = tmp_path / "shot.png"
     procs.env["SDL_VIDEODRIVER"] = "dummy"
     procs.start("display", [str(BIN / "colcos-display"), "--ros-args", "-p",
@@ -93,7 +95,7 @@ def test_display_node_shows_images_and_markers_on_demand(procs, ros_env, tmp_pat
         assert deadline_ok, "the screen never showed the published image"
         answer = _call(part, markers, SetBool.Request(data=True))
         assert (answer.success, answer.message) == (True, "calibration markers shown")
-        expected = screen_out.compose(image, ARENA, True, tracking.CalibrationLayout(),
+        expected = screen_out.compose(image, ARENA, True, CalibrationLayout(),
                                       "DICT_4X4_50")
         assert np.array_equal(screenshot(), expected)
         assert _call(part, markers, SetBool.Request(data=False)).message == \

@@ -130,10 +130,25 @@ def test_unknown_keys_and_assignments_are_refused():
 def test_rig_logic_modules_do_not_import_rclpy():
     import subprocess
     import sys
-    modules = ["colcos_rig.frames", "colcos_rig.bridge", "colcos_rig.tracking",
-               "colcos_rig.synthetic", "colcos_rig.screen_out"]
+    modules = ["colcos_rig.frames", "colcos_rig.bridge", "colcos_rig.rig_config",
+               "colcos_rig.markers", "colcos_rig.detection", "colcos_rig.calibration",
+               "colcos_rig.tracker", "colcos_rig.synthetic", "colcos_rig.screen_out"]
     code = (f"import sys\nfor m in {modules!r}: __import__(m)\n"
             "print(sorted(k for k in sys.modules if k.split('.')[0] == 'rclpy'))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip().splitlines()[-1]
+    assert out == "[]"
+
+
+def test_rig_modules_do_not_import_the_arena():
+    import pkgutil
+    import subprocess
+    import sys
+
+    import colcos_rig
+    modules = [f"colcos_rig.{m.name}" for m in pkgutil.iter_modules(colcos_rig.__path__)]
+    code = (f"import sys\nfor m in {modules!r}: __import__(m)\n"
+            "print(sorted(k for k in sys.modules if k.split('.')[0] == 'colcos_arena'))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.strip().splitlines()[-1]
     assert out == "[]"

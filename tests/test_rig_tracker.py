@@ -18,7 +18,13 @@ from sensor_msgs.msg import Image
 from colcos_interfaces_py.world import ArenaConfig
 from colcos_interfaces_py import codec, names
 from colcos_runtime import qos
-from colcos_rig import synthetic, tracking
+from colcos_rig import synthetic
+from colcos_rig.calibration import Calibration, apply_homography, calibrate
+from colcos_rig.errors import ConfigError
+from colcos_rig.markers import draw_calibration_markers, marker_corners_m
+from colcos_rig.rig_config import RigConfig, TrackerSettings, load_rig_config
+from colcos_rig.tracker import (Tracker, Visibility, correct_parallax, heading_error,
+                                marker_sides_m, poses_from_corners)
 
 ARENA = ArenaConfig()
 CAMERA = (1920, 1200)
@@ -29,8 +35,8 @@ POSITION_TOL_M = 0.002
 HEADING_TOL_RAD = math.radians(1.0)
 
 
-def rig_config(**tracker) -> tracking.RigConfig:
-    return tracking.load_rig_config({"robots": ROBOTS, "tracker": tracker})
+def rig_config(**tracker) -> RigConfig:
+    return load_rig_config({"robots": ROBOTS, "tracker": tracker})
 
 
 def pheromone_screen() -> np.ndarray:
@@ -47,11 +53,11 @@ def scene():
     cam = synthetic.camera_homography(ARENA, QUAD)
     screen = pheromone_screen()
     config = rig_config()
-    shown = tracking.draw_calibration_markers(screen, config.calibration,
-                                              config.tracker.dictionary, ARENA)
+    shown = draw_calibration_markers(screen, config.calibration,
+                                     config.tracker.dictionary, ARENA)
     frame = synthetic.render_frame(shown, ARENA, cam, CAMERA, np.zeros((0, 3)), [],
                                    config.tracker.dictionary, rng=np.random.default_rng(7))
-    return cam, screen, frame, tracking.calibrate(frame, config)
+    return cam, screen, frame, calibrate(frame, config)
 
 
 def poses_for(seed: int) -> np.ndarray:
@@ -72,15 +78,15 @@ def test_calibration_matches_the_true_camera(scene):
     assert calibration.rms_error_m < 0.0005
     # Camera -> arena of the calibration equals the true camera's inverse over the arena.
     grid = np.stack(np.meshgrid(np.linspace(0, 1.43, 12), np.linspace(0, 0.8, 7)), -1)
-    seen = tracking.apply_homography(cam, grid)
-    back = tracking.apply_homography(calibration.homography, seen)
+    seen = apply_homography(cam, grid)
+    back = apply_homography(calibration.homography, seen)
     assert np.abs(back - grid).max() < 0.001
 
 
 def test_poses_within_2_mm_and_1_degree_no_swaps_on_noisy_frames(scene):
     cam, screen, _, calibration = scene
     config = rig_config()
-    tracker = tracking.Tracker(config, calibration)
+    tracker = Tracker(config, calibration)
     worst_pos, worst_heading = 0.0, 0.0
     for seed in (1, 2, 3):
         truth = poses_for(seed)
@@ -96,7 +102,7 @@ def test_poses_within_2_mm_and_1_degree_no_swaps_on_noisy_frames(scene):
             assert nearest == k, f"seed {seed}: {robot} found at robot_{nearest + 1}'s pose"
             worst_pos = max(worst_pos, math.hypot(x - truth[k, 0], y - truth[k, 1]))
             worst_heading = max(worst_heading,
-                                abs(float(tracking.heading_error(heading, truth[k, 2]))))
+                                abs(float(heading_error(heading, truth[k, 2]))))
     print(f"worst position error {worst_pos * 1000:.2f} mm, heading "
           f"{math.degrees(worst_heading):.2f} deg")
     assert worst_pos <= POSITION_TOL_M
@@ -107,7 +113,7 @@ def test_poses_within_2_mm_and_1_degree_no_swaps_on_noisy_frames(scene):
 def test_robots_outside_the_view_are_lost_then_found(scene):
     cam, screen, _, calibration = scene
     config = rig_config(lost_after_s=0.3)
-    tracker = tracking.Tracker(config, calibration)
+    tracker = Tracker(config, calibration)
     truth = poses_for(4)
     outside = truth.copy()
     outside[1] = (-0.3, 0.4, 0.0)  # robot_2 off the screen, outside the camera frame
@@ -123,35 +129,35 @@ def test_robots_outside_the_view_are_lost_then_found(scene):
         lost.append(tracker.update(seen, k * 100_000_000).lost)
     assert lost == [(), (), (), ("robot_2", "robot_6"), ()]
     change = tracker.update(tracker.poses(frames[1]), 500_000_000)
-    assert change == tracking.Visibility(lost=(), found=("robot_2", "robot_6"))
+    assert change == Visibility(lost=(), found=("robot_2", "robot_6"))
     assert tracker.lost == set()
 
 
 def test_marker_corners_give_back_the_pose_and_parallax_is_undone():
     poses = np.array([[0.3, 0.2, 0.0], [1.0, 0.5, 2.0], [0.5, 0.6, -3.1]])
-    corners = tracking.marker_corners_m(poses, 0.03)
-    assert np.allclose(tracking.poses_from_corners(corners), poses, atol=1e-12)
-    assert np.allclose(tracking.marker_sides_m(corners), 0.03, atol=1e-12)
+    corners = marker_corners_m(poses, 0.03)
+    assert np.allclose(poses_from_corners(corners), poses, atol=1e-12)
+    assert np.allclose(marker_sides_m(corners), 0.03, atol=1e-12)
     # A marker 2 cm above the screen, seen from a camera 1.4 m above (0.7, 0.4):
-    settings = tracking.TrackerSettings(marker_height_m=0.02, camera_position_m=(0.7, 0.4, 1.4))
+    settings = TrackerSettings(marker_height_m=0.02, camera_position_m=(0.7, 0.4, 1.4))
     top = np.array([[1.2, 0.1]])
     on_screen = np.array([0.7, 0.4]) + (top - [0.7, 0.4]) * 1.4 / (1.4 - 0.02)
-    assert np.allclose(tracking.correct_parallax(on_screen, settings), top, atol=1e-15)
+    assert np.allclose(correct_parallax(on_screen, settings), top, atol=1e-15)
 
 
 def test_config_errors_name_the_value():
-    with pytest.raises(tracking.ConfigError, match=r"rig robots.robot_2 = 1: that ID is a "
-                                                   r"calibration marker \(\[0, 1, 2, 3\]\)"):
-        tracking.load_rig_config({"robots": {"robot_1": 5, "robot_2": 1}})
-    with pytest.raises(tracking.ConfigError, match=r"rig robots.robot_2 = 5: already robot_1's"):
-        tracking.load_rig_config({"robots": {"robot_1": 5, "robot_2": 5}})
-    with pytest.raises(tracking.ConfigError, match=r"robots.robot_1 = 50: expected a marker "
-                                                   r"ID 0 .. 49 of DICT_4X4_50"):
-        tracking.load_rig_config({"robots": {"robot_1": 50}})
-    with pytest.raises(tracking.ConfigError, match=r"ArUco dictionary 'DICT_9X9': expected"):
-        tracking.load_rig_config({"tracker": {"dictionary": "DICT_9X9"}})
-    with pytest.raises(tracking.ConfigError, match=r"unknown key rig.camera; valid keys"):
-        tracking.load_rig_config({"camera": {}})
+    with pytest.raises(ConfigError, match=r"rig robots.robot_2 = 1: that ID is a "
+                                          r"calibration marker \(\[0, 1, 2, 3\]\)"):
+        load_rig_config({"robots": {"robot_1": 5, "robot_2": 1}})
+    with pytest.raises(ConfigError, match=r"rig robots.robot_2 = 5: already robot_1's"):
+        load_rig_config({"robots": {"robot_1": 5, "robot_2": 5}})
+    with pytest.raises(ConfigError, match=r"robots.robot_1 = 50: expected a marker "
+                                          r"ID 0 .. 49 of DICT_4X4_50"):
+        load_rig_config({"robots": {"robot_1": 50}})
+    with pytest.raises(ConfigError, match=r"ArUco dictionary 'DICT_9X9': expected"):
+        load_rig_config({"tracker": {"dictionary": "DICT_9X9"}})
+    with pytest.raises(ConfigError, match=r"unknown key rig.camera; valid keys"):
+        load_rig_config({"camera": {}})
 
 
 def test_calibrate_cli_and_refusal_without_calibration(scene, procs, tmp_path):
@@ -162,10 +168,10 @@ def test_calibrate_cli_and_refusal_without_calibration(scene, procs, tmp_path):
     done = procs.run([str(BIN / "colcos-tracker"), "calibrate", str(png), "-o", str(out)], 60)
     assert done.returncode == 0, done.stderr
     assert f"calibration written to {out}" in done.stdout
-    saved = tracking.Calibration.load(out)
+    saved = Calibration.load(out)
     grid = np.array([[0.1, 0.1], [1.3, 0.7], [0.7, 0.4]])
-    assert np.abs(tracking.apply_homography(
-        saved.homography, tracking.apply_homography(cam, grid)) - grid).max() < 0.001
+    assert np.abs(apply_homography(
+        saved.homography, apply_homography(cam, grid)) - grid).max() < 0.001
     blank = tmp_path / "blank.png"
     cv2.imwrite(str(blank), screen)
     done = procs.run([str(BIN / "colcos-tracker"), "calibrate", str(blank), "-o",
@@ -213,7 +219,7 @@ def test_tracker_node_publishes_poses_and_lost_robots(scene, procs, ros_env, tmp
         ids = list(ROBOTS.values())
         frames = [synthetic.render_frame(screen, ARENA, cam, CAMERA, p, ids, "DICT_4X4_50",
                                          rng=np.random.default_rng(1)) for p in (truth, partial)]
-        expected = tracking.Tracker(rig_config(), calibration).poses(frames[0])
+        expected = Tracker(rig_config(), calibration).poses(frames[0])
         for k in range(4):  # image time 0.0, 0.1, 0.2, 0.3 s
             msg = codec.encode_rgb_image(frames[min(k, 1)], k * 100_000_000)
             camera.pub.publish(msg)

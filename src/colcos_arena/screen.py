@@ -1,6 +1,7 @@
-"""The screen: pixel geometry of the arena and the rendered pheromone image (eq. 8).
+"""The screen: the rendered pheromone image (eq. 8), one value per pixel centre.
 
-Image row 0 is the arena's far edge (y = height): the image reads like a top view with y up.
+The pixel geometry (image row 0 is the arena's far edge, y = height) is in
+:mod:`colcos_interfaces_py.screen`.
 Channels follow the paper's text (erratum 1): red = repellent, green free, blue = attractive.
 """
 
@@ -12,44 +13,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from colcos_arena import evolution
+from colcos_interfaces_py.screen import pixel_axes
 from colcos_interfaces_py.world import ArenaConfig, PheromoneConfig
 from colcos_arena.field import cutoff_m, gaussian, in_reach, levels, screen_value
 from colcos_arena.pheromones import Layer, by_channel, paper_layers
-
-
-def pixel_of(points: np.ndarray, arena: ArenaConfig) -> tuple[np.ndarray, np.ndarray]:
-    """(row, column) of the pixel under each point ``[..., 2]``, clipped to the screen."""
-    px = arena.width_m / arena.pixels_x
-    py = arena.height_m / arena.pixels_y
-    col = np.floor(points[..., 0] / px)
-    row = np.floor((arena.height_m - points[..., 1]) / py)
-    col = np.minimum(np.maximum(col, 0), arena.pixels_x - 1)
-    row = np.minimum(np.maximum(row, 0), arena.pixels_y - 1)
-    return row.astype(np.int64), col.astype(np.int64)
-
-
-def pixel_centre(row: np.ndarray, col: np.ndarray, arena: ArenaConfig) -> np.ndarray:
-    """Arena position ``[..., 2]`` of pixel centres."""
-    px = arena.width_m / arena.pixels_x
-    py = arena.height_m / arena.pixels_y
-    x, y = (col + 0.5) * px, arena.height_m - (row + 0.5) * py
-    centres = np.empty(np.broadcast_shapes(x.shape, y.shape) + (2,))
-    centres[..., 0] = x
-    centres[..., 1] = y
-    return centres
-
-
-def snap_to_pixels(points: np.ndarray, arena: ArenaConfig) -> np.ndarray:
-    """The centre of the pixel under each point: where a sensor on the screen reads."""
-    row, col = pixel_of(points, arena)
-    return pixel_centre(row, col, arena)
-
-
-def _pixel_axes(arena: ArenaConfig) -> tuple[np.ndarray, np.ndarray]:
-    """x of every column's pixel centres ``[W]`` and y of every row's ``[H]``."""
-    xs = pixel_centre(np.zeros(1, dtype=np.int64), np.arange(arena.pixels_x), arena)[..., 0]
-    ys = pixel_centre(np.arange(arena.pixels_y), np.zeros(1, dtype=np.int64), arena)[..., 1]
-    return xs, ys
 
 
 # The last sums of ``_channel_levels``, one per (spec, arena), at most _KEPT_SUMS, the
@@ -70,7 +37,7 @@ def _channel_levels(sources: np.ndarray, active: np.ndarray, spec: PheromoneConf
     With ``reuse``, a render that only adds sources after the last such render's (a new
     release, as a run goes) starts from that render's sum.
     """
-    centres_x, centres_y = _pixel_axes(arena)
+    centres_x, centres_y = pixel_axes(arena)
     reach = cutoff_m(spec)
     indices = np.flatnonzero(active)
     positions = np.array(sources[indices], dtype=np.float64)
@@ -153,6 +120,6 @@ def _layer_levels(layer: Layer, t: float, arena: ArenaConfig) -> np.ndarray:
     """Float levels ``[H, W]`` of one trial's layer at every pixel centre."""
     if not layer.spec.evolves:
         return _channel_levels(layer.sources[0], layer.present(t)[0], layer.spec, arena)
-    xs, ys = _pixel_axes(arena)
+    xs, ys = pixel_axes(arena)
     return levels(evolution.grid(xs, ys, layer.sources[0], layer.t0[0], layer.active[0],
                                  layer.spec, t))

@@ -11,7 +11,8 @@ from colcos_interfaces_py.world import ArenaConfig, PheromoneConfig, Sensing
 from colcos_arena.field import levels, screen_value
 from colcos_arena.kinematics import wrap_angle
 from colcos_arena.pheromones import Layer, by_channel, paper_layers
-from colcos_arena.screen import pixel_centre, pixel_of, static_layer
+from colcos_arena.screen import static_layer
+from colcos_interfaces_py.screen import pixel_centre, pixel_of
 from colcos_interfaces_py.spec import (
     ADC_MAX,
     BLUE,

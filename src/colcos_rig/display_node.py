@@ -24,7 +24,7 @@ from colcos_interfaces_py import codec, names
 from colcos_runtime import qos
 from colcos_interfaces_py.errors import InterfaceError, MessageFormatError
 from colcos_runtime.rosmain import spin_node
-from colcos_rig import tracking
+from colcos_rig.rig_config import RigConfig, read_rig_config
 from colcos_rig.screen_out import Screen, compose
 
 NODE = "display"
@@ -34,7 +34,7 @@ _FIXED = ("fullscreen", "screenshot_path", "event_rate_hz")
 class DisplayNode(Node):
     """Puts every pheromone image on the screen; overlays the calibration markers."""
 
-    def __init__(self, config: tracking.RigConfig) -> None:
+    def __init__(self, config: RigConfig) -> None:
         super().__init__(NODE)
         self.config = config
         self.markers = bool(self.declare_parameter(
@@ -130,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
                         "marker layout); the tracker's calibration must use the same one")
     args = parser.parse_args(remove_ros_args(argv)[1:])
     try:
-        config = tracking.read_rig_config(args.config)
+        config = read_rig_config(args.config)
     except InterfaceError as err:
         print(f"colcos-display: {err}", file=sys.stderr)
         return 2

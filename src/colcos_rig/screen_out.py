@@ -15,7 +15,8 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 import pygame
 
 from colcos_interfaces_py.world import ArenaConfig
-from colcos_rig.tracking import CalibrationLayout, draw_calibration_markers
+from colcos_rig.markers import draw_calibration_markers
+from colcos_rig.rig_config import CalibrationLayout
 
 
 def compose(image: np.ndarray | None, arena: ArenaConfig, markers: bool,

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from colcos_interfaces_py.world import ArenaConfig
-from colcos_rig.tracking import get_dictionary
+from colcos_rig.rig_config import get_dictionary
 
 _RES_M = 0.0001  # robot-top texture resolution (0.1 mm per texel)
 _SUPERSAMPLE = 4

@@ -27,8 +27,11 @@ from colcos_runtime import qos
 from colcos_interfaces_py.errors import InterfaceError, MessageFormatError
 from colcos_runtime.parameters import reject_changes
 from colcos_runtime.rosmain import spin_node
-from colcos_rig import tracking
+from colcos_rig.calibration import Calibration, calibrate
+from colcos_rig.detection import to_grey
 from colcos_rig.errors import CalibrationError, ConfigError
+from colcos_rig.rig_config import RigConfig, read_rig_config
+from colcos_rig.tracker import Tracker
 
 NO_CALIBRATION = (
     "no calibration given (--calibration FILE). Make one: show the corner markers with "
@@ -41,7 +44,7 @@ NO_CALIBRATION = (
 def decode_camera_image(msg: Image) -> np.ndarray:
     """Grey uint8 frame of a camera Image (mono8, rgb8 or bgr8)."""
     if msg.encoding == "rgb8":
-        return tracking.to_grey(codec.decode_rgb_image(msg))
+        return to_grey(codec.decode_rgb_image(msg))
     channels = {"mono8": 1, "bgr8": 3}.get(msg.encoding)
     if channels is None:
         raise MessageFormatError("camera image", f"encoding {msg.encoding!r}, expected "
@@ -52,15 +55,15 @@ def decode_camera_image(msg: Image) -> np.ndarray:
                                  f"{msg.height * msg.width * channels}")
     shape = (msg.height, msg.width) if channels == 1 else (msg.height, msg.width, 3)
     frame = np.frombuffer(bytes(msg.data), dtype=np.uint8).reshape(shape)
-    return frame if channels == 1 else tracking.to_grey(frame, "bgr")
+    return frame if channels == 1 else to_grey(frame, "bgr")
 
 
 class TrackerNode(Node):
     """Detects the robots' markers in each camera frame and publishes their poses."""
 
-    def __init__(self, config: tracking.RigConfig, calibration: tracking.Calibration) -> None:
+    def __init__(self, config: RigConfig, calibration: Calibration) -> None:
         super().__init__(names.TRACKER_NODE)
-        self.tracker = tracking.Tracker(config, calibration)
+        self.tracker = Tracker(config, calibration)
         topic = str(self.declare_parameter(
             "image_topic", "/camera/image_raw",
             ParameterDescriptor(description="camera sensor_msgs/Image topic (mono8, rgb8 or "
@@ -160,8 +163,8 @@ def calibrate_main(argv: list[str]) -> int:
     parser.add_argument("--config", type=Path, help="rig YAML (arena, calibration layout)")
     args = parser.parse_args(argv)
     try:
-        config = tracking.read_rig_config(args.config)
-        calibration = tracking.calibrate(read_frame(args.frame), config)
+        config = read_rig_config(args.config)
+        calibration = calibrate(read_frame(args.frame), config)
         calibration.save(args.output)
     except (InterfaceError, OSError) as err:
         print(f"colcos-tracker calibrate: {err}", file=sys.stderr)
@@ -186,9 +189,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.calibration is None:
             raise CalibrationError(NO_CALIBRATION)
-        config = tracking.read_rig_config(args.config)
-        calibration = tracking.Calibration.load(args.calibration)
-        tracking.Tracker(config, calibration)  # checks robots before ROS starts
+        config = read_rig_config(args.config)
+        calibration = Calibration.load(args.calibration)
+        Tracker(config, calibration)  # checks robots before ROS starts
     except InterfaceError as err:
         print(f"colcos-tracker: {err}", file=sys.stderr)
         return 2
