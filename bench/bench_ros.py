@@ -389,7 +389,7 @@ def main() -> int:
     p99 = trips[int(0.99 * (len(trips) - 1))]
     print(f"\n1. Transport floor: rclpy ping-pong between two processes, {len(trips)} round "
           f"trips: p50 {floor * 1e3:.2f} ms, p99 {p99 * 1e3:.2f} ms (= 1.0x)")
-    published, received, received_worst = release_to_received_ms(env)  # before them too
+    published, received, received_worst = release_to_received_ms(env)  # also ahead of them
 
     print("\n2. Lockstep deployments (20 Hz control, 30 s of sim time)")
     sizes = args.sizes if args.sizes is not None else [1, 6, 12] + ([24, 48] if args.full else [])

@@ -1,4 +1,4 @@
-"""Cost of evolving pheromones (issue 7): the image and the sensing with 100 deposits.
+"""Cost of evolving pheromones: the image and the sensing with 100 deposits.
 
     .venv/bin/python bench/bench_species.py
 
