@@ -14,7 +14,7 @@ options:
   --robots N          number of robots (default: the config's, 6 for the paper's world)
   --seed S            trial seed (default: the config's, 1 for the paper's world)
   --out DIR           run directory (default runs/<date>-<time>-seed<S>); logs in DIR/logs/
-  --mode M            lockstep (deterministic) or realtime (default: the config's, lockstep)
+  --timing T          lockstep (deterministic) or realtime (default: the config's, lockstep)
   --no-repellent      single-pheromone ablation: no repellent, robots never release
   --sigma-a M         sigma of the attractive pheromone in metres (paper: 0.06)
   --sigma-r M         sigma of the repellent pheromone in metres (paper: 0.075)
@@ -32,7 +32,7 @@ environment: ROS_DOMAIN_ID (default 0), ROS_AUTOMATIC_DISCOVERY_RANGE (default L
 USAGE
 }
 
-robots="" seed="" out="" mode="" repellent=true sigma_a="" sigma_r="" config="" grace=3
+robots="" seed="" out="" timing="" repellent=true sigma_a="" sigma_r="" config="" grace=3
 plot=true record=false discovery_server=false
 need() { [ $# -ge 2 ] || { echo "deploy.sh: $1 needs a value" >&2; exit 2; }; }
 while [ $# -gt 0 ]; do
@@ -40,7 +40,9 @@ while [ $# -gt 0 ]; do
         --robots) need "$@"; robots="$2"; shift 2 ;;
         --seed) need "$@"; seed="$2"; shift 2 ;;
         --out) need "$@"; out="$2"; shift 2 ;;
-        --mode) need "$@"; mode="$2"; shift 2 ;;
+        --timing) need "$@"; timing="$2"; shift 2 ;;
+        --mode) echo "deploy.sh: --mode is --timing (lockstep or realtime); the arena's mode" \
+                     "(sim or rig) is the world's trial.mode" >&2; exit 2 ;;
         --no-repellent) repellent=false; shift ;;
         --sigma-a) need "$@"; sigma_a="$2"; shift 2 ;;
         --sigma-r) need "$@"; sigma_r="$2"; shift 2 ;;
@@ -53,8 +55,8 @@ while [ $# -gt 0 ]; do
         *) echo "deploy.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
     esac
 done
-case "$mode" in ""|lockstep|realtime) ;; *)
-    echo "deploy.sh: --mode '$mode': expected lockstep or realtime" >&2; exit 2 ;; esac
+case "$timing" in ""|lockstep|realtime) ;; *)
+    echo "deploy.sh: --timing '$timing': expected lockstep or realtime" >&2; exit 2 ;; esac
 [[ "$seed" =~ ^[0-9]*$ ]] || { echo "deploy.sh: --seed '$seed': expected an integer >= 0" >&2; exit 2; }
 if [ -n "$robots" ] && ! [[ "$robots" =~ ^[1-9][0-9]*$ ]]; then
     echo "deploy.sh: --robots '$robots': expected an integer >= 1" >&2; exit 2
@@ -63,26 +65,29 @@ fi
 
 source "$(dirname "$0")/env.sh" || exit 1
 
-robot_args=()
 sets=()
 [ -n "$seed" ] && sets+=(--set "trial.seed=${seed}")
-[ -n "$mode" ] && sets+=(--set "trial.timing=${mode}")
+[ -n "$timing" ] && sets+=(--set "trial.timing=${timing}")
 arena_args=()
-if [ -n "$config" ]; then arena_args+=(--config "$config"); robot_args+=(--config "$config"); fi
+[ -n "$config" ] && arena_args+=(--config "$config")
 [ -n "$robots" ] && sets+=(--set "robots.count=${robots}")
 [ -n "$sigma_a" ] && sets+=(--set "attractive.sigma_x_m=${sigma_a}" --set "attractive.sigma_y_m=${sigma_a}")
 [ -n "$sigma_r" ] && sets+=(--set "repellent.sigma_x_m=${sigma_r}" --set "repellent.sigma_y_m=${sigma_r}")
-if [ "$repellent" = false ]; then sets+=(--set "repellent.enabled=false"); robot_args+=(--no-repellent); fi
+[ "$repellent" = false ] && sets+=(--set "repellent.enabled=false")
 arena_args+=("${sets[@]}")
 
-# Validate everything before starting anything; learn N, the seed, timing and control period.
-check="$(colcos-arena "${arena_args[@]}" --check)" || exit 2
+# Validate everything before starting anything, and write the world as configured: the
+# arena and every robot read that one file (the robots' controller and control period).
+world="$(mktemp)"
+check="$(colcos-arena "${arena_args[@]}" --check --save-config "$world")" || { rm -f "$world"; exit 2; }
 field() { awk -v k="$1" '$1 == k {print $2}' <<<"$check"; }
-n="$(field robots)" seed="$(field seed)" mode="$(field timing)" period="$(field control_period_s)"
+n="$(field robots)" seed="$(field seed)" timing="$(field timing)"
 : "${out:=runs/$(date +%Y%m%d-%H%M%S)-seed${seed}}"
-arena_args+=(--out "$out")
 
-mkdir -p "$out/logs" || exit 1
+mkdir -p "$out/logs" || { rm -f "$world"; exit 1; }
+mv "$world" "$out/world.yaml" || exit 1
+arena_args=(--config "$out/world.yaml" --out "$out")
+robot_args=(--config "$out/world.yaml")
 rm -f "$out/result.json"  # never summarise an earlier run's result
 pids=()
 follower=""
@@ -128,7 +133,7 @@ trap 'stop_recorder; stop_all' EXIT  # whatever ends this script, no child outli
 start_robots() {
     for i in $(seq 1 "$n"); do
         colcos-robot "${robot_args[@]}" --ros-args -r "__ns:=/robot_${i}" -p "seed:=${seed}" \
-            -p "control_period_s:=${period}" > "$out/logs/robot_${i}.log" 2>&1 &
+            > "$out/logs/robot_${i}.log" 2>&1 &
         pids+=("$!")
     done
 }
@@ -142,7 +147,7 @@ wait_recorder() {
     echo "deploy.sh: the recorder matched fewer than $1 topics in 30 s; going on" >&2
 }
 
-echo "deploy: arena + ${n} robots, seed ${seed}, ${mode}; run directory ${out}"
+echo "deploy: arena + ${n} robots, seed ${seed}, ${timing}; run directory ${out}"
 # The LOCALHOST range finds at most about 32 processes on one host: beyond 30 robots the
 # run would never start, so the discovery server comes by itself (still loopback only).
 if ! $discovery_server && [ -z "${ROS_DISCOVERY_SERVER:-}" ] &&

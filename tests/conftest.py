@@ -6,10 +6,8 @@ import fcntl
 import importlib
 import itertools
 import os
-import signal
 import subprocess
 import sys
-import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import ModuleType
@@ -17,13 +15,12 @@ from types import ModuleType
 import pytest
 
 from colcos_runtime import dds
+from support import BIN, ROOT, Processes
 
 # In-test participants (tests/rosprobe.py) and child scripts run with the colcos Fast DDS
 # profile, as every colcos process does (colcos_runtime.rosmain.init).
 dds.use_profile()
 
-ROOT = Path(__file__).resolve().parents[1]
-BIN = Path(sys.executable).parent
 SHM = Path("/dev/shm")
 # Domain ids 1..100 (valid for Fast DDS on one host); one per test, in order.
 _DOMAINS = itertools.cycle(range(1, 101))
@@ -80,56 +77,6 @@ def clean_stale_shm(names: set[str]) -> None:
         if _lock_is_free(SHM / f"{name}_el"):
             for stale in (name, f"{name}_el", f"sem.{name}_mutex"):
                 (SHM / stale).unlink(missing_ok=True)
-
-
-class Processes:
-    """Processes a test starts, each in its own session; all are gone at teardown."""
-
-    def __init__(self, env: dict[str, str], logs: Path) -> None:
-        self.env = env
-        self.logs = logs
-        self.started: list[subprocess.Popen[bytes]] = []
-
-    def start(self, name: str, argv: list[str], **kwargs: object) -> subprocess.Popen[bytes]:
-        log = open(self.logs / f"{name}.log", "wb")  # noqa: SIM115 (closed with the process)
-        proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                start_new_session=True, cwd=ROOT, **kwargs)  # type: ignore[call-overload]
-        proc.log_path = self.logs / f"{name}.log"  # type: ignore[attr-defined]
-        self.started.append(proc)
-        return proc
-
-    def run(self, argv: list[str], timeout: float) -> subprocess.CompletedProcess[str]:
-        """Run to completion (own session, killed with its group on time-out)."""
-        proc = subprocess.Popen(argv, env=self.env, stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True, start_new_session=True,
-                                cwd=ROOT)
-        self.started.append(proc)  # type: ignore[arg-type]
-        try:
-            out, err = proc.communicate(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            _kill_group(proc, signal.SIGKILL)
-            out, err = proc.communicate()
-            raise AssertionError(f"{argv} did not finish in {timeout} s\n{out}\n{err}")
-        return subprocess.CompletedProcess(argv, proc.returncode, out, err)
-
-    def stop_all(self) -> None:
-        for proc in self.started:
-            _kill_group(proc, signal.SIGTERM)
-        deadline = time.monotonic() + 5.0
-        for proc in self.started:
-            try:
-                proc.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                pass
-            _kill_group(proc, signal.SIGKILL)
-            proc.wait()
-
-
-def _kill_group(proc: subprocess.Popen[bytes], sig: int) -> None:
-    try:
-        os.killpg(proc.pid, sig)
-    except ProcessLookupError:
-        pass
 
 
 @pytest.fixture

@@ -1,24 +1,187 @@
-"""The model is plain Python: no module of it imports rclpy."""
+"""The house of docs/architecture.md: every module belongs to one part, and imports only
+the parts its row allows (scanned from the source, lazy imports included)."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
+import ast
+import re
+from dataclasses import dataclass
+from pathlib import Path
 
-MODEL_MODULES = [
-    "colcos_arena.field", "colcos_arena.screen", "colcos_arena.kinematics",
-    "colcos_arena.collisions", "colcos_arena.sensors", "colcos_arena.referee",
-    "colcos_arena.placement", "colcos_arena.trial", "colcos_experiments.engine", "colcos_arena.result",
-    "colcos_interfaces_py.world", "colcos_robot.controller", "colcos_interfaces_py.codec",
-    "colcos_interfaces_py.names", "colcos_interfaces_py.spec", "colcos_interfaces_py.seeding",
-    "colcos_interfaces_py.settings", "colcos_runtime.dds", "colcos_robot.readings",
-]
+import pytest
+
+from support import ROOT
+
+SRC = ROOT / "src"
+ROS_MESSAGES = ("rclpy", "builtin_interfaces", "geometry_msgs", "sensor_msgs", "std_msgs",
+                "std_srvs", "rosgraph_msgs", "diagnostic_msgs", "rcl_interfaces")
+NODE_ONLY = ("rclpy",)
 
 
-def test_model_modules_do_not_import_rclpy():
-    code = ("import sys\n"
-            f"for m in {MODEL_MODULES!r}: __import__(m)\n"
-            "print(sorted(k for k in sys.modules if k == 'rclpy' or k.startswith('rclpy.')))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout.strip().splitlines()[-1]
-    assert out == "[]"
+@dataclass(frozen=True)
+class Part:
+    """A part of the system: its modules (a module belongs to the part with the longest
+    matching prefix), the parts it may import, and packages it never imports."""
+
+    name: str
+    modules: tuple[str, ...]
+    imports: tuple[str, ...]
+    never: tuple[str, ...] = ()
+
+
+# The table docs/architecture.md shows (test_the_document_shows_this_table keeps them equal).
+PARTS = (
+    Part("contract", ("colcos_interfaces_py",), (), NODE_ONLY),
+    Part("runtime", ("colcos_runtime",), ("contract",)),
+    Part("world", ("colcos_arena",), ("contract",), ROS_MESSAGES),
+    Part("brain", ("colcos_robot.controller", "colcos_robot.errors"), ("contract",),
+         ROS_MESSAGES),
+    Part("arena node", ("colcos_arena.node", "colcos_arena.summary"),
+         ("world", "contract", "runtime")),
+    Part("robot node", ("colcos_robot.node", "colcos_robot.readings"),
+         ("brain", "contract", "runtime")),
+    Part("lab", ("colcos_experiments",), ("world", "brain", "contract", "bag"), NODE_ONLY),
+    Part("bag", ("colcos_bag",), ("contract", "runtime")),
+    Part("rig", ("colcos_rig",), ("contract", "runtime")),
+)
+BY_NAME = {p.name: p for p in PARTS}
+# Narrower rules inside a part: only these modules of it may import that package.
+ONLY = {"colcos_bag": ("colcos_experiments.bag_view",)}
+
+
+def part_of(module: str) -> Part | None:
+    """The part owning ``module`` (longest prefix), None for a module of no colcos part."""
+    best: tuple[int, Part | None] = (0, None)
+    for part in PARTS:
+        for prefix in part.modules:
+            if (module == prefix or module.startswith(prefix + ".")) and len(prefix) > best[0]:
+                best = (len(prefix), part)
+    return best[1]
+
+
+def module_name(path: Path) -> str:
+    rel = path.relative_to(SRC).with_suffix("")
+    parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+    return ".".join(parts)
+
+
+def imported(source: str, module: str) -> list[tuple[int, str]]:
+    """(line, module) of every import in ``source`` (relative imports resolved)."""
+    out = []
+    package = module.rsplit(".", 1)[0]
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, alias.name) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                base = ".".join(package.split(".")[:len(package.split(".")) - node.level + 1]
+                                + ([base] if base else []))
+            if base.startswith("colcos_") and "." not in base:  # from colcos_x import mod
+                out += [(node.lineno, f"{base}.{alias.name}") for alias in node.names]
+            else:
+                out.append((node.lineno, base))
+    return out
+
+
+def violations(source: str, module: str, where: str) -> list[str]:
+    """What in ``source`` (the module ``module``, shown as ``where``) breaks the house."""
+    mine = part_of(module)
+    if mine is None:
+        return [f"{where}: module {module} belongs to no part of docs/architecture.md"]
+    found = []
+    for line, name in imported(source, module):
+        top = name.split(".")[0]
+        if top in mine.never:
+            found.append(f"{where}:{line}: {mine.name} imports {name}, which it never may")
+        if not top.startswith("colcos_"):
+            continue
+        theirs = part_of(name) or part_of(top)
+        if theirs is None:
+            found.append(f"{where}:{line}: {name} belongs to no part")
+        elif theirs is not mine and theirs.name not in mine.imports:
+            found.append(f"{where}:{line}: {mine.name} ({module}) imports {theirs.name} "
+                         f"({name}); {mine.name} may import "
+                         + (", ".join(mine.imports) or "no other part"))
+        only = ONLY.get(top)
+        if only is not None and theirs is not mine and module not in only:
+            found.append(f"{where}:{line}: only {', '.join(only)} may import {top}")
+    return found
+
+
+def source_files() -> list[Path]:
+    return sorted(SRC.glob("colcos_*/**/*.py"))
+
+
+def test_every_module_keeps_to_its_part() -> None:
+    found = []
+    for path in source_files():
+        found += violations(path.read_text(encoding="utf-8"), module_name(path),
+                            str(path.relative_to(ROOT)))
+    assert found == []
+
+
+def test_every_part_owns_modules() -> None:
+    owners = {part_of(module_name(p)) for p in source_files()}
+    assert {p.name for p in PARTS} == {p.name for p in owners if p is not None}
+
+
+@pytest.mark.parametrize("module, source, expected", [
+    ("colcos_arena.field", "import numpy\nfrom colcos_robot import controller\n",
+     ["src/x.py:2: world (colcos_arena.field) imports brain (colcos_robot.controller); "
+      "world may import contract"]),
+    ("colcos_robot.controller", "def f():\n    from colcos_arena.trial import Simulation\n",
+     ["src/x.py:2: brain (colcos_robot.controller) imports world (colcos_arena.trial); "
+      "brain may import contract"]),
+    ("colcos_interfaces_py.world", "import rclpy.qos\n",
+     ["src/x.py:1: contract imports rclpy.qos, which it never may"]),
+    ("colcos_interfaces_py.codec", "from colcos_runtime import qos\n",
+     ["src/x.py:1: contract (colcos_interfaces_py.codec) imports runtime (colcos_runtime.qos); "
+      "contract may import no other part"]),
+    ("colcos_arena.sensors", "from sensor_msgs.msg import Image\n",
+     ["src/x.py:1: world imports sensor_msgs.msg, which it never may"]),
+    ("colcos_experiments.sweep", "from colcos_bag.reader import read_messages\n",
+     ["src/x.py:1: only colcos_experiments.bag_view may import colcos_bag"]),
+    ("colcos_robot.node", "from colcos_experiments import engine\n",
+     ["src/x.py:1: robot node (colcos_robot.node) imports lab (colcos_experiments.engine); "
+      "robot node may import brain, contract, runtime"]),
+    ("colcos_arena.node.lockstep", "from colcos_arena import trial\nfrom . import status\n",
+     []),
+    ("colcos_newthing", "x = 1\n",
+     ["src/x.py: module colcos_newthing belongs to no part of docs/architecture.md"]),
+])
+def test_the_checker_names_file_line_and_rule(module: str, source: str,
+                                              expected: list[str]) -> None:
+    assert violations(source, module, "src/x.py") == expected
+
+
+def _document_table() -> list[tuple[str, str, str, str]]:
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    start = text.index("<!-- parts table -->")
+    rows = []
+    for line in text[start:].splitlines()[1:]:
+        if not line.startswith("|"):
+            break
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if cells[0] in ("part", "---"):
+            continue
+        rows.append(tuple(cells))
+    return rows
+
+
+def _cell(names: tuple[str, ...]) -> str:
+    return ", ".join(f"`{n}`" for n in names) if names else "-"
+
+
+def test_the_document_shows_this_table() -> None:
+    expected = [(p.name, _cell(p.modules), ", ".join(p.imports) or "-", _cell(p.never))
+                for p in PARTS]
+    assert _document_table() == expected
+
+
+def test_the_document_names_only_modules_that_exist() -> None:
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    modules = {module_name(p) for p in source_files()}
+    named = set(re.findall(r"`(colcos_[a-z_]+(?:\.[a-z_]+)+)", text))
+    functions = {n for n in named if n not in modules and n.rsplit(".", 1)[0] in modules}
+    assert sorted(named - modules - functions) == []

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import BIN, ROOT, Processes
+from support import BIN, ROOT, Processes
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
@@ -407,7 +407,7 @@ def test_a_recorded_evolving_world_holds_every_image_the_screen_showed(udp_only,
     assert final.released[0].all() and record["success"] is bool(final.success[0]) is True
     steps = final.release_step.copy()
     for k, image in sorted(images.items()):
-        sim = final.subset(np.array([0]))
+        sim = engine.subset(final, np.array([0]))
         sim.step = k  # the screen at the start of step k: releases made before it
         sim.released = final.released & (steps < k)
         sim.release_step = np.where(sim.released, steps, -1)

@@ -318,7 +318,7 @@ def test_plot_of_a_recorded_deployment_equals_its_run_directory(procs, tmp_path)
     its screens the rendered ones, robot_1's trace one reading and command per step.
     A 5 mm screen pixel: the 6 MB image makes recordings lossy (docs/bag.md, problem 2)."""
     import yaml
-    from conftest import BIN
+    from support import BIN
     from test_bag import deploy, expected_steps
 
     world = tmp_path / "world.yaml"

@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import BIN, Processes
+from support import BIN, Processes
 from rclpy.qos import QoSProfile
 from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock

@@ -42,7 +42,6 @@ import math
 import os
 import re
 import time
-from array import array
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,7 +50,7 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
-from conftest import _DOMAINS, BIN, Processes, _shm_files, clean_stale_shm, loopback_only
+from support import _DOMAINS, BIN, Processes, _shm_files, clean_stale_shm, loopback_only
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.serialization import deserialize_message
@@ -160,7 +159,7 @@ def expected_commands(readings: list[tuple[int, Image, LaserScan]], seed: int,
             continue
         u = rng.random(controller.UNIFORMS_PER_STEP)
         state, speeds, release = controller.step(
-            state, codec.counts_to_levels(raw, DEFAULT_SPEC), angles, ranges, u, dt, params,
+            state, controller.perceive(raw, DEFAULT_SPEC), angles, ranges, u, dt, params,
             DEFAULT_SPEC)
         if bool(release):
             releases.append(t)
@@ -495,8 +494,9 @@ def test_every_reading_is_answered_once_with_its_stamp(run: Run):
 def test_commands_are_finite_and_within_the_wheel_limit(run: Run):
     limit = DEFAULT_SPEC.max_wheel_speed_rad_s
     for msg in run.commands:
-        # Raises unless the names are the two wheels' and both speeds finite within +-limit.
-        assert codec.decode_wheel_cmd(msg, limit)[0] == stamp(msg)
+        # Raises unless the names are the two wheels' and both speeds finite.
+        stamp_ns, left, right = codec.decode_wheel_cmd(msg)
+        assert stamp_ns == stamp(msg) and abs(left) <= limit and abs(right) <= limit
 
 
 def test_zero_readings_drive_forward_at_base_speed(run: Run):

@@ -9,7 +9,7 @@ import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from conftest import ROOT
+from support import ROOT
 
 from colcos_runtime import dds
 

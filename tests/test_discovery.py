@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import BIN, ROOT
+from support import BIN, ROOT
 from test_bag import assert_complete
 from test_bag import deploy as deploy_recorded
 from test_ros_system import wait_for_line

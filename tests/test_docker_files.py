@@ -6,7 +6,7 @@ import re
 import subprocess
 
 import yaml
-from conftest import BIN, ROOT
+from support import BIN, ROOT
 
 DOCKER = ROOT / "docker"
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from colcos_experiments import paramdoc
-from conftest import ROOT
+from support import ROOT
 
 
 def test_parameter_tables_in_docs_match_the_settings_records():

@@ -10,7 +10,8 @@ import pytest
 
 from colcos_experiments import engine
 from colcos_interfaces_py.world import WorldConfig, load
-from colcos_arena.trial import _PER_TRIAL, Simulation
+from colcos_arena.trial import PER_TRIAL, Simulation
+from colcos_experiments.engine import subset, update
 from colcos_interfaces_py.settings import replace_path
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 
@@ -110,11 +111,11 @@ def test_subset_and_update_round_trip(config: WorldConfig) -> None:
     wheels[2, 1] = 0.0  # trial 2's robot 2 stands still and releases
     full = Simulation(config, seeds, DEFAULT_SPEC)
     sim = Simulation(config, seeds, DEFAULT_SPEC)
-    before = copy.deepcopy({name: getattr(sim, name) for name in _PER_TRIAL})
+    before = copy.deepcopy({name: getattr(sim, name) for name in PER_TRIAL})
     trials = np.array([3, 2])
-    sub = sim.subset(trials)
+    sub = subset(sim, trials)
     assert sub.seeds == (14, 13)
-    for name in _PER_TRIAL:
+    for name in PER_TRIAL:
         np.testing.assert_array_equal(getattr(sub, name), getattr(sim, name)[trials])
         assert not np.shares_memory(getattr(sub, name), getattr(sim, name)), name
 
@@ -129,15 +130,15 @@ def test_subset_and_update_round_trip(config: WorldConfig) -> None:
 
     drive(full, wheels, 12, [2])
     drive(sub, wheels[trials], 12, [1])  # trial 2 is row 1 of the subset
-    for name in _PER_TRIAL:  # the subset ran exactly as those trials of the whole batch
+    for name in PER_TRIAL:  # the subset ran exactly as those trials of the whole batch
         np.testing.assert_array_equal(getattr(sub, name), getattr(full, name)[trials], name)
         np.testing.assert_array_equal(getattr(sim, name), before[name], name)  # untouched
     assert sub.released[1, 1] and sub.release_step[1, 1] == 0 and sub.field_version == 1
 
-    sim.update(trials, sub)
+    update(sim, trials, sub)
     assert sim.step == sub.step == full.step == 12
     assert sim.field_version == sub.field_version
-    for name in _PER_TRIAL:
+    for name in PER_TRIAL:
         got = getattr(sim, name)
         np.testing.assert_array_equal(got[trials], getattr(full, name)[trials], name)
         np.testing.assert_array_equal(got[[0, 1]], before[name][[0, 1]], name)

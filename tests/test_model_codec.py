@@ -56,11 +56,6 @@ def test_colour_sensors_big_endian_is_read() -> None:
     np.testing.assert_array_equal(codec.decode_colour_sensors(msg), counts)
 
 
-def test_counts_to_levels() -> None:
-    raw = np.array([[128, 0, 32640, 32768]] * 4, dtype=np.uint16)
-    np.testing.assert_array_equal(codec.counts_to_levels(raw, SPEC), [[1.0, 0.0, 255.0]] * 4)
-
-
 def test_colour_sensors_wrong_encoding() -> None:
     msg = codec.encode_colour_sensors(np.zeros((4, 4)), 0, "robot_1")
     msg.encoding = "rgb8"
@@ -135,15 +130,15 @@ def test_proximity_no_ranges_or_bad_angles() -> None:
 def test_wheel_cmd_round_trip() -> None:
     msg = codec.encode_wheel_cmd(3_000_000_007, 1.5, -2.25)
     assert list(msg.name) == ["left_wheel", "right_wheel"]
-    assert codec.decode_wheel_cmd(msg, 10.0) == (3_000_000_007, 1.5, -2.25)
-    assert codec.decode_wheel_cmd(codec.encode_wheel_cmd(0, 10.0, -10.0), 10.0) == (
-        0, 10.0, -10.0)
+    assert codec.decode_wheel_cmd(msg) == (3_000_000_007, 1.5, -2.25)
+    assert codec.decode_wheel_cmd(codec.encode_wheel_cmd(0, 10.5, -1e308)) == (
+        0, 10.5, -1e308)  # beyond the limit: valid, the motors saturate
 
 
 def test_wheel_cmd_joints_in_either_order() -> None:
     msg = JointState(name=[names.RIGHT_WHEEL, names.LEFT_WHEEL], velocity=[3.0, -1.0])
     msg.header.stamp = codec.time_msg(5)
-    assert codec.decode_wheel_cmd(msg, 10.0) == (5, -1.0, 3.0)
+    assert codec.decode_wheel_cmd(msg) == (5, -1.0, 3.0)
 
 
 @pytest.mark.parametrize("joints, velocity, detail", [
@@ -155,21 +150,19 @@ def test_wheel_cmd_joints_in_either_order() -> None:
 def test_wheel_cmd_wrong_joint_names(joints: list[str], velocity: list[float],
                                      detail: str) -> None:
     msg = JointState(name=joints, velocity=velocity)
-    err = _raises(codec.decode_wheel_cmd, msg, 10.0)
+    err = _raises(codec.decode_wheel_cmd, msg)
     assert str(err).startswith(f"wheel_cmd: {detail}")
     assert str(err).endswith("expected ['left_wheel', 'right_wheel'] with 2")
 
 
 @pytest.mark.parametrize("left, right, message", [
-    (math.nan, 0.0, "wheel_cmd: left_wheel velocity nan rad/s, expected finite within +-10.0"),
-    (0.0, math.inf, "wheel_cmd: right_wheel velocity inf rad/s, expected finite within +-10.0"),
-    (-math.inf, 0.0, "wheel_cmd: left_wheel velocity -inf rad/s, expected finite within +-10.0"),
-    (0.0, 1e308, "wheel_cmd: right_wheel velocity 1e+308 rad/s, expected finite within +-10.0"),
-    (10.5, 0.0, "wheel_cmd: left_wheel velocity 10.5 rad/s, expected finite within +-10.0"),
+    (math.nan, 0.0, "wheel_cmd: left_wheel velocity nan rad/s, expected finite"),
+    (0.0, math.inf, "wheel_cmd: right_wheel velocity inf rad/s, expected finite"),
+    (-math.inf, 0.0, "wheel_cmd: left_wheel velocity -inf rad/s, expected finite"),
 ])
 def test_wheel_cmd_bad_velocity(left: float, right: float, message: str) -> None:
     msg = codec.encode_wheel_cmd(0, left, right)
-    assert str(_raises(codec.decode_wheel_cmd, msg, 10.0)) == message
+    assert str(_raises(codec.decode_wheel_cmd, msg)) == message
 
 
 # --- poses ----------------------------------------------------------------------------------

@@ -13,9 +13,13 @@ from colcos_arena.kinematics import body_velocity, wrap_angle
 from colcos_arena.sensors import sensor_points
 from colcos_interfaces_py.spec import BLUE, DEFAULT_SPEC, GREEN, RED
 from colcos_interfaces_py.controller_params import Channel, ControllerParams
+from colcos_interfaces_py.seeding import robot_rng
 from colcos_robot.controller import (
     UNIFORMS_PER_STEP,
     Memory,
+    after_release,
+    draw_uniforms,
+    perceive,
     State,
     fused_heading,
     steer,
@@ -468,3 +472,27 @@ def test_params_reject_inconsistent_thresholds() -> None:
         ControllerParams(guide_threshold=240.0)
     with pytest.raises(ValueError, match=r"avoid_turn_min_rad 3.5 must be <= avoid_turn_max_rad"):
         ControllerParams(avoid_turn_min_rad=3.5)
+
+
+def test_perceive_divides_the_rgb_counts_by_counts_per_level_and_drops_clear() -> None:
+    raw = np.array([[128, 0, 32640, 32768]] * 4, dtype=np.uint16)
+    np.testing.assert_array_equal(perceive(raw, SPEC), [[1.0, 0.0, 255.0]] * 4)
+
+
+def test_draw_uniforms_in_blocks_equals_one_step_at_a_time() -> None:
+    block = draw_uniforms(robot_rng(3, 2), np.empty((5, UNIFORMS_PER_STEP)))
+    one = robot_rng(3, 2)
+    steps = [draw_uniforms(one, np.empty(UNIFORMS_PER_STEP)) for _ in range(5)]
+    np.testing.assert_array_equal(block, np.array(steps))
+    with pytest.raises(ValueError, match=r"uniforms shape \(5, 3\): expected \[\.\.\., 4\]"):
+        draw_uniforms(one, np.empty((5, 3)))
+
+
+def test_after_release_keeps_the_new_memory_where_taken_and_the_old_elsewhere() -> None:
+    old = Memory(np.array([State.STOPPING, State.STOPPING], dtype=np.int8), np.zeros(2),
+                 np.zeros(2))
+    new = Memory(np.array([State.STOPPED, State.STOPPED], dtype=np.int8), np.ones(2),
+                 np.ones(2))
+    kept = after_release(new, old, np.array([True, False]))
+    assert kept.state.tolist() == [State.STOPPED, State.STOPPING]
+    assert kept.turn_left_rad.tolist() == [1.0, 0.0] and kept.timer_s.tolist() == [1.0, 0.0]

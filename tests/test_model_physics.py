@@ -237,3 +237,20 @@ def test_resolve_is_per_trial() -> None:
     for t in range(4):
         np.testing.assert_array_equal(batch[t], resolve(previous[t:t + 1], proposed[t:t + 1], R,
                                                         0.3, 0.25)[0])
+
+
+def test_wheel_speeds_beyond_the_limit_run_at_the_limit() -> None:
+    limit = DEFAULT_SPEC.max_wheel_speed_rad_s
+    wheels = np.array([[limit + 0.5, -1e9], [3.0, -limit], [1e308, 0.0]])
+    assert DEFAULT_SPEC.saturate(wheels).tolist() == [[limit, -limit], [3.0, -limit],
+                                                     [limit, 0.0]]
+
+
+def test_the_simulation_applies_saturated_commands() -> None:
+    from colcos_arena.trial import Simulation
+    from colcos_interfaces_py.world import load
+
+    sim = Simulation(load(None, {"robots.count": 2}), [1], DEFAULT_SPEC)
+    sim.apply(np.array([[[25.0, 25.0], [-3.0, 1e9]]]))
+    limit = DEFAULT_SPEC.max_wheel_speed_rad_s
+    assert sim.wheels.tolist() == [[[limit, limit], [-3.0, limit]]]

@@ -13,6 +13,7 @@ from colcos_interfaces_py.world import ArenaConfig, PheromoneConfig
 from colcos_arena.screen import render
 from colcos_interfaces_py.screen import pixel_of
 from colcos_arena.trial import Simulation
+from colcos_experiments import engine
 from colcos_interfaces_py.spec import DEFAULT_SPEC, RED
 
 ARENA = ArenaConfig()  # 1920 x 1080
@@ -120,13 +121,13 @@ def test_the_simulation_keeps_its_deposits_in_the_order_made() -> None:
     for step, robots in ((2, [4]), (5, [3, 1]), (7, [0])):  # two requests in one step
         sim.step = step
         assert sim.release_all(np.zeros(len(robots), dtype=int), np.array(robots)) == \
-            [""] * len(robots)
+            [None] * len(robots)
     order = [4, 1, 3, 0, 2, 5]  # by step, the same step by number, the rest last
     assert sim.deposit_made[0].tolist() == [True] * 4 + [False] * 2
     assert sim.deposit_step[0].tolist() == [2, 5, 5, 7, -1, -1]
     assert sim.deposit_xy[0].tolist() == sim.release_xy[0, order].tolist()
     assert not sim.deposit_made[1].any()  # the other trial released nothing
-    sub = sim.subset(np.array([0]))  # the engine's compaction carries them
+    sub = engine.subset(sim, np.array([0]))  # the engine's compaction carries them
     assert sub.deposit_step.tolist() == [[2, 5, 5, 7, -1, -1]]
     layer = pheromones.release_layer(REPELLENT, RED, sim.release_xy, sim.released,
                                      sim.release_step.astype(float))

@@ -10,7 +10,7 @@ import pytest
 from colcos_interfaces_py.world import ArenaConfig, PheromoneConfig, Sensing
 from colcos_arena.field import field, levels
 from colcos_arena.sensors import colour_levels, counts, proximity, sensor_points
-from colcos_interfaces_py.codec import counts_to_levels
+from colcos_robot.controller import perceive
 from colcos_interfaces_py.spec import ADC_MAX, BLUE, CLEAR, DEFAULT_SPEC, GREEN, RED, RobotSpec
 
 ARENA = ArenaConfig()  # 1.43 x 0.80 m
@@ -62,7 +62,7 @@ def test_counts_and_levels_round_trip() -> None:
     raw = counts(lv, SPEC)
     assert raw.shape == (2, 3, 4, 4)
     assert raw.dtype == np.uint16
-    np.testing.assert_array_equal(counts_to_levels(raw, SPEC), lv)
+    np.testing.assert_array_equal(perceive(raw, SPEC), lv)
     np.testing.assert_array_equal(raw[..., CLEAR],
                                   np.minimum(raw[..., :3].astype(int).sum(axis=-1), ADC_MAX))
 
@@ -72,7 +72,7 @@ def test_counts_known_values_and_saturation() -> None:
     raw = counts(lv, SPEC)
     assert raw.tolist() == [[32640, 0, 32640, 65280], [128, 256, 384, 768], [1, 0, 64, 65],
                             [65535, 0, 0, 65535]]
-    assert counts_to_levels(raw, SPEC).tolist() == [[255.0, 0.0, 255.0], [1.0, 2.0, 3.0],
+    assert perceive(raw, SPEC).tolist() == [[255.0, 0.0, 255.0], [1.0, 2.0, 3.0],
                                                     [1 / 128, 0.0, 0.5],
                                                     [SPEC.max_level, 0.0, 0.0]]
     # Three full channels exceed the 16-bit clear channel: it saturates.

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import ROOT, Processes, loopback_only
+from support import ROOT, Processes, loopback_only
 
 from colcos_interfaces_py import world as world_config
 from colcos_experiments import engine

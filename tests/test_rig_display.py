@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import BIN
+from support import BIN
 from rosprobe import _Participant
 from sensor_msgs.msg import Image
 from std_srvs.srv import SetBool, Trigger

@@ -95,9 +95,11 @@ def test_bridge_readings_unknown_ids_and_ranges():
     assert (b.counts["unknown_id"], dict(b.unknown_ids)) == (1, {33: 1})
     assert b.status()["unknown_ids"] == "33"
     assert frames.decode_command(b.command("robot_1", 2.0, -1.0, 1)).floats(2) == (2.0, -1.0)
-    with pytest.raises(FrameError, match=r"robot_1 right wheel speed 11.0 rad/s: expected "
-                                         r"finite within \+-10.0"):
-        b.command("robot_1", 0.0, 11.0, 1)
+    # Beyond the limit the motors saturate: the frame carries the limit.
+    assert frames.decode_command(b.command("robot_1", 0.0, 11.0, 1)).floats(2) == (0.0, 10.0)
+    with pytest.raises(FrameError, match=r"robot_1 right wheel speed nan rad/s: expected "
+                                         r"finite$"):
+        b.command("robot_1", 0.0, math.nan, 1)
     assert [frames.decode_command(b.poll(3)[i:i + 36]).robot_id for i in (0, 36)] == [4, 9]
 
 

@@ -9,11 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import BIN, Processes
+from support import BIN, Processes
 from rosprobe import FakeTracker
 
 from colcos_interfaces_py import world as world_config
-from colcos_arena import trial, placement
+from colcos_interfaces_py.release import Refusal
+from colcos_arena import placement, tracked
 from colcos_arena.screen import render
 from colcos_interfaces_py import codec, names
 from colcos_interfaces_py.errors import ConfigError
@@ -51,7 +52,7 @@ def test_rig_mode_needs_realtime_timing():
 def test_tracked_simulation_loses_and_finds_a_stale_robot():
     cfg = world_config.load(None, {"robots.count": 2, "trial.mode": "rig",
                                    "trial.timing": "realtime", "trial.pose_timeout_s": 0.5})
-    rig = trial.TrackedSimulation(cfg, [1], DEFAULT_SPEC)
+    rig = tracked.TrackedSimulation(cfg, [1], DEFAULT_SPEC)
     start = np.array([[[0.3, 0.2, 0.0], [0.8, 0.4, 1.0]]])
     rig.place(start)
     moved = start + [[[0.01, 0.0, 0.1], [0.02, 0.0, 0.0]]]
@@ -60,7 +61,7 @@ def test_tracked_simulation_loses_and_finds_a_stale_robot():
     assert rig.poses.tolist() == [[moved[0, 0].tolist(), start[0, 1].tolist()]]
     assert rig.pose_lost.tolist() == [[False, True]]
     assert (rig.pose_lost_step.tolist(), rig.losses.tolist()) == ([[-1, 1]], [[0, 1]])
-    assert rig.release(0, 1) == (False, trial.POSE_LOST)
+    assert rig.release(0, 1) == (False, Refusal.POSE_LOST.value)
     rig.track(moved, np.array([[0.1, 0.5]]))  # 0.5 s is within the timeout: tracked again
     assert rig.pose_lost.tolist() == [[False, False]]
     assert rig.poses.tolist() == moved.tolist()
@@ -94,7 +95,7 @@ def test_rig_release_on_a_goal_shows_repellent_and_the_referee_succeeds(procs, t
                 names.robot_topic(robot, names.TRACKED_POSE))
             assert [p.node_name for p in pose_subs] == [names.ARENA_NODE]
         moving = tracker.release("robot_1")
-        assert (moving.success, moving.message) == (False, trial.MOVING)
+        assert (moving.success, moving.message) == (False, Refusal.MOVING.value)
         first = tracker.release("robot_2")
         assert (first.success, first.message) == (True, "released")
         # The screen shows robot_2's repellent at its tracked position, pixel for pixel.
@@ -115,8 +116,8 @@ def test_rig_release_on_a_goal_shows_repellent_and_the_referee_succeeds(procs, t
         tracker.close()
     assert arena.returncode == 0, arena.log_path.read_text()
     record = json.loads((out / "result.json").read_text())
-    assert (record["success"], record["arena_mode"], record["mode"]) == (True, "rig",
-                                                                          "realtime")
+    assert (record["success"], record["mode"], record["timing"]) == (True, "rig",
+                                                                     "realtime")
     assert [r["state"] for r in record["robots"]] == ["released", "released"]
     assert [r["position"] for r in record["robots"]] == [goals[0].tolist(), goals[1].tolist()]
     assert [g["occupants"] for g in record["goals"]] == [["robot_1"], ["robot_2"]]
@@ -142,7 +143,7 @@ def test_robot_whose_tracked_pose_stops_is_reported_lost(procs, tmp_path, ros_en
         assert time.monotonic() - stopped >= 0.5  # not before trial.pose_timeout_s
         assert tracker.status_level == 1  # WARN
         refused = tracker.release("robot_2")
-        assert (refused.success, refused.message) == (False, trial.POSE_LOST)
+        assert (refused.success, refused.message) == (False, Refusal.POSE_LOST.value)
         tracker.poses["robot_2"] = (0.80, 0.60, 0.0)  # seen again ...
         assert tracker.spin_until(lambda: tracker.status.get("lost") == "", 5.0)
         tracker.poses["robot_2"] = None  # ... and lost again until the time-out

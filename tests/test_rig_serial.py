@@ -14,7 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-from conftest import BIN
+from support import BIN
 from diagnostic_msgs.msg import DiagnosticArray
 from rosprobe import _Participant
 from sensor_msgs.msg import Image, JointState, LaserScan

@@ -8,7 +8,7 @@ import math
 from collections.abc import Callable
 
 import yaml
-from conftest import BIN
+from support import BIN
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -24,8 +24,8 @@ from sensor_msgs.msg import Image, JointState, LaserScan
 from std_srvs.srv import Trigger
 from test_ros_system import write_world
 
-from colcos_arena import trial
 from colcos_interfaces_py import codec, names
+from colcos_interfaces_py.release import Refusal
 from colcos_runtime import qos
 
 DT = 200_000_000  # ns, the default 5 Hz control period
@@ -109,8 +109,6 @@ class Responder(_Participant):
 BAD_COMMANDS: list[tuple[str, Callable[[int], JointState]]] = [
     ("nan", lambda s: joint_state(s, list(names.WHEEL_JOINTS), [math.nan, 1.0])),
     ("inf", lambda s: joint_state(s, list(names.WHEEL_JOINTS), [math.inf, -math.inf])),
-    ("huge", lambda s: joint_state(s, list(names.WHEEL_JOINTS), [1e9, 1e9])),
-    ("just over max", lambda s: joint_state(s, list(names.WHEEL_JOINTS), [10.0001, 0.0])),
     ("wrong names", lambda s: joint_state(s, ["left", "right"], [1.0, 1.0])),
     ("one joint", lambda s: joint_state(s, [names.LEFT_WHEEL], [1.0])),
     ("three joints", lambda s: joint_state(s, [*names.WHEEL_JOINTS, "caster"], [1., 1., 1.])),
@@ -328,7 +326,7 @@ def test_refused_release_calls_leave_the_pheromone_image_unchanged(procs, tmp_pa
             arena.log_path.read_text())
         before = images[-1]
         moving = robot.release()
-        assert (moving.success, moving.message) == (False, trial.MOVING)
+        assert (moving.success, moving.message) == (False, Refusal.MOVING.value)
         robot.command = (0.0, 0.0)
         steps(3)
         assert images == [before]  # no new image: the field did not change
@@ -338,7 +336,7 @@ def test_refused_release_calls_leave_the_pheromone_image_unchanged(procs, tmp_pa
         after = images[-1]
         assert after != before  # the repellent is on the screen
         again = robot.release()
-        assert (again.success, again.message) == (False, trial.ALREADY_RELEASED)
+        assert (again.success, again.message) == (False, Refusal.ALREADY_RELEASED.value)
         steps(3)
         assert images == [before, after]
         # A robot the world does not have: no such service (the arena serves robot_1..N).

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import time
 
-from conftest import BIN
+from support import BIN
 from test_ros_robot import STEP, good_reading, start_robot
 from test_ros_system import start_two_robots
 

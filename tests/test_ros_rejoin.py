@@ -7,14 +7,14 @@ import json
 import signal
 from pathlib import Path
 
-from conftest import BIN
+from support import BIN
 from rosprobe import FakeRobot, spin_all
 from sensor_msgs.msg import Image
 from std_srvs.srv import Trigger
 from test_ros_system import wait_for_line, write_world
 
-from colcos_arena import trial
 from colcos_interfaces_py import names
+from colcos_interfaces_py.release import Refusal
 from colcos_runtime import qos
 
 WORLD = {"arena": {"pixels_x": 286, "pixels_y": 160},  # small images: cheap to watch
@@ -59,7 +59,7 @@ def test_restarted_robot_rejoins_and_never_deposits_twice(procs, tmp_path: Path,
         again = second.client.call_async(Trigger.Request())
         assert spin_all(parts, again.done, 10.0)
         assert (again.result().success, again.result().message) == (False,
-                                                                    trial.ALREADY_RELEASED)
+                                                                    Refusal.ALREADY_RELEASED.value)
         steps = len(other.stamps)
         assert spin_all(parts, lambda: len(other.stamps) >= steps + 5, 10.0)
         assert len(images) == 2  # no second deposit: the screen never changed again

@@ -5,11 +5,10 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
 import time
 from pathlib import Path
 
-from conftest import ROOT
+from support import ROOT
 from test_ros_system import wait_for_line
 
 DEPLOY = str(ROOT / "scripts" / "deploy.sh")

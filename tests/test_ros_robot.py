@@ -5,7 +5,7 @@ from __future__ import annotations
 import subprocess
 
 import numpy as np
-from conftest import BIN, Processes
+from support import BIN, Processes
 from rosprobe import FakeArena
 
 from colcos_interfaces_py import codec

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import signal
 
-from conftest import BIN
+from support import BIN
 from diagnostic_msgs.msg import DiagnosticArray
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
@@ -87,7 +87,7 @@ def parameters(draw: st.DrawFn) -> Parameter:
         value.double_value = draw(F64)
     else:
         value.string_value = draw(TEXT)
-    name = draw(st.one_of(st.sampled_from(["seed", "control_period_s", "hold_after_s",
+    name = draw(st.one_of(st.sampled_from(["seed", "index", "hold_after_s",
                                            "trial.t_out_s", "use_sim_time"]), TEXT))
     return Parameter(name=name or "x", value=value)
 

@@ -12,9 +12,10 @@ import pytest
 import yaml
 
 from colcos_interfaces_py import world as world_config
+from colcos_interfaces_py.release import Refusal
 from colcos_experiments import engine
-from colcos_arena import result, trial
-from conftest import BIN, ROOT, Processes
+from colcos_arena import result
+from support import BIN, ROOT, Processes
 from rosprobe import FakeRobot
 
 # Two robots 8 cm from their goals, facing them: a trial of a few seconds of sim time.
@@ -51,7 +52,7 @@ def wait_for_line(path: Path, text: str, timeout: float) -> None:
 def test_two_robot_lockstep_succeeds_and_equals_the_batch_engine(procs, tmp_path):
     done, record = deploy(procs, tmp_path / "run", "--robots", "2", "--seed", "1")
     assert record["success"] is True
-    assert record["mode"] == "lockstep"
+    assert record["timing"] == "lockstep"
     assert [r["state"] for r in record["robots"]] == ["released", "released"]
     assert sorted(r["goal"] for r in record["robots"]) == [0, 1]
     assert "SUCCESS" in done.stdout and "run directory" in done.stdout
@@ -108,8 +109,8 @@ def test_same_seed_gives_identical_result(procs, tmp_path):
 
 def test_realtime_run_completes(procs, tmp_path):
     world = write_world(tmp_path, QUICK_WORLD)
-    _, record = deploy(procs, tmp_path / "run", "--config", str(world), "--mode", "realtime")
-    assert record["mode"] == "realtime"
+    _, record = deploy(procs, tmp_path / "run", "--config", str(world), "--timing", "realtime")
+    assert record["timing"] == "realtime"
     assert record["success"] is True, record["reason"]
     assert all(r["released"] for r in record["robots"])
     # Real time: the trial's sim time took about as long on the wall clock.
@@ -129,7 +130,7 @@ def test_realtime_detects_a_killed_robot(procs, tmp_path):
     robots[1].send_signal(signal.SIGKILL)
     assert arena.wait(timeout=60) == 0, arena.log_path.read_text()
     record = json.loads((out / "result.json").read_text())
-    assert record["mode"] == "realtime"
+    assert record["timing"] == "realtime"
     assert [r["state"] for r in record["robots"]] == ["released", "unresponsive"]
     assert record["sim_time_s"] < 30.0  # ended when robot_1 was done, not at T_out
 
@@ -145,14 +146,14 @@ def test_release_service_rejects_a_moving_robot_with_its_reason(procs, tmp_path,
         robot.command = (2.0, 2.0)
         assert robot.spin_until(lambda: len(robot.stamps) >= 3, 30.0), arena.log_path.read_text()
         moving = robot.release()
-        assert (moving.success, moving.message) == (False, trial.MOVING)
+        assert (moving.success, moving.message) == (False, Refusal.MOVING.value)
         robot.command = (0.0, 0.0)
         seen = len(robot.stamps)
         assert robot.spin_until(lambda: len(robot.stamps) >= seen + 2, 10.0)
         first = robot.release()
         assert (first.success, first.message) == (True, "released")
         again = robot.release()
-        assert (again.success, again.message) == (False, trial.ALREADY_RELEASED)
+        assert (again.success, again.message) == (False, Refusal.ALREADY_RELEASED.value)
     finally:
         robot.close()
 

@@ -30,7 +30,8 @@ from std_srvs.srv import Trigger
 from colcos_interfaces_py import world as world_config
 from colcos_arena import result, trajectory
 from colcos_interfaces_py.world import ArenaMode, Timing, WorldConfig
-from colcos_arena.trial import Simulation, TrackedSimulation
+from colcos_arena.tracked import TrackedSimulation
+from colcos_arena.trial import Simulation
 from colcos_interfaces_py import codec, names
 from colcos_runtime import qos, rosmain
 from colcos_interfaces_py.errors import ConfigError, InterfaceError, MessageFormatError
@@ -262,7 +263,7 @@ class ArenaNode(Node):
 
     def _on_wheel_cmd(self, i: int, msg: JointState) -> None:
         try:
-            stamp, left, right = codec.decode_wheel_cmd(msg, self.spec.max_wheel_speed_rad_s)
+            stamp, left, right = codec.decode_wheel_cmd(msg)
         except MessageFormatError as err:
             self._reject(err.kind, f"{self.robots[i]} {err}")
             self.commands[0, i] = 0.0  # keep the robot safe, and count it as its answer
@@ -481,7 +482,7 @@ class ArenaNode(Node):
         """result.json fields of rig mode: which robots' tracked poses were lost, and when."""
         sim = self.sim
         dt = self.config.dt
-        return {"arena_mode": ArenaMode.RIG.value, "tracking": {
+        return {"tracking": {
             "pose_timeout_s": self.config.trial.pose_timeout_s,
             "lost": self.lost_robots(),
             "robots": [{"name": r, "lost": bool(sim.pose_lost[0, i]),
@@ -509,7 +510,10 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--out", type=Path, default=Path("."), help="run directory for "
                         "result.json (default: current directory)")
     parser.add_argument("--check", action="store_true", help="validate the configuration, "
-                        "print the robot count and control period, and exit")
+                        "print the robot count, seed and timing, and exit")
+    parser.add_argument("--save-config", type=Path, metavar="FILE", help="write the world "
+                        "as configured (the YAML file with every --set applied, every key "
+                        "written out) to FILE; the robots read the same file")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a world key, e.g. --set trial.seed=3 (YAML value)")
     parser.add_argument("--wait-for-listener", action="append", default=[], metavar="NODE",
@@ -538,9 +542,15 @@ def main(argv: list[str] | None = None) -> int:
     except InterfaceError as err:
         print(f"colcos-arena: {err}", file=sys.stderr)
         return 2
+    if args.save_config is not None:
+        try:
+            world_config.save(config, args.save_config)
+        except InterfaceError as err:
+            print(f"colcos-arena: {err}", file=sys.stderr)
+            return 2
     if args.check:
         print(f"robots {config.robots.count}\nseed {config.trial.seed}\n"
-              f"timing {config.trial.timing.value}\ncontrol_period_s {config.dt!r}")
+              f"timing {config.trial.timing.value}")
         return 0
     rosmain.init(argv)
     node = None

@@ -59,8 +59,10 @@ def trial_record(sim: Simulation, trial: int = 0, *, interrupted: bool = False,
     record: dict[str, Any] = {
         "success": success,
         "reason": reason,
+        "failure": "interrupted" if interrupted else ("" if success else verdict.failure),
         "seed": sim.seeds[trial],
-        "mode": cfg.trial.timing.value,
+        "mode": cfg.trial.mode.value,
+        "timing": cfg.trial.timing.value,
         "sensing": cfg.trial.sensing.value,
         "finishing_time_s": _time(int(sim.finish_step[trial]), dt) if success else None,
         "sim_time_s": round(sim.trial_time_s(trial), 9),
@@ -99,7 +101,7 @@ def summary_lines(record: dict[str, Any], out_dir: str | None = None) -> list[st
     outcome = "SUCCESS" if record["success"] else "FAILURE"
     t_f = record["finishing_time_s"]
     lines = [f"{outcome}: {record['reason']}",
-             f"seed {record['seed']}, {record['mode']}, {len(record['robots'])} robots, "
+             f"seed {record['seed']}, {record['timing']}, {len(record['robots'])} robots, "
              f"sim time {record['sim_time_s']:.1f} s of T_out {record['t_out_s']:.0f} s"
              + (f", finishing time T_f = {t_f:.1f} s" if t_f is not None else "")]
     for robot in record["robots"]:

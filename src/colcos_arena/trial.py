@@ -13,30 +13,20 @@ once per control step k (time t_k = k * dt):
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Sequence
 
 import numpy as np
 
 from colcos_arena import collisions, kinematics, pheromones, placement, referee, sensors
-from colcos_interfaces_py.world import Sensing, WorldConfig
 from colcos_arena.field import FEW_SOURCES
 from colcos_arena.screen import render_layers
+from colcos_interfaces_py.release import RELEASED, Refusal
 from colcos_interfaces_py.spec import RobotSpec
+from colcos_interfaces_py.world import Sensing, WorldConfig
 
-ALREADY_RELEASED = "already released"
-MOVING = "moving: the last applied command was not zero"
-UNKNOWN = "unknown robot"
-UNRESPONSIVE = "marked unresponsive"
-FINISHED = "trial already finished"
-DISABLED = "repellent disabled in this world"
-POSE_LOST = "pose lost: no tracked pose within trial.pose_timeout_s"
-
-
-_REFUSALS = ("", UNKNOWN, DISABLED, FINISHED, UNRESPONSIVE, ALREADY_RELEASED, MOVING)
-
-# Per-trial state: arrays with a leading batch axis (what ``subset`` and ``update`` move).
-_PER_TRIAL = ("goals", "poses", "wheels", "released", "release_xy", "stop_step",
+# Per-trial state: arrays with a leading batch axis (what the batch engine's compaction,
+# ``colcos_experiments.engine``, takes apart and puts back).
+PER_TRIAL = ("goals", "poses", "wheels", "released", "release_xy", "stop_step",
               "release_step", "deposit_xy", "deposit_made", "deposit_step", "responsive",
               "lost_step", "rejoin_step", "finished", "success", "finish_step")
 
@@ -78,21 +68,8 @@ class Simulation:
         self.evolving = pheromones.evolving(config)  # a field that changes with time
         self._sensed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # last sensed
 
-    def subset(self, trials: np.ndarray) -> Simulation:
-        """A simulation of only ``trials`` (indices), at the same step; shares nothing."""
-        sub = copy.copy(self)
-        for name in _PER_TRIAL:
-            setattr(sub, name, getattr(self, name)[trials])
-        sub.seeds = tuple(self.seeds[int(t)] for t in trials)
-        sub._sensed = None
-        return sub
-
-    def update(self, trials: np.ndarray, sub: Simulation) -> None:
-        """Take back the state of ``trials`` from ``sub`` (made by ``subset(trials)``)."""
-        for name in _PER_TRIAL:
-            getattr(self, name)[trials] = getattr(sub, name)
-        self.step = sub.step
-        self.field_version = sub.field_version  # sub started from ours and only counts up
+    def forget_readings(self) -> None:
+        """Drop the last readings kept for reuse (after the state was replaced wholesale)."""
         self._sensed = None
 
     @property
@@ -167,36 +144,43 @@ class Simulation:
         return pheromones.image_steps(self.config, self.step, release_step) * self.config.dt
 
     def release(self, trial: int, robot: int) -> tuple[bool, str]:
-        """Write repellent at robot ``robot`` (0-based)'s tracked pose, if it may release."""
+        """Write repellent at robot ``robot`` (0-based)'s tracked pose, if it may release:
+        the release service's answer ``(success, message)``."""
         refused = self.release_all(np.array([trial]), np.array([robot]))[0]
-        return (False, refused) if refused else (True, "released")
+        return (False, refused.value) if refused is not None else (True, RELEASED)
 
-    def release_all(self, trials: np.ndarray, robots: np.ndarray) -> list[str]:
+    def release_all(self, trials: np.ndarray, robots: np.ndarray) -> list[Refusal | None]:
         """:meth:`release` for many requests (distinct robots) at once: each one's refusal,
-        or "" where it released (a request's outcome does not depend on the others)."""
+        or None where it released (a request's outcome does not depend on the others)."""
         b, n = len(self.seeds), self.config.robots.count
         trials, robots = np.asarray(trials), np.asarray(robots)
-        known = np.flatnonzero((trials >= 0) & (trials < b) & (robots >= 0) & (robots < n))
-        refusal = np.ones(trials.shape, dtype=np.int64)  # index into _REFUSALS (0: none)
-        t, r = trials[known], robots[known]
-        mine = np.zeros(known.size, dtype=np.int64)
-        # In reverse order of precedence, so that the first reason that applies stands.
-        mine[np.any(self.wheels[t, r] != 0.0, axis=-1)] = 6
-        mine[self.released[t, r]] = 5
-        mine[~self.responsive[t, r]] = 4
-        mine[self.finished[t]] = 3
-        if not self.config.repellent.enabled:
-            mine[:] = 2
-        refusal[known] = mine
-        ok = refusal == 0
+        known = (trials >= 0) & (trials < b) & (robots >= 0) & (robots < n)
+        refusal: list[Refusal | None] = [None if k else Refusal.UNKNOWN for k in known]
+        at = np.flatnonzero(known)
+        undecided = np.ones(at.size, dtype=bool)
+        for reason, applies in self._refusals(trials[at], robots[at]):
+            hit = undecided & applies
+            for k in np.flatnonzero(hit):
+                refusal[at[k]] = reason
+            undecided &= ~hit
+        ok = at[undecided]
         t, r = trials[ok], robots[ok]
-        if ok.any():
+        if ok.size:
             self.released[t, r] = True
             self.release_xy[t, r] = self.poses[t, r, :2]
             self.release_step[t, r] = self.step
             self.order_deposits(np.unique(t))
-            self.field_version += int(ok.sum())
-        return [_REFUSALS[k] for k in refusal]
+            self.field_version += int(ok.size)
+        return refusal
+
+    def _refusals(self, t: np.ndarray, r: np.ndarray) -> list[tuple[Refusal, np.ndarray]]:
+        """The refusals of known robots ``(t, r)`` in precedence order, each with where it
+        applies (``Refusal`` lists the order)."""
+        return [(Refusal.DISABLED, np.full(t.shape, not self.config.repellent.enabled)),
+                (Refusal.FINISHED, self.finished[t]),
+                (Refusal.UNRESPONSIVE, ~self.responsive[t, r]),
+                (Refusal.ALREADY_RELEASED, self.released[t, r]),
+                (Refusal.MOVING, np.any(self.wheels[t, r] != 0.0, axis=-1))]
 
     def order_deposits(self, trials: np.ndarray | slice = slice(None)) -> None:
         """Rewrite ``deposit_*`` of ``trials`` from their releases, in the order made (done by
@@ -211,8 +195,7 @@ class Simulation:
         """Take the commands ``[B, N, 2]`` (rad/s) that answer t_k; lost robots stand still."""
         if wheels.shape != self.wheels.shape:
             raise ValueError(f"wheel commands {wheels.shape}, expected {self.wheels.shape}")
-        limit = self.spec.max_wheel_speed_rad_s
-        wheels = np.minimum(np.maximum(wheels, -limit), limit)
+        wheels = self.spec.saturate(wheels)
         if not self.responsive.all():
             wheels[~self.responsive] = 0.0
         if self.finished.any():
@@ -308,54 +291,3 @@ class Simulation:
         return referee.verdict(self.assigned()[trial], self.done[trial],
                                self.responsive[trial], self.goals.shape[1], timed_out,
                                done_word)
-
-
-class TrackedSimulation(Simulation):
-    """Rig mode: the same trial, referee and releases, with poses from a camera tracker.
-
-    No physics and no sensing: ``place`` takes the first tracked poses, and ``track`` takes
-    the place of ``advance`` (the step to t_k+1 with the poses tracked by then). A robot
-    whose latest pose is older than ``trial.pose_timeout_s`` is lost: it keeps its last
-    pose, its release is refused (``POSE_LOST``), and it is tracked again with its next pose.
-    """
-
-    def __init__(self, config: WorldConfig, seeds: Sequence[int], spec: RobotSpec) -> None:
-        super().__init__(config, seeds, spec)
-        shape = self.responsive.shape
-        self.pose_lost = np.zeros(shape, dtype=bool)
-        self.pose_lost_step = np.full(shape, -1, dtype=np.int64)  # when the current loss began
-        self.losses = np.zeros(shape, dtype=np.int64)  # how often each robot was lost
-
-    def place(self, poses: np.ndarray) -> None:
-        """Start poses ``[B, N, 3]`` (every robot's first tracked pose), at step 0."""
-        if poses.shape != self.poses.shape or not np.isfinite(poses).all():
-            raise ValueError(f"start poses {poses.shape} (finite: {np.isfinite(poses).all()}), "
-                             f"expected finite {self.poses.shape}")
-        self.poses = np.array(poses, dtype=np.float64)
-
-    def track(self, poses: np.ndarray, ages_s: np.ndarray) -> None:
-        """Step to t_k+1 with each robot's latest tracked pose ``[B, N, 3]``, ``ages_s`` old.
-
-        ``ages_s`` ``[B, N]``: seconds since each pose arrived (``inf``: none yet). Robots
-        with an age above ``trial.pose_timeout_s`` are lost and keep their last pose.
-        """
-        if poses.shape != self.poses.shape or ages_s.shape != self.pose_lost.shape:
-            raise ValueError(f"tracked poses {poses.shape} and ages {ages_s.shape}, expected "
-                             f"{self.poses.shape} and {self.pose_lost.shape}")
-        live = ~self.finished[:, None]
-        lost = live & ~(ages_s <= self.config.trial.pose_timeout_s)
-        self.poses = np.where((live & ~lost)[..., None], poses, self.poses)
-        self._tick()
-        began = lost & ~self.pose_lost
-        self.losses += began
-        self.pose_lost_step = np.where(began, self.step, np.where(
-            lost, self.pose_lost_step, np.where(live, -1, self.pose_lost_step)))
-        self.pose_lost = np.where(live, lost, self.pose_lost)
-
-    def release(self, trial: int, robot: int) -> tuple[bool, str]:
-        """As :meth:`Simulation.release`, refused while the robot's pose is lost."""
-        if (0 <= trial < len(self.seeds) and 0 <= robot < self.config.robots.count
-                and self.config.repellent.enabled and not self.finished[trial]
-                and not self.released[trial, robot] and self.pose_lost[trial, robot]):
-            return False, POSE_LOST
-        return super().release(trial, robot)

@@ -14,9 +14,9 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock
 
 from colcos_bag import reader
@@ -31,13 +31,13 @@ CLOCK_TOPIC = "/clock"
 CLOCK_DEPTH = 10
 # After every played topic has a subscriber: time for the subscribers' side of discovery.
 # The player can see a subscriber before that subscriber has matched the player's writer,
-# and a volatile sample sent in between is lost to it (seen: a replayed robot missing its
+# and a volatile sample sent in between is lost to it (a replayed robot then misses its
 # first readings).
 SETTLE_S = 1.0
 # At the end, how long to wait for every subscriber to acknowledge every reliable sample: a
 # subscriber the player matched but which had not matched the player yet gets the lost
-# samples re-sent once it has, but only while the player's publishers exist (seen: a CI run
-# in which the listener missed the last messages of a short bag as the player exited).
+# samples re-sent once it has, but only while the player's publishers exist (a listener
+# would miss the last messages of a short bag as the player exits).
 DRAIN_S = 5.0
 
 
@@ -92,7 +92,7 @@ class PlayerNode(Node):
                 return
             rclpy.spin_once(self, timeout_sec=min(left, 0.05))
 
-    def _all_publishers(self) -> dict[str, Any]:
+    def _all_publishers(self) -> dict[str, Publisher]:
         """Every topic the player publishes, with /clock when it publishes the clock."""
         pubs = dict(self.publishers_by_topic)
         if self.clock_pub is not None:

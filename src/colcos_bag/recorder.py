@@ -12,21 +12,22 @@ With ``use_sim_time`` a message's log time is the node's ROS time (rclpy's time 
 best-effort depth-1 /clock reader), but never earlier than the latest /clock message the
 recording subscription has taken, and a recorded /clock message is logged at its own time:
 two readers of one /clock sample take it at different moments, so a message published
-right after a tick was otherwise sometimes logged with the tick before.
+right after a tick would otherwise at times be logged with the tick before.
 """
 
 from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
-from typing import Any
 
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from colcos_runtime import qos as rosqos
@@ -38,10 +39,13 @@ RECORDER_NODE = names.BAG_RECORDER_NODE
 QUEUE_DEPTH = 1000
 
 
-def message_class(typename: str) -> Any:
+def message_class(typename: str) -> type[object]:
     """The rclpy message class of ``pkg/msg/Type``."""
     package, namespace, name = typename.split("/")
-    return getattr(importlib.import_module(f"{package}.{namespace}"), name)
+    cls = getattr(importlib.import_module(f"{package}.{namespace}"), name)
+    if not isinstance(cls, type):
+        raise AttributeError(f"{package}.{namespace}.{name} is not a message class")
+    return cls
 
 
 class RecorderNode(Node):
@@ -55,7 +59,7 @@ class RecorderNode(Node):
             Parameter("use_sim_time", Parameter.Type.BOOL, use_sim_time)])
         self.writer = writer
         self.selection = selection
-        self.subs: dict[str, Any] = {}
+        self.subs: dict[str, Subscription] = {}
         self.matched: set[str] = set()  # subscriptions matched with every publisher
         self.types: dict[str, str] = {}
         self.skipped: set[str] = set()

@@ -99,8 +99,7 @@ def load_bag(bag: Path, robot: int = 1, run_dir: Path | None = None) -> BagRun:
             elif topic == colour:  # a re-sent first reading is in the bag twice
                 readings.setdefault(stamp, codec.decode_colour_sensors(msg))
             else:
-                commands.setdefault(stamp, codec.decode_wheel_cmd(
-                    msg, DEFAULT_SPEC.max_wheel_speed_rad_s)[1:])
+                commands.setdefault(stamp, codec.decode_wheel_cmd(msg)[1:])
         except MessageFormatError:
             malformed += 1
     if not images or not all(poses):

@@ -1,12 +1,14 @@
 """The batch engine: many trials of one world at once, with the robots' own controller.
 
 It calls exactly the functions the ROS nodes call (``Simulation`` for the arena side,
-``controller.step`` for each robot), with the robots' random streams drawn from
-``robot_rng(seed, index)`` four uniforms a step, as the robot node draws them.
+``controller.perceive``, ``controller.step`` and ``controller.after_release`` for each
+robot), with the robots' random streams drawn from ``robot_rng(seed, index)`` by
+``controller.draw_uniforms``, as the robot node draws them.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -14,8 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from colcos_interfaces_py.world import WorldConfig
+from colcos_arena import trial
 from colcos_arena.trial import Simulation
-from colcos_interfaces_py import codec
+from colcos_interfaces_py import release as release_service
 from colcos_interfaces_py.seeding import robot_rng
 from colcos_interfaces_py.spec import DEFAULT_SPEC, RobotSpec
 from colcos_robot import controller
@@ -45,7 +48,7 @@ class RobotStreams:
             drawn = np.empty((len(self._rngs), self._robots, size, controller.UNIFORMS_PER_STEP))
             for b, row in enumerate(self._rngs):
                 for i, rng in enumerate(row):
-                    rng.random(out=drawn[b, i])  # as rng.random((size, 4))
+                    controller.draw_uniforms(rng, drawn[b, i])
             self._block = drawn
             self._next = 0
             if self._left is not None:
@@ -77,25 +80,24 @@ def run(config: WorldConfig, seeds: Sequence[int], spec: RobotSpec = DEFAULT_SPE
     n = config.robots.count
     live = np.arange(len(sim.seeds))
     streams = RobotStreams(sim.seeds, n, math.ceil(config.trial.t_out_s / config.dt) + 1)
-    state = controller.Memory.initial((len(sim.seeds), n))
+    memory = controller.Memory.initial((len(sim.seeds), n))
     beams = np.asarray(spec.proximity_angles_rad)
     trajectory = [sim.poses.copy()] if record else None
     while True:
         raw, ranges = sim.readings()
         u = streams.draw()
-        new_state, wheels, release = controller.step(
-            state, codec.counts_to_levels(raw, spec),
+        new_memory, wheels, release = controller.step(
+            memory, controller.perceive(raw, spec),
             np.broadcast_to(beams, raw.shape[:2] + beams.shape), ranges, u, config.dt,
             config.controller, spec)
-        # A refused release leaves the robot in its old state, as the robot node does.
         asked = np.nonzero(release & ~sim.finished[:, None])
         if asked[0].size:
-            refused = np.array([bool(why) for why in sim.release_all(*asked)])
-            if refused.any():
-                keep = np.zeros_like(release)
-                keep[asked[0][refused], asked[1][refused]] = True
-                new_state = _keep(new_state, state, keep)
-        state = new_state
+            taken = np.ones_like(release)
+            for b, i, refusal in zip(*asked, sim.release_all(*asked)):
+                ok = refusal is None
+                taken[b, i] = release_service.taken(ok, "" if ok else refusal.value)
+            new_memory = controller.after_release(new_memory, memory, taken)
+        memory = new_memory
         sim.apply(wheels)  # finished trials keep their last command
         sim.judge()
         if progress is not None:
@@ -104,22 +106,36 @@ def run(config: WorldConfig, seeds: Sequence[int], spec: RobotSpec = DEFAULT_SPE
             break
         if not record and 4 * sim.finished.sum() >= len(live):
             if sim is not result:
-                result.update(live, sim)
+                update(result, live, sim)
             keep = ~sim.finished
-            sim, live = sim.subset(np.flatnonzero(keep)), live[keep]
+            sim, live = subset(sim, np.flatnonzero(keep)), live[keep]
             streams.subset(keep)
-            state = controller.Memory(state.state[keep], state.turn_left_rad[keep],
-                                               state.timer_s[keep])
+            memory = controller.Memory(memory.state[keep], memory.turn_left_rad[keep],
+                                       memory.timer_s[keep])
         sim.advance()
         if trajectory is not None:
             trajectory.append(sim.poses.copy())
     if sim is not result:
-        result.update(live, sim)
+        update(result, live, sim)
     return BatchRun(result, np.array(trajectory) if trajectory is not None else None)
 
 
-def _keep(new: controller.Memory, old: controller.Memory,
-          mask: np.ndarray) -> controller.Memory:
-    return controller.Memory(np.where(mask, old.state, new.state),
-                                      np.where(mask, old.turn_left_rad, new.turn_left_rad),
-                                      np.where(mask, old.timer_s, new.timer_s))
+def subset(sim: Simulation, trials: np.ndarray) -> Simulation:
+    """A simulation of only ``trials`` (indices) of ``sim``, at the same step; shares
+    nothing with it."""
+    sub = copy.copy(sim)
+    for name in trial.PER_TRIAL:
+        setattr(sub, name, getattr(sim, name)[trials])
+    sub.seeds = tuple(sim.seeds[int(t)] for t in trials)
+    sub.forget_readings()
+    return sub
+
+
+def update(sim: Simulation, trials: np.ndarray, sub: Simulation) -> None:
+    """Take back into ``sim`` the state of ``trials`` from ``sub`` (``subset(sim, trials)``
+    advanced since)."""
+    for name in trial.PER_TRIAL:
+        getattr(sim, name)[trials] = getattr(sub, name)
+    sim.step = sub.step
+    sim.field_version = sub.field_version  # sub started from sim's and only counts up
+    sim.forget_readings()

@@ -15,14 +15,13 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
-import yaml
 
 from colcos_experiments import engine
 from colcos_interfaces_py.world import WorldConfig
 from colcos_experiments.errors import SweepError
 from colcos_experiments.experiments import Point
 from colcos_experiments.stats import summarise
-from colcos_interfaces_py.settings import to_plain
+from colcos_interfaces_py import world as world_config
 
 CHUNK = 100  # trials per batch-engine call (a batch runs until its slowest trial ends)
 ROOT = Path(__file__).resolve().parents[2]
@@ -58,7 +57,7 @@ def ros_rows(point: Point, seeds: Sequence[int], out: Path) -> list[dict[str, An
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         world = Path(tmp) / "world.yaml"
-        world.write_text(yaml.safe_dump(to_plain(point.config)), encoding="utf-8")
+        world_config.save(point.config, world)
         for seed in seeds:
             run_dir = out / "ros-runs" / f"{point.experiment}-{_slug(point)}-seed{seed}"
             done = subprocess.run(
@@ -68,18 +67,9 @@ def ros_rows(point: Point, seeds: Sequence[int], out: Path) -> list[dict[str, An
                 raise SweepError(f"deployment {run_dir} failed with status {done.returncode}; "
                                  f"see {run_dir / 'logs'}")
             record = json.loads((run_dir / "result.json").read_text())
-            failure = "" if record["success"] else _failure_of(record["reason"])
             rows.append(_row(point, seed, record["success"], record["finishing_time_s"],
-                             failure, record["reason"]))
+                             record["failure"], record["reason"]))
     return rows
-
-
-def _failure_of(reason: str) -> str:
-    for word, key in (("unresponsive", "unresponsive"), ("holds", "crowded"),
-                      ("time-out", "time-out"), ("off every goal", "off-goal")):
-        if word in reason:
-            return key
-    return "empty"
 
 
 def _slug(point: Point) -> str:

@@ -63,11 +63,6 @@ def decode_colour_sensors(msg: Image) -> np.ndarray:
     return np.frombuffer(bytes(msg.data), dtype=dtype).reshape(SENSOR_COUNT, 4).astype(np.uint16)
 
 
-def counts_to_levels(raw: np.ndarray, spec: RobotSpec) -> np.ndarray:
-    """Screen levels ``[..., 4, 3]`` (0-255 scale) a robot infers from its R, G, B counts."""
-    return raw[..., :3].astype(np.float64) / spec.counts_per_level
-
-
 def encode_proximity(ranges: np.ndarray, stamp: int, robot: str, spec: RobotSpec) -> LaserScan:
     """LaserScan of the front proximity beams (surface-to-surface metres, +inf = nothing)."""
     angles = spec.proximity_angles_rad
@@ -110,8 +105,12 @@ def encode_wheel_cmd(stamp: int, left_rad_s: float, right_rad_s: float) -> Joint
     return msg
 
 
-def decode_wheel_cmd(msg: JointState, max_rad_s: float) -> tuple[int, float, float]:
-    """(stamp ns, left, right) of a wheel command; values must be finite and within +-max."""
+def decode_wheel_cmd(msg: JointState) -> tuple[int, float, float]:
+    """(stamp ns, left, right) of a wheel command (rad/s); values must be finite.
+
+    Speeds beyond the robot's limit are valid commands: the motors saturate
+    (``RobotSpec.saturate``, applied where the wheels turn).
+    """
     kind = "wheel_cmd"
     if sorted(msg.name) != sorted(names.WHEEL_JOINTS) or len(msg.velocity) != 2:
         raise MessageFormatError(
@@ -120,9 +119,8 @@ def decode_wheel_cmd(msg: JointState, max_rad_s: float) -> tuple[int, float, flo
     speeds = dict(zip(msg.name, msg.velocity))
     left, right = speeds[names.LEFT_WHEEL], speeds[names.RIGHT_WHEEL]
     for joint, value in ((names.LEFT_WHEEL, left), (names.RIGHT_WHEEL, right)):
-        if not math.isfinite(value) or abs(value) > max_rad_s:
-            raise MessageFormatError(
-                kind, f"{joint} velocity {value!r} rad/s, expected finite within +-{max_rad_s}")
+        if not math.isfinite(value):
+            raise MessageFormatError(kind, f"{joint} velocity {value!r} rad/s, expected finite")
     return stamp_ns(msg.header.stamp), float(left), float(right)
 
 
@@ -175,7 +173,6 @@ def decode_rgb_image(msg: Image) -> np.ndarray:
 
 __all__ = [
     "ADC_MAX",
-    "counts_to_levels",
     "decode_colour_sensors",
     "decode_pose",
     "decode_proximity",

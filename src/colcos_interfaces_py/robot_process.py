@@ -9,11 +9,9 @@ from colcos_interfaces_py.settings import setting
 
 @dataclass(frozen=True, kw_only=True)
 class RobotRuntime:
-    """How one robot process runs: its identity, its clock and its safety timeout."""
+    """How one robot process runs: its identity and its safety timeout (its control period
+    is the world's, ``WorldConfig.dt``, from the ``--config`` it shares with the arena)."""
 
-    control_period_s: float = setting(0.2, "control period dt (s): the arena's 1 / "
-                                      "trial.control_rate_hz (deploy.sh passes it)",
-                                      lo=0.001, hi=10.0, source="paper: 5 Hz (digest)")
     seed: int = setting(1, "trial seed: the robot's random stream is robot_rng(seed, index)",
                         lo=0, hi=2 ** 63 - 1, source="the run's seed")
     index: int = setting(0, "robot number n of robot_n (0: taken from the namespace)",
@@ -26,4 +24,4 @@ class RobotRuntime:
     fault_stall_at_s: float = setting(0.0, "test-only fault: from the reading stamped at "
                                       "this sim time on, the callback stalls while the "
                                       "process lives (0: off)", lo=0.0, hi=1e9,
-                                      source="tests (issue 6)")
+                                      source="tests (fault injection)")

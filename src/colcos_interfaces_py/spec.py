@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from colcos_interfaces_py.settings import setting
 
 # Colour sensor j sits at Y+, X+, Y-, X- of the robot frame (paper Fig. 4); X+ is forward.
@@ -33,7 +35,8 @@ class RobotSpec:
     wheel_base_m: float = setting(0.03, "distance between the wheels' contact points",
                                   lo=0.0, lo_open=True, hi=1.0,
                                   source="chosen: inside the 4 cm body")
-    max_wheel_speed_rad_s: float = setting(10.0, "largest accepted wheel speed (10 cm/s)",
+    max_wheel_speed_rad_s: float = setting(10.0, "fastest wheel speed (10 cm/s); faster "
+                                           "commands run at it",
                                            lo=0.0, lo_open=True, hi=1e4,
                                            source="chosen: 2x v_b plus the turn margin")
     counts_per_level: float = setting(128.0, "colour ADC counts per screen level; 128 leaves "
@@ -50,6 +53,13 @@ class RobotSpec:
     proximity_range_m: float = setting(0.05, "proximity range, surface to surface; farther "
                                        "reads +inf", lo=0.0, lo_open=True, hi=10.0,
                                        source="chosen: beyond the 3 cm avoidance range")
+
+    def saturate(self, wheels: np.ndarray) -> np.ndarray:
+        """Wheel speeds (rad/s) as the motors run them: commands beyond
+        ``max_wheel_speed_rad_s`` either way run at that speed (the one speed limit, for the
+        simulated arena, the batch engine and the radio bridge alike)."""
+        limit = self.max_wheel_speed_rad_s
+        return np.minimum(np.maximum(wheels, -limit), limit)
 
     @property
     def max_level(self) -> float:

@@ -17,7 +17,13 @@ from typing import Any
 import yaml
 
 from colcos_interfaces_py.errors import ConfigError
-from colcos_interfaces_py.settings import check_record, from_mapping, replace_path, setting
+from colcos_interfaces_py.settings import (
+    check_record,
+    from_mapping,
+    replace_path,
+    setting,
+    to_plain,
+)
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_interfaces_py.controller_params import Channel, ControllerParams, release_follows_repellent
 
@@ -95,11 +101,11 @@ class PheromoneConfig:
     half_life_s: float | None = setting(None, "evaporation: a deposit's mass halves every "
                                         "this many seconds of sim time (null: never, the "
                                         "paper's case)", lo=0.0, hi=1e9, lo_open=True,
-                                        source="ColCOSPhi (evaporation); issue 7")
+                                        source="ColCOSPhi (evaporation)")
     diffusion_m2_s: float = setting(0.0, "diffusion coefficient D: a deposit's variance "
                                     "grows by 2 D per second on both axes (0: none, the "
                                     "paper's case)", lo=0.0, hi=10.0,
-                                    source="ColCOSPhi (diffusion); issue 7")
+                                    source="ColCOSPhi (diffusion)")
     emission: Emission = setting(Emission.INSTANT, "instant: K at the release; continuous: "
                                  "K per second from the release on (peak is then the centre "
                                  "value after 1 s without decay or diffusion)")
@@ -189,7 +195,7 @@ class TrialConfig:
                                         "reading before it is marked unresponsive",
                                         lo=0.01, hi=3600.0,
                                         source="chosen: far above the ms round trip, "
-                                               "within the 2 s the fault issue asks")
+                                               "within 2 s of a robot going silent")
     startup_timeout_s: float = setting(60.0, "wall time to wait for all robots to appear",
                                        lo=0.1, hi=3600.0,
                                        source="chosen: discovery takes up to ~3 s a process")
@@ -340,3 +346,14 @@ def load(path: str | Path | None, overrides: dict[str, Any] | None = None) -> Wo
     config = with_overrides(config, overrides or {})
     check_record(config, "world")
     return config.check()
+
+
+def save(config: WorldConfig, path: str | Path) -> Path:
+    """Write ``config`` as a world YAML with every key, which :func:`load` reads back equal."""
+    path = Path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(yaml.safe_dump(to_plain(config), sort_keys=False), encoding="utf-8")
+    except OSError as err:
+        raise ConfigError(f"config file {str(path)!r} cannot be written: {err}") from err
+    return path

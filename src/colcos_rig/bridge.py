@@ -159,18 +159,18 @@ class Bridge:
 
     def command(self, robot: str, left_rad_s: float, right_rad_s: float,
                 time_ms: int) -> bytes:
-        """The ``MWS`` frame of one robot's wheel command (rad/s, within the spec's max)."""
+        """The ``MWS`` frame of one robot's wheel command (rad/s; beyond the spec's max, at
+        the max: ``RobotSpec.saturate``)."""
         rid = self.ids.get(robot)
         if rid is None:
             raise FrameError(f"robot {robot!r} is not served by this bridge "
                              f"({', '.join(self.ids)})")
-        limit = self.spec.max_wheel_speed_rad_s
         for side, value in (("left", left_rad_s), ("right", right_rad_s)):
-            if not math.isfinite(value) or abs(value) > limit:
-                raise FrameError(f"{robot} {side} wheel speed {value!r} rad/s: expected "
-                                 f"finite within +-{limit}")
+            if not math.isfinite(value):
+                raise FrameError(f"{robot} {side} wheel speed {value!r} rad/s: expected finite")
+        left, right = self.spec.saturate(np.array([left_rad_s, right_rad_s])).tolist()
         self.counts["commands"] += 1
-        return frames.wheel_speeds(rid, time_ms, left_rad_s, right_rad_s)
+        return frames.wheel_speeds(rid, time_ms, left, right)
 
     def poll(self, time_ms: int) -> bytes:
         """One ``DR`` (1 packet) frame per robot, in ID order."""

@@ -101,7 +101,7 @@ class SerialBridgeNode(Node):
 
     def _on_wheel_cmd(self, robot: str, msg: JointState) -> None:
         try:
-            _, left, right = codec.decode_wheel_cmd(msg, self.bridge.spec.max_wheel_speed_rad_s)
+            _, left, right = codec.decode_wheel_cmd(msg)
             frame = self.bridge.command(robot, left, right, self._time_ms())
         except (MessageFormatError, FrameError) as err:
             self.bridge.counts["bad_commands"] += 1

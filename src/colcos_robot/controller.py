@@ -13,7 +13,6 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -64,6 +63,33 @@ class Memory:
     @classmethod
     def initial(cls, shape: tuple[int, ...]) -> Memory:
         return cls(np.full(shape, State.START, dtype=np.int8), np.zeros(shape), np.zeros(shape))
+
+
+def perceive(counts: np.ndarray, spec: RobotSpec) -> np.ndarray:
+    """Screen levels ``[..., 4, 3]`` (0-255 scale) the robot infers from its sensors' raw
+    R, G, B counts ``[..., 4, 4]`` (the inverse of the sensor's counts per level)."""
+    return counts[..., :3].astype(np.float64) / spec.counts_per_level
+
+
+def draw_uniforms(rng: np.random.Generator, out: np.ndarray) -> np.ndarray:
+    """Fill ``out[..., UNIFORMS_PER_STEP]`` (one row a step) from a robot's own stream.
+
+    One step's row is the next four uniforms of the stream, whatever the state: drawing
+    many steps at once (the batch engine) or one at a time (the robot node) gives the same.
+    """
+    if out.shape[-1] != UNIFORMS_PER_STEP:
+        raise ValueError(f"uniforms shape {out.shape}: expected [..., {UNIFORMS_PER_STEP}]")
+    rng.random(out=out)
+    return out
+
+
+def after_release(new: Memory, old: Memory, taken: np.ndarray | bool) -> Memory:
+    """The memory once a release request is answered: ``new`` where the release is taken
+    as made (``colcos_interfaces_py.release.taken``), else ``old``, so that the robot asks
+    again at its next reading."""
+    return Memory(np.where(taken, new.state, old.state),
+                  np.where(taken, new.turn_left_rad, old.turn_left_rad),
+                  np.where(taken, new.timer_s, old.timer_s))
 
 
 def uphill_angle(values: np.ndarray) -> np.ndarray:

@@ -13,16 +13,25 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import rclpy
-import yaml
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import Image, JointState, LaserScan
 from std_srvs.srv import Trigger
 
-from colcos_interfaces_py import codec, names
-from colcos_runtime import qos
+from colcos_interfaces_py import codec, names, release
+from colcos_interfaces_py import world as world_config
+from colcos_interfaces_py.controller_params import ControllerParams
 from colcos_interfaces_py.errors import ConfigError, InterfaceError, MessageFormatError
+from colcos_interfaces_py.robot_process import RobotRuntime
+from colcos_interfaces_py.seeding import robot_rng
+from colcos_interfaces_py.settings import replace_path
+from colcos_interfaces_py.spec import DEFAULT_SPEC
+from colcos_robot import controller
+from colcos_robot.controller import Memory
+from colcos_robot.readings import ReadingPairer
+from colcos_runtime import qos
 from colcos_runtime.parameters import (
     Knob,
     declare_knobs,
@@ -30,17 +39,9 @@ from colcos_runtime.parameters import (
     reject_changes,
 )
 from colcos_runtime.rosmain import spin_node
-from colcos_interfaces_py.seeding import robot_rng
-from colcos_interfaces_py.settings import from_mapping, replace_path
-from colcos_interfaces_py.spec import DEFAULT_SPEC
-from colcos_robot import controller
-from colcos_robot.controller import ControllerParams, Memory
-from colcos_robot.readings import ReadingPairer
-from colcos_interfaces_py.robot_process import RobotRuntime
 
 KNOBS = [Knob(f.name, (f.name,)) for f in ControllerParams.__dataclass_fields__.values()]
 RUNTIME_KNOBS = [Knob(f.name, (f.name,)) for f in RobotRuntime.__dataclass_fields__.values()]
-_ALREADY_RELEASED = "already released"
 
 
 class RobotNode(Node):
@@ -52,12 +53,12 @@ class RobotNode(Node):
         for path, value in declare_knobs(self, params, KNOBS).items():
             self.params = replace_path(self.params, path, value, "controller")
         self.spec = DEFAULT_SPEC
-        runtime = RobotRuntime(control_period_s=dt)
+        runtime = RobotRuntime()
         for path, value in declare_knobs(self, runtime, RUNTIME_KNOBS).items():
             runtime = replace_path(runtime, path, value, "robot")
         self.runtime = runtime
         refuse_unknown_parameters(self)
-        self.dt = runtime.control_period_s
+        self.dt = dt
         seed, index = runtime.seed, runtime.index
         self.name = self.get_namespace().strip("/")
         if index == 0:
@@ -68,7 +69,7 @@ class RobotNode(Node):
                                   "--ros-args -r __ns:=/robot_<n> or -p index:=<n>") from err
         self.index = index
         self.rng = robot_rng(seed, index)
-        self.state = Memory.initial(())
+        self.memory = Memory.initial(())
         self.readings = ReadingPairer()
         self.releasing = False
         self.faults: set[str] = set()
@@ -163,23 +164,24 @@ class RobotNode(Node):
         if self.faults:
             self.get_logger().info(f"{self.name}: readings good again")
             self.faults.clear()
-        u = self.rng.random(controller.UNIFORMS_PER_STEP)
-        new_state, wheels, release = controller.step(
-            self.state, codec.counts_to_levels(raw, self.spec), angles, ranges, u, self.dt,
+        u = controller.draw_uniforms(self.rng, np.empty(controller.UNIFORMS_PER_STEP))
+        new_memory, wheels, asks = controller.step(
+            self.memory, controller.perceive(raw, self.spec), angles, ranges, u, self.dt,
             self.params, self.spec)
-        if bool(release):
+        if bool(asks):
             self.releasing = True
             future = self.release_client.call_async(Trigger.Request())
-            future.add_done_callback(lambda f: self._on_released(f, stamp, new_state))
+            future.add_done_callback(lambda f: self._on_released(f, stamp, new_memory))
             return
-        self.state = new_state
+        self.memory = new_memory
         self._send(stamp, float(wheels[0]), float(wheels[1]))
 
-    def _on_released(self, future: Any, stamp: int, new_state: Memory) -> None:
+    def _on_released(self, future: Any, stamp: int, new_memory: Memory) -> None:
         self.releasing = False
         answer = future.result()
-        if answer is not None and (answer.success or answer.message == _ALREADY_RELEASED):
-            self.state = new_state
+        taken = answer is not None and release.taken(answer.success, answer.message)
+        self.memory = controller.after_release(new_memory, self.memory, taken)
+        if taken:
             self.get_logger().info(f"{self.name}: released repellent ({answer.message})")
         else:
             why = answer.message if answer is not None else "no answer"
@@ -190,52 +192,22 @@ class RobotNode(Node):
         self.cmd_pub.publish(codec.encode_wheel_cmd(stamp, left, right))
 
 
-def load_params(path: Path | None) -> ControllerParams:
-    """The ``controller`` section of a world YAML (other sections are the arena's)."""
-    if path is None:
-        return ControllerParams()
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
-    except (OSError, yaml.YAMLError) as err:
-        raise ConfigError(f"config file {str(path)!r} cannot be read: {err}") from err
-    if not isinstance(data, dict):
-        raise ConfigError(f"config file {str(path)!r}: expected a mapping of sections")
-    section = controller.release_follows_repellent(data).get("controller") or {}
-    return from_mapping(ControllerParams, section, "world.controller")
-
-
-def _control_period(path: Path | None) -> float:
-    """Control period of a world YAML's ``trial.control_rate_hz`` (whole ns, as the arena)."""
-    rate: Any = 5.0
-    if path is not None:
-        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
-        trial = data.get("trial") if isinstance(data, dict) else None
-        if trial is not None and not isinstance(trial, dict):
-            raise ConfigError(f"world.trial = {trial!r}: expected a mapping of keys")
-        rate = (trial or {}).get("control_rate_hz", 5.0)
-    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not 0.1 <= rate <= 1000:
-        raise ConfigError(f"world.trial.control_rate_hz = {rate!r}: expected a number in "
-                          "0.1 .. 1000")
-    return round(1e9 / rate) / 1e9
-
-
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv if argv is None else argv)
     parser = argparse.ArgumentParser(prog="colcos-robot", description=__doc__.splitlines()[0])
-    parser.add_argument("--config", type=Path, help="world YAML; only its controller section "
-                        "(and repellent.enabled) is read")
+    parser.add_argument("--config", type=Path, help="world YAML (default: the paper's world): "
+                        "the robot runs its controller section at its control rate")
     parser.add_argument("--no-repellent", action="store_true",
                         help="never release repellent (single-pheromone ablation)")
     args = parser.parse_args(remove_ros_args(argv)[1:])
     try:
-        params = load_params(args.config)
+        world = world_config.load(args.config)
         if args.no_repellent:
-            params = replace_path(params, "release", False, "controller")
-        dt = _control_period(args.config)
+            world = world_config.with_repellent(world, False)
     except (InterfaceError, ValueError, TypeError) as err:
         print(f"colcos-robot: {err}", file=sys.stderr)
         return 2
-    return spin_node("colcos-robot", lambda: RobotNode(params, dt), argv,
+    return spin_node("colcos-robot", lambda: RobotNode(world.controller, world.dt), argv,
                      fatal=(InterfaceError,))
 
 
