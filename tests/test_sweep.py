@@ -18,8 +18,10 @@ from colcos_experiments.sweep import run_points
 def test_wilson_interval_known_values():
     lo, hi = wilson(8, 10)
     assert (round(lo, 4), round(hi, 4)) == (0.4902, 0.9433)
-    assert wilson(0, 10)[0] == pytest.approx(0.0) and round(wilson(0, 10)[1], 4) == 0.2775
-    assert wilson(10, 10)[1] == pytest.approx(1.0) and round(wilson(10, 10)[0], 4) == 0.7225
+    assert wilson(0, 10)[0] == 0.0 and round(wilson(0, 10)[1], 4) == 0.2775
+    assert wilson(10, 10)[1] == 1.0 and round(wilson(10, 10)[0], 4) == 0.7225
+    for n in (1, 7, 100, 1200):  # exact at the edges (the formula alone leaves ~1e-18)
+        assert (wilson(0, n)[0], wilson(n, n)[1]) == (0.0, 1.0)
     with pytest.raises(ValueError, match="successes 11 must be within 0..10"):
         wilson(11, 10)
 
@@ -131,3 +133,32 @@ def test_cli_rejects_bad_options(tmp_path, capsys):
     assert "--trials 0: expected >= 1" in capsys.readouterr().err
     assert cli.main(["custom"]) == 2
     assert "custom needs --spec FILE" in capsys.readouterr().err
+
+
+def _rows(experiment: str, key: str, value: object, successes: int, trials: int) -> list[dict]:
+    return [{"experiment": experiment, key: value, "success": k < successes,
+             "finishing_time_s": 30.0 + k if k < successes else None,
+             "failure": "" if k < successes else "time-out"} for k in range(trials)]
+
+
+@pytest.mark.parametrize("counts", [
+    [(0, 100), (100, 100)],  # no success at one point, all at the other
+    [(0, 1), (0, 1)],  # one trial a point, no T_f anywhere
+    [(1, 1)],  # a single point of a single trial
+])
+def test_figures_are_drawn_for_every_outcome(tmp_path, counts):
+    summary = {"points": []}
+    rows: list[dict] = []
+    for i, (k, n) in enumerate(counts):
+        for experiment, key, value in (("swarm-size", "robots", 2 * i + 2),
+                                       ("diffusion", "sigma_a_m", 0.05 + 0.01 * i),
+                                       ("ablation", "repellent", i == 0),
+                                       ("custom", "trial.seed", i)):
+            mine = _rows(experiment, key, value, k, n)
+            rows += mine
+            summary["points"].append({"experiment": experiment, "params": {key: value},
+                                      **summarise(mine)})
+    written = figures.draw(summary, rows, tmp_path)
+    assert sorted(p.name for p in written) == ["ablation.png", "custom.png", "diffusion.png",
+                                               "swarm-size.png"]
+    assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in written)

@@ -15,12 +15,16 @@ def _points(summary: dict[str, Any], experiment: str) -> list[dict[str, Any]]:
     return [p for p in summary["points"] if p["experiment"] == experiment]
 
 
+def _wilson_bars(points: list[dict[str, Any]]) -> list[list[float]]:
+    """Error bar lengths (below, above) of each point's S_r to its Wilson interval."""
+    return [[max(0.0, p["success_rate"] - p["wilson_95"][0]) for p in points],
+            [max(0.0, p["wilson_95"][1] - p["success_rate"]) for p in points]]
+
+
 def _sr_tf(ax_sr: Any, ax_tf: Any, xs: list[float], points: list[dict[str, Any]],
            rows: list[dict[str, Any]], key: str, xlabel: str) -> None:
     sr = [p["success_rate"] for p in points]
-    lo = [p["success_rate"] - p["wilson_95"][0] for p in points]
-    hi = [p["wilson_95"][1] - p["success_rate"] for p in points]
-    ax_sr.errorbar(xs, sr, yerr=[lo, hi], fmt="o-", color="tab:red", capsize=3,
+    ax_sr.errorbar(xs, sr, yerr=_wilson_bars(points), fmt="o-", color="tab:red", capsize=3,
                    label="S_r (95 % Wilson)")
     ax_sr.set_ylim(-0.02, 1.02)
     ax_sr.set_ylabel("success rate S_r", color="tab:red")
@@ -54,9 +58,7 @@ def draw(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path) -> list
         labels = ["both pheromones" if p["params"]["repellent"] else "attractive only"
                   for p in ablation]
         sr = [p["success_rate"] for p in ablation]
-        err = [[p["success_rate"] - p["wilson_95"][0] for p in ablation],
-               [p["wilson_95"][1] - p["success_rate"] for p in ablation]]
-        ax.bar(labels, sr, yerr=err, capsize=4, color=["tab:purple", "tab:blue"])
+        ax.bar(labels, sr, yerr=_wilson_bars(ablation), capsize=4, color=["tab:purple", "tab:blue"])
         ax.set_ylim(0, 1.05)
         ax.set_ylabel("success rate S_r")
         ax.set_title(f"Ablation, N = 6, {ablation[0]['trials']} trials each")

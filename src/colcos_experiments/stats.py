@@ -12,7 +12,9 @@ Z_95 = 1.959963984540054
 
 
 def wilson(successes: int, trials: int, z: float = Z_95) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion (95 % by default)."""
+    """Wilson score interval of a binomial proportion (95 % by default); exactly 0 below
+    no success and exactly 1 above all successes (the formula's rounding would leave
+    a few 1e-18 there)."""
     if trials <= 0:
         raise ValueError(f"trials {trials!r} must be > 0")
     if not 0 <= successes <= trials:
@@ -21,7 +23,9 @@ def wilson(successes: int, trials: int, z: float = Z_95) -> tuple[float, float]:
     denom = 1.0 + z * z / trials
     centre = (p + z * z / (2 * trials)) / denom
     half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
-    return max(0.0, centre - half), min(1.0, centre + half)
+    lo = 0.0 if successes == 0 else max(0.0, centre - half)
+    hi = 1.0 if successes == trials else min(1.0, centre + half)
+    return lo, hi
 
 
 def finishing_times(times: Sequence[float]) -> dict[str, Any]:
