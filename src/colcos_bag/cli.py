@@ -17,10 +17,16 @@ import sys
 import time
 from pathlib import Path
 from types import FrameType
-from typing import Any
+from typing import TYPE_CHECKING
 
 from colcos_bag import errors
 from colcos_bag.report import format_info, format_recovery
+
+if TYPE_CHECKING:
+    from rclpy.executors import Executor
+
+    from colcos_bag.reader import BagInfo
+    from colcos_bag.writer import BagWriter
 
 _BAD_INPUT = 2
 _FAILURE = 1
@@ -71,7 +77,7 @@ def _positive(value: float, what: str) -> None:
         raise errors.BagError(f"{what} {value!r} must be > 0")
 
 
-def _drain(executor: Any, writer: Any, seconds: float) -> None:
+def _drain(executor: Executor, writer: BagWriter, seconds: float) -> None:
     """After the stop signal: take what DDS has already delivered, until nothing arrives
     for 0.3 s (at most ``seconds``). A recorder that lags a fast lockstep run by a moment
     would otherwise close the bag without the trial's last messages."""
@@ -125,7 +131,7 @@ def _record(args: argparse.Namespace, argv: list[str]) -> int:
     return 0
 
 
-def _info(path: Path) -> object:
+def _info(path: Path) -> BagInfo:
     from colcos_bag.reader import bag_info
     return bag_info(path)
 

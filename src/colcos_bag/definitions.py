@@ -15,6 +15,7 @@ import sys
 from functools import lru_cache
 from pathlib import Path
 
+from rosbags.interfaces.typing import Typesdict
 from rosbags.typesys import get_types_from_msg
 from rosbags.typesys.store import Typestore
 
@@ -59,7 +60,7 @@ def msg_text(typename: str) -> str:
 
 def dependencies(text: str, package: str) -> list[str]:
     """Sorted ``pkg/Type`` names of the non-primitive field types of a .msg text."""
-    found = set()
+    found: set[str] = set()
     for match in _FIELD_TYPE.finditer(text):
         kind = match.group(1)
         if kind in _PRIMITIVES:
@@ -88,9 +89,9 @@ def full_definition(typename: str) -> str:
     return append(typename, _MAX_DEPTH)
 
 
-def parse_definition(typename: str, definition: str) -> dict[str, object]:
+def parse_definition(typename: str, definition: str) -> Typesdict:
     """rosbags type dictionary of a concatenated ``ros2msg`` definition."""
-    types: dict[str, object] = {}
+    types: Typesdict = {}
     sections = definition.split(f"{SEPARATOR}\n")
     types.update(get_types_from_msg(sections[0], typename))
     for section in sections[1:]:
@@ -105,7 +106,7 @@ def parse_definition(typename: str, definition: str) -> dict[str, object]:
 def register(store: Typestore, typename: str, definition: str) -> None:
     """Register a type (and its dependencies) from its definition in a rosbags typestore."""
     if typename not in store.fielddefs:
-        store.register(parse_definition(typename, definition))  # type: ignore[arg-type]
+        store.register(parse_definition(typename, definition))
 
 
 @lru_cache(maxsize=None)

@@ -97,7 +97,10 @@ def _load_metadata(bag: Path) -> dict[str, Any]:
     except (yaml.YAMLError, TypeError, KeyError) as err:
         raise BagFormatError(f"{str(meta)!r} is not rosbag2 metadata "
                              f"(no rosbag2_bagfile_information): {err!r}") from err
-    return info  # type: ignore[no-any-return]
+    if not isinstance(info, dict):
+        raise BagFormatError(f"{str(meta)!r}: rosbag2_bagfile_information {info!r} is not a "
+                             "mapping")
+    return info
 
 
 def bag_info(bag: Path | str) -> BagInfo:

@@ -121,12 +121,12 @@ def recover(bag: Path | str) -> Recovery:
     topic_of = {c.id: c.topic for c in channels if c.topic in summary.topics}
     kept = 0
     for message in sorted(messages, key=lambda m: m.log_time):
-        topic = topic_of.get(message.channel_id)
-        if topic is None:
+        name = topic_of.get(message.channel_id)
+        if name is None:
             continue
-        storage.write(topic, message.log_time, message.data, message.publish_time,
+        storage.write(name, message.log_time, message.data, message.publish_time,
                       message.sequence)
-        summary.add(topic, message.log_time)
+        summary.add(name, message.log_time)
         kept += 1
     meta = metadata_dict(summary, [path.name])
     storage.close(yaml.safe_dump(meta["rosbag2_bagfile_information"], sort_keys=False))

@@ -3,7 +3,12 @@
 from __future__ import annotations
 
 from datetime import datetime, timezone
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from colcos_bag.reader import BagInfo
+    from colcos_bag.recover import Recovery
 
 
 def _time(ns: int) -> str:
@@ -11,12 +16,12 @@ def _time(ns: int) -> str:
     return f"{stamp:%b %d %Y %H:%M:%S}.{ns % 1_000_000_000:09d} UTC ({ns / 1e9:.9f})"
 
 
-def _size(path: Any) -> str:
+def _size(path: Path) -> str:
     total = sum(f.stat().st_size for f in path.iterdir() if f.is_file())
     return f"{total / 2**20:.1f} MiB" if total >= 2**20 else f"{total / 2**10:.1f} KiB"
 
 
-def format_info(info: Any) -> str:
+def format_info(info: BagInfo) -> str:
     """The summary of a :class:`~colcos_bag.reader.BagInfo`."""
     lines = [
         f"Files:             {', '.join(info.files)}",
@@ -40,7 +45,7 @@ def format_info(info: Any) -> str:
     return "\n".join(lines)
 
 
-def format_recovery(result: Any) -> str:
+def format_recovery(result: Recovery) -> str:
     """What :func:`~colcos_bag.recover.recover` rebuilt."""
     return (f"recovered {result.messages} messages in {result.chunks} complete chunks on "
             f"{result.topics} topics; dropped {result.dropped_bytes} bytes of an unfinished "

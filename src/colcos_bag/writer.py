@@ -12,10 +12,10 @@ called, so a killed writer loses at most the chunk in memory (see :mod:`colcos_b
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import IO, TypedDict, cast
 
 import yaml
 from mcap.writer import CompressionType, Writer
@@ -23,7 +23,7 @@ from mcap.writer import CompressionType, Writer
 from colcos_bag import definitions
 from colcos_bag.errors import BagError
 from colcos_bag.metadata_qos import dump_profiles
-from colcos_interfaces_py.qos import Qos
+from colcos_interfaces_py.qos import Qos, QosMapping
 
 VERSION = 9
 ROS_DISTRO = "jazzy"
@@ -33,6 +33,63 @@ LIBRARY = "colcos-bag (mcap python)"
 SCHEMA_ENCODING = "ros2msg"
 MESSAGE_ENCODING = "cdr"
 DEFAULT_CHUNK_BYTES = 768 * 1024  # rosbag2_storage_mcap's default chunk size
+
+
+class TopicMetadata(TypedDict):
+    """``topic_metadata`` of one topic in metadata.yaml."""
+
+    name: str
+    type: str
+    serialization_format: str
+    offered_qos_profiles: list[QosMapping]
+    type_description_hash: str
+
+
+class TopicEntry(TypedDict):
+    """One item of ``topics_with_message_count``."""
+
+    topic_metadata: TopicMetadata
+    message_count: int
+
+
+class Nanoseconds(TypedDict):
+    nanoseconds: int
+
+
+class NanosecondsSinceEpoch(TypedDict):
+    nanoseconds_since_epoch: int
+
+
+class FileEntry(TypedDict):
+    """One item of ``files``."""
+
+    path: str
+    starting_time: NanosecondsSinceEpoch
+    duration: Nanoseconds
+    message_count: int
+
+
+class BagfileInformation(TypedDict):
+    """``rosbag2_bagfile_information``: metadata.yaml (version 9) of one bag."""
+
+    version: int
+    storage_identifier: str
+    duration: Nanoseconds
+    starting_time: NanosecondsSinceEpoch
+    message_count: int
+    topics_with_message_count: list[TopicEntry]
+    compression_format: str
+    compression_mode: str
+    relative_file_paths: list[str]
+    files: list[FileEntry]
+    custom_data: None
+    ros_distro: str
+
+
+class Metadata(TypedDict):
+    """The content of metadata.yaml."""
+
+    rosbag2_bagfile_information: BagfileInformation
 
 
 @dataclass
@@ -46,7 +103,7 @@ class TopicRecord:
     serialization_format: str = MESSAGE_ENCODING
     message_count: int = 0
 
-    def metadata_entry(self) -> dict[str, Any]:
+    def metadata_entry(self) -> TopicEntry:
         return {
             "topic_metadata": {
                 "name": self.name, "type": self.type,
@@ -81,7 +138,7 @@ def storage_name(bag: Path) -> str:
     return f"{bag.name}_0.mcap"
 
 
-def metadata_dict(summary: Summary, files: Sequence[str]) -> dict[str, Any]:
+def metadata_dict(summary: Summary, files: Sequence[str]) -> Metadata:
     """The content of metadata.yaml (rosbag2 version 9, one storage file)."""
     start = summary.start_ns or 0
     duration = (summary.end_ns or 0) - start
@@ -150,7 +207,10 @@ class McapStorage:
 
     def __init__(self, stream: WriteThrough, chunk_bytes: int) -> None:
         self.stream = stream
-        self.mcap = Writer(stream, chunk_size=chunk_bytes, compression=CompressionType.NONE)
+        # mcap's Writer is annotated to take an IO, but of a stream it was given (not a
+        # RawIOBase) it calls only write, tell and flush, which WriteThrough has.
+        self.mcap = Writer(cast(IO[bytes], stream), chunk_size=chunk_bytes,
+                           compression=CompressionType.NONE)
         self.mcap.start(profile=PROFILE, library=LIBRARY)
         self.mcap.add_metadata("ROS_DISTRO", {"ROS_DISTRO": ROS_DISTRO})
         self.schemas: dict[str, int] = {}
@@ -187,7 +247,7 @@ class BagWriter:
     """
 
     def __init__(self, path: Path | str, *, chunk_bytes: int = DEFAULT_CHUNK_BYTES,
-                 definition_of: Any = definitions.full_definition) -> None:
+                 definition_of: Callable[[str], str] = definitions.full_definition) -> None:
         self.path = Path(path)
         if self.path.exists():
             raise BagError(f"bag directory {str(self.path)!r} exists already; choose a new "

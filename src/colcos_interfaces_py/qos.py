@@ -8,7 +8,7 @@ its metadata (``colcos_bag.metadata_qos``).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypedDict
 
 # rmw's RMW_DURATION_INFINITE as rosbag2 writes it (sec, nsec).
 INFINITE = (9223372036, 854775807)
@@ -17,6 +17,27 @@ RELIABILITY = ("system_default", "reliable", "best_effort", "unknown", "best_ava
 DURABILITY = ("system_default", "transient_local", "volatile", "unknown", "best_available")
 LIVELINESS = ("system_default", "automatic", "manual_by_node", "manual_by_topic", "unknown",
               "best_available")
+
+
+class DurationMapping(TypedDict):
+    """A duration as rosbag2 writes it."""
+
+    sec: int
+    nsec: int
+
+
+class QosMapping(TypedDict):
+    """One profile as rosbag2 (metadata version 9) writes it."""
+
+    history: str
+    depth: int
+    reliability: str
+    durability: str
+    deadline: DurationMapping
+    lifespan: DurationMapping
+    liveliness: str
+    liveliness_lease_duration: DurationMapping
+    avoid_ros_namespace_conventions: bool
 
 
 @dataclass(frozen=True)
@@ -40,9 +61,9 @@ class Qos:
                 raise ValueError(f"QoS {field} {getattr(self, field)!r}: expected one of "
                                  f"{', '.join(allowed)}")
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self) -> QosMapping:
         """The mapping rosbag2 (metadata version 9) writes for this profile."""
-        def duration(value: tuple[int, int]) -> dict[str, int]:
+        def duration(value: tuple[int, int]) -> DurationMapping:
             return {"sec": int(value[0]), "nsec": int(value[1])}
         return {
             "history": self.history, "depth": int(self.depth),

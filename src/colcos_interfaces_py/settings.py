@@ -12,9 +12,12 @@ import math
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from colcos_interfaces_py.errors import ConfigError
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
 
 @dataclass(frozen=True)
@@ -40,8 +43,12 @@ class Limits:
         return ", ".join(part for part in (lo, hi) if part)
 
 
-def setting(default: Any, doc: str, *, lo: float | None = None, hi: float | None = None,
-            lo_open: bool = False, source: str = "chosen") -> Any:
+V = typing.TypeVar("V")
+R = typing.TypeVar("R", bound="DataclassInstance")
+
+
+def setting(default: V, doc: str, *, lo: float | None = None, hi: float | None = None,
+            lo_open: bool = False, source: str = "chosen") -> V:
     """A dataclass field with its documentation, allowed range and source (paper or chosen)."""
     meta = {"doc": doc, "limits": Limits(lo, hi, lo_open), "source": source}
     if isinstance(default, (list, dict)):
@@ -49,7 +56,8 @@ def setting(default: Any, doc: str, *, lo: float | None = None, hi: float | None
     return dataclasses.field(default=default, metadata=meta)
 
 
-def _coerce(value: Any, hint: Any, key: str, base: Any = None) -> Any:
+def _coerce(value: Any, hint: object, key: str, base: DataclassInstance | None = None
+            ) -> Any:
     origin = typing.get_origin(hint)
     args = typing.get_args(hint)
     if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
@@ -87,12 +95,17 @@ def _coerce(value: Any, hint: Any, key: str, base: Any = None) -> Any:
         if not isinstance(value, str):
             raise ConfigError(f"{key} = {value!r}: expected a string")
         return value
-    if dataclasses.is_dataclass(hint):
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
         return from_mapping(hint, value, key, base)
     raise TypeError(f"unsupported setting type {hint!r} for {key}")
 
 
-def _check_limits(value: Any, limits: Limits, key: str) -> None:
+def _is_record(value: object) -> typing.TypeGuard[DataclassInstance]:
+    """True for a dataclass instance (``dataclasses.is_dataclass`` is also true of the class)."""
+    return dataclasses.is_dataclass(value) and not isinstance(value, type)
+
+
+def _check_limits(value: object, limits: Limits, key: str) -> None:
     if isinstance(value, tuple):
         for i, item in enumerate(value):
             _check_limits(item, limits, f"{key}[{i}]")
@@ -100,10 +113,7 @@ def _check_limits(value: Any, limits: Limits, key: str) -> None:
         limits.check(key, value)
 
 
-T = typing.TypeVar("T")
-
-
-def from_mapping(cls: type[T], data: Any, where: str, base: T | None = None) -> T:
+def from_mapping(cls: type[R], data: Any, where: str, base: R | None = None) -> R:
     """Build the record ``cls`` from a YAML mapping; every key is checked.
 
     Keys the mapping leaves out keep their values in ``base`` (default: the class's
@@ -113,18 +123,18 @@ def from_mapping(cls: type[T], data: Any, where: str, base: T | None = None) -> 
         data = {}
     if not isinstance(data, Mapping):
         raise ConfigError(f"{where} = {data!r}: expected a mapping of keys")
-    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    fields = {f.name: f for f in dataclasses.fields(cls)}
     hints = typing.get_type_hints(cls)
     unknown = sorted(set(map(str, data)) - set(fields))
     if unknown:
         raise ConfigError(f"unknown key {where}.{unknown[0]}; valid keys of {where}: "
                           f"{', '.join(sorted(fields))}")
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     for name, value in data.items():
         key = f"{where}.{name}"
         default = fields[name].default
-        nested_base = default if dataclasses.is_dataclass(default) else None
-        if base is not None and dataclasses.is_dataclass(getattr(base, name)):
+        nested_base = default if _is_record(default) else None
+        if base is not None and _is_record(getattr(base, name)):
             nested_base = getattr(base, name)
         kwargs[name] = _coerce(value, hints[name], key, nested_base)
         limits = fields[name].metadata.get("limits")
@@ -132,7 +142,7 @@ def from_mapping(cls: type[T], data: Any, where: str, base: T | None = None) -> 
             _check_limits(kwargs[name], limits, key)
     try:
         if base is not None:
-            return dataclasses.replace(base, **kwargs)  # type: ignore[type-var]
+            return dataclasses.replace(base, **kwargs)
         return cls(**kwargs)
     except ConfigError:
         raise
@@ -140,40 +150,40 @@ def from_mapping(cls: type[T], data: Any, where: str, base: T | None = None) -> 
         raise ConfigError(f"{where}: {err}") from err
 
 
-def check_record(record: Any, where: str) -> None:
+def check_record(record: DataclassInstance, where: str) -> None:
     """Check every field's range of a record built in code (not from YAML)."""
     for f in dataclasses.fields(record):
         value = getattr(record, f.name)
-        if dataclasses.is_dataclass(value):
+        if _is_record(value):
             check_record(value, f"{where}.{f.name}")
         elif "limits" in f.metadata:
             _check_limits(value, f.metadata["limits"], f"{where}.{f.name}")
 
 
-def replace_path(record: T, dotted: str, value: Any, where: str) -> T:
+def replace_path(record: R, dotted: str, value: Any, where: str) -> R:
     """Copy of ``record`` with the field at ``dotted`` (``trial.seed``) set, type-checked."""
     head, _, rest = dotted.partition(".")
-    fields = {f.name: f for f in dataclasses.fields(record)}  # type: ignore[arg-type]
+    fields = {f.name: f for f in dataclasses.fields(record)}
     if head not in fields:
         raise ConfigError(f"unknown key {where}.{head}; valid keys of {where}: "
                           f"{', '.join(sorted(fields))}")
     if rest:
         inner = replace_path(getattr(record, head), rest, value, f"{where}.{head}")
-        return dataclasses.replace(record, **{head: inner})  # type: ignore[type-var]
+        return dataclasses.replace(record, **{head: inner})
     key = f"{where}.{head}"
     coerced = _coerce(value, typing.get_type_hints(type(record))[head], key)
     limits = fields[head].metadata.get("limits")
     if limits is not None:
         _check_limits(coerced, limits, key)
     try:
-        return dataclasses.replace(record, **{head: coerced})  # type: ignore[type-var]
+        return dataclasses.replace(record, **{head: coerced})
     except ConfigError:
         raise
     except (TypeError, ValueError) as err:
         raise ConfigError(f"{key}: {err}") from err
 
 
-def to_plain(record: Any) -> Any:
+def to_plain(record: object) -> Any:
     """YAML/JSON-ready form of a record (enums by value, tuples as lists)."""
     if dataclasses.is_dataclass(record):
         return {f.name: to_plain(getattr(record, f.name)) for f in dataclasses.fields(record)}
@@ -184,14 +194,14 @@ def to_plain(record: Any) -> Any:
     return record
 
 
-def describe(record: Any, where: str) -> list[tuple[str, Any, str, str, str]]:
+def describe(record: DataclassInstance, where: str) -> list[tuple[str, Any, str, str, str]]:
     """(key, value, allowed, source, doc) of every field of ``record``, nested ones flattened."""
-    rows = []
+    rows: list[tuple[str, Any, str, str, str]] = []
     hints = typing.get_type_hints(type(record))
     for f in dataclasses.fields(record):
         key = f"{where}.{f.name}"
         value = getattr(record, f.name)
-        if dataclasses.is_dataclass(value):
+        if _is_record(value):
             rows.extend(describe(value, key))
             continue
         limits = f.metadata.get("limits", Limits())

@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from colcos_interfaces_py.settings import setting
 
@@ -54,7 +55,7 @@ class RobotSpec:
                                        "reads +inf", lo=0.0, lo_open=True, hi=10.0,
                                        source="chosen: beyond the 3 cm avoidance range")
 
-    def saturate(self, wheels: np.ndarray) -> np.ndarray:
+    def saturate(self, wheels: NDArray[np.float64]) -> NDArray[np.float64]:
         """Wheel speeds (rad/s) as the motors run them: commands beyond
         ``max_wheel_speed_rad_s`` either way run at that speed (the one speed limit, for the
         simulated arena, the batch engine and the radio bridge alike)."""

@@ -24,8 +24,12 @@ import sys
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from colcos_runtime import dds
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
 
 BASE_PORT = 11811
 SERVER_PREFIX = "44.53.00.5f.45.50.52.4f.53.49.4d.41"  # server id 0 (third byte)
@@ -115,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         # them: UDP on 127.0.0.1 only, no multicast (a server discovers by unicast).
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
 
-        def make() -> object:
+        def make() -> Node:
             from rclpy.impl.implementation_singleton import rclpy_implementation
             from rclpy.node import Node
 

@@ -21,19 +21,40 @@ coroutine.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Coroutine, Iterable
+from contextlib import AbstractContextManager
+from typing import Protocol, TypeVar
 
+from rclpy.client import Client
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import (
     ExternalShutdownException,
     SingleThreadedExecutor,
     TimeoutObject,
 )
+from rclpy.guard_condition import GuardCondition
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-from rclpy.task import Task
+from rclpy.service import Service
+from rclpy.subscription import Subscription
+from rclpy.task import Future, Task
+from rclpy.timer import Timer
 from rclpy.utilities import timeout_sec_to_nsec
-from rclpy.waitable import NumberOfEntities
+from rclpy.waitable import NumberOfEntities, Waitable
+
+_Entity = Subscription | Timer | Client | Service | GuardCondition | Waitable
+"""What an executor waits on."""
+_Held = AbstractContextManager[object]
+"""An entered handle (or waitable), kept alive for the wait and exited after it."""
+_Take = Callable[[_Entity], Callable[[], Coroutine[object, object, None]] | None]
+"""An executor's ``_take_*`` method: the entity's callback as a coroutine function, or None
+when there was nothing to take."""
+
+_E = TypeVar("_E", bound=_Entity)
+
+
+class _HasHandle(Protocol):
+    @property
+    def handle(self) -> _Held: ...
 
 
 class LeanExecutor(SingleThreadedExecutor):
@@ -43,7 +64,7 @@ class LeanExecutor(SingleThreadedExecutor):
     def spin_once(self, timeout_sec: float | None = None) -> None:
         self._spin_once_impl(timeout_sec)
 
-    def spin_once_until_future_complete(self, future: Any,
+    def spin_once_until_future_complete(self, future: Future,
                                         timeout_sec: float | TimeoutObject | None = None
                                         ) -> None:
         self._spin_once_impl(timeout_sec, future.done)
@@ -56,13 +77,13 @@ class LeanExecutor(SingleThreadedExecutor):
             self._run_tasks()
         if wait_condition():
             return
-        if isinstance(timeout_sec, TimeoutObject):
-            timeout_sec = timeout_sec.timeout
-        ready = self._wait(timeout_sec_to_nsec(timeout_sec))
+        seconds: float | None = (timeout_sec.timeout if isinstance(timeout_sec, TimeoutObject)
+                                 else timeout_sec)
+        ready = self._wait(timeout_sec_to_nsec(seconds))
         for entity, take in ready:
             if self._is_shutdown or not self._context.ok():
                 return  # shut down by an earlier callback of this batch, or by a signal
-            if take == self._take_timer and not _timer_still_ready(entity):
+            if isinstance(entity, Timer) and not _timer_still_ready(entity):
                 continue  # not due (rcl's cancelled-timer quirk), or cancelled or reset by
                 # an earlier callback of this batch
             call = take(entity)
@@ -89,11 +110,16 @@ class LeanExecutor(SingleThreadedExecutor):
         with self._tasks_lock:
             self._tasks = [t for t in self._tasks if not t[0].done() and not t[0].cancelled()]
 
-    def _wait(self, timeout_ns: int) -> list[tuple[Any, Callable[[Any], Any]]]:
+    def _wait(self, timeout_ns: int) -> list[tuple[_Entity, _Take]]:
         """Wait once on every entity of every node; the ready ones, grouped by kind, each
         with the rclpy method that takes its data."""
         nodes = self.get_nodes()
-        subscriptions, timers, clients, services, guards, waitables = [], [], [], [], [], []
+        subscriptions: list[Subscription] = []
+        timers: list[Timer] = []
+        clients: list[Client] = []
+        services: list[Service] = []
+        guards: list[GuardCondition] = []
+        waitables: list[Waitable] = []
         for node in nodes:
             subscriptions += node.subscriptions
             timers += node.timers
@@ -104,34 +130,37 @@ class LeanExecutor(SingleThreadedExecutor):
         for gc in guards:  # re-trigger a guard condition that fired but was not handled
             if gc._executor_triggered:
                 gc.trigger()
-        entered: list[Any] = []
+        entered: list[_Held] = []
         try:
-            subs = _enter(subscriptions, entered)
-            tmrs = _enter(timers, entered)
-            clis = _enter(clients, entered)
-            srvs = _enter(services, entered)
-            gcs = _enter(guards + [self._guard, self._sigint_gc], entered)
+            subs = _enter(subscriptions, entered, _handle)
+            tmrs = _enter(timers, entered, _handle)
+            clis = _enter(clients, entered, _handle)
+            srvs = _enter(services, entered, _handle)
+            gcs = _enter(guards + [self._guard, self._sigint_gc], entered, _handle)
             wts = _enter(waitables, entered, lambda waitable: waitable)
             count = NumberOfEntities(len(subs), len(gcs), len(tmrs), len(clis), len(srvs))
             for waitable in wts:
                 count += waitable.get_num_entities()
-            self._context.handle.__enter__()
-            entered.append(self._context.handle)
+            context = self._context.handle
+            if context is None:  # never initialised: not ok, as Context.ok() says
+                raise ExternalShutdownException()
+            context.__enter__()
+            entered.append(context)
             wait_set = _rclpy.WaitSet(count.num_subscriptions, count.num_guard_conditions,
                                       count.num_timers, count.num_clients,
                                       count.num_services, count.num_events,
                                       self._context.handle)
             wait_set.clear_entities()
-            for entity in subs:
-                wait_set.add_subscription(entity.handle)
-            for entity in clis:
-                wait_set.add_client(entity.handle)
-            for entity in srvs:
-                wait_set.add_service(entity.handle)
-            for entity in tmrs:
-                wait_set.add_timer(entity.handle)
-            for entity in gcs:
-                wait_set.add_guard_condition(entity.handle)
+            for sub in subs:
+                wait_set.add_subscription(sub.handle)
+            for client in clis:
+                wait_set.add_client(client.handle)
+            for service in srvs:
+                wait_set.add_service(service.handle)
+            for timer in tmrs:
+                wait_set.add_timer(timer.handle)
+            for guard in gcs:
+                wait_set.add_guard_condition(guard.handle)
             for waitable in wts:
                 waitable.add_to_wait_set(wait_set)
             wait_set.wait(timeout_ns)
@@ -139,7 +168,7 @@ class LeanExecutor(SingleThreadedExecutor):
                 return []
             if not self._context.ok():
                 raise ExternalShutdownException()
-            ready: list[tuple[Any, Callable[[Any], Any]]] = []
+            ready: list[tuple[_Entity, _Take]] = []
             ready_gcs = wait_set.get_ready_entities("guard_condition")
             for gc in guards:
                 if gc.handle.pointer in ready_gcs:
@@ -165,7 +194,7 @@ class LeanExecutor(SingleThreadedExecutor):
                 handle.__exit__(None, None, None)
 
 
-def _timer_still_ready(timer: Any) -> bool:
+def _timer_still_ready(timer: Timer) -> bool:
     try:
         with timer.handle:
             return not timer.is_canceled() and timer.handle.is_timer_ready()
@@ -173,10 +202,14 @@ def _timer_still_ready(timer: Any) -> bool:
         return False
 
 
-def _enter(entities: list[Any], entered: list[Any],
-           handle: Callable[[Any], Any] = lambda entity: entity.handle) -> list[Any]:
+def _handle(entity: _HasHandle) -> _Held:
+    return entity.handle
+
+
+def _enter(entities: Iterable[_E], entered: list[_Held],
+           handle: Callable[[_E], _Held]) -> list[_E]:
     """The entities whose handle could be entered (kept alive for the wait), in order."""
-    kept = []
+    kept: list[_E] = []
     for entity in entities:
         held = handle(entity)
         try:

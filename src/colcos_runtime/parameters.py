@@ -6,7 +6,7 @@ import dataclasses
 import enum
 import typing
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -17,9 +17,14 @@ from rcl_interfaces.msg import (
 )
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from colcos_interfaces_py.errors import ConfigError
 from colcos_interfaces_py.settings import Limits
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+    from rclpy.parameter import AllowableParameterValue
 
 
 @dataclass(frozen=True)
@@ -31,7 +36,8 @@ class Knob:
     doc: str = ""
 
 
-def _field(record: Any, dotted: str) -> tuple[dataclasses.Field[Any], Any, Any]:
+def _field(record: DataclassInstance, dotted: str
+           ) -> tuple[dataclasses.Field[object], object, object]:
     *heads, last = dotted.split(".")
     for head in heads:
         record = getattr(record, head)
@@ -39,11 +45,12 @@ def _field(record: Any, dotted: str) -> tuple[dataclasses.Field[Any], Any, Any]:
     return fields[last], typing.get_type_hints(type(record))[last], getattr(record, last)
 
 
-def _ros_value(value: Any) -> Any:
+def _ros_value(value: object) -> object:
     return value.value if isinstance(value, enum.Enum) else value
 
 
-def _descriptor(knob: Knob, field: dataclasses.Field[Any], hint: Any) -> ParameterDescriptor:
+def _descriptor(knob: Knob, field: dataclasses.Field[object], hint: object
+                ) -> ParameterDescriptor:
     limits: Limits = field.metadata.get("limits", Limits())
     doc = knob.doc or field.metadata.get("doc", "")
     desc = ParameterDescriptor(name=knob.name, description=doc, read_only=True)
@@ -66,7 +73,8 @@ def _descriptor(knob: Knob, field: dataclasses.Field[Any], hint: Any) -> Paramet
     return desc
 
 
-def declare_knobs(node: Node, record: Any, knobs: list[Knob]) -> dict[str, Any]:
+def declare_knobs(node: Node, record: DataclassInstance, knobs: list[Knob]
+                  ) -> dict[str, AllowableParameterValue]:
     """Declare each knob with the record's value as default; return what was overridden.
 
     The result maps dotted paths to the values given by ``-p`` or ``--params-file``.
@@ -74,7 +82,7 @@ def declare_knobs(node: Node, record: Any, knobs: list[Knob]) -> dict[str, Any]:
     Raises:
         ConfigError: a parameter override has the wrong type or is out of range.
     """
-    overrides: dict[str, Any] = {}
+    overrides: dict[str, AllowableParameterValue] = {}
     for knob in knobs:
         field, hint, default = _field(record, knob.paths[0])
         try:
@@ -87,7 +95,7 @@ def declare_knobs(node: Node, record: Any, knobs: list[Knob]) -> dict[str, Any]:
     return overrides
 
 
-def reject_changes(params: list[Any]) -> SetParametersResult:
+def reject_changes(params: list[Parameter]) -> SetParametersResult:
     """Set-parameters callback of nodes whose parameters are fixed for the whole run.
 
     Register it after the last ``declare_parameter``: it also sees declarations.

@@ -5,31 +5,36 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
-from typing import Any
+from typing import TypeVar
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from colcos_runtime import dds
 from colcos_runtime.executor import LeanExecutor
 
+N = TypeVar("N", bound=Node)
 
-def init(argv: list[str] | None, **kwargs: Any) -> None:
+
+def init(argv: list[str] | None, *,
+         signal_handler_options: SignalHandlerOptions | None = None) -> None:
     """``rclpy.init`` after naming colcos' Fast DDS profile (``dds.use_profile``)."""
     dds.use_profile()
-    rclpy.init(args=argv, **kwargs)
+    rclpy.init(args=argv, signal_handler_options=signal_handler_options)
 
 
-def executor_for(node: Any) -> LeanExecutor:
+def executor_for(node: Node) -> LeanExecutor:
     """A :class:`LeanExecutor` that spins ``node`` (every colcos node spins one)."""
     executor = LeanExecutor()
     executor.add_node(node)
     return executor
 
 
-def spin_node(prog: str, make_node: Callable[[], Any], argv: list[str], *,
+def spin_node(prog: str, make_node: Callable[[], N], argv: list[str], *,
               fatal: tuple[type[Exception], ...] = (), fatal_code: int = 2,
-              close: Callable[[Any], None] | None = None,
+              close: Callable[[N], None] | None = None,
               no_node: Callable[[], None] | None = None) -> int:
     """Run the node ``make_node()`` builds until SIGINT/SIGTERM; returns the exit code.
 
@@ -38,7 +43,7 @@ def spin_node(prog: str, make_node: Callable[[], Any], argv: list[str], *,
     destroyed; ``no_node()`` runs instead when the node was never built.
     """
     init(argv)
-    node = None
+    node: N | None = None
     code = 0
     try:
         node = make_node()
@@ -52,7 +57,9 @@ def spin_node(prog: str, make_node: Callable[[], Any], argv: list[str], *,
         if node is not None:
             if close is not None:
                 close(node)
-            node.destroy_node()
+            # rclpy's Node.destroy_node is unannotated; through a TypeVar mypy cannot tell
+            # it is rclpy's (untyped_calls_exclude).
+            node.destroy_node()  # type: ignore[no-untyped-call]
         elif no_node is not None:
             no_node()
         rclpy.try_shutdown()
