@@ -45,7 +45,7 @@ def test_every_colcos_process_initialises_through_rosmain_init():
     calls = [str(path.relative_to(ROOT))
              for path in sorted((ROOT / "src").rglob("*.py"))
              for line in path.read_text().splitlines() if re.search(r"\brclpy\.init\(", line)]
-    assert calls == ["src/colcos_interfaces_py/rosmain.py"]
+    assert calls == ["src/colcos_runtime/rosmain.py"]
 
 
 PARTICIPANT = ("from std_msgs.msg import String\n"
@@ -85,7 +85,7 @@ from pathlib import Path
 import rclpy
 import rclpy.executors
 from colcos_interfaces_py import world as config
-from colcos_arena.node import ArenaNode
+from colcos_arena.node.arena import ArenaNode
 from colcos_runtime import rosmain
 from colcos_interfaces_py.controller_params import ControllerParams
 from colcos_robot.node import RobotNode

@@ -20,6 +20,7 @@ from colcos_experiments.run_view import RunView, Screens, read_record, run_title
 from colcos_interfaces_py import codec, names
 from colcos_interfaces_py.errors import MessageFormatError
 from colcos_interfaces_py.spec import DEFAULT_SPEC, SENSOR_COUNT
+from colcos_robot import controller
 
 # What load_bag and run_view.load_run raise for a bag or run directory they cannot read.
 READ_ERRORS: tuple[type[Exception], ...] = (OSError, ValueError, BagError)
@@ -126,8 +127,8 @@ def load_bag(bag: Path, robot: int = 1, run_dir: Path | None = None) -> BagRun:
     rel = record["robots"][robot - 1]["release_time_s"]
     trace = SensorTrace(
         name, np.array([_stamp_s(s, origin) for s in sorted(readings)]),
-        codec.counts_to_levels(np.array([readings[s] for s in sorted(readings)], dtype=np.uint16
-                                        ).reshape(-1, SENSOR_COUNT, 4), DEFAULT_SPEC),
+        controller.perceive(np.array([readings[s] for s in sorted(readings)], dtype=np.uint16
+                                     ).reshape(-1, SENSOR_COUNT, 4), DEFAULT_SPEC),
         np.array([_stamp_s(s, origin) for s in sorted(commands)]),
         np.array([commands[s] for s in sorted(commands)], dtype=np.float64).reshape(-1, 2),
         rel, malformed)
