@@ -38,7 +38,7 @@ PARTS = (
          ROS_MESSAGES),
     Part("arena node", ("colcos_arena.node", "colcos_arena.summary"),
          ("world", "contract", "runtime")),
-    Part("robot node", ("colcos_robot.node", "colcos_robot.readings"),
+    Part("robot node", ("colcos_robot",),
          ("brain", "contract", "runtime")),
     Part("lab", ("colcos_experiments",), ("world", "brain", "contract", "bag"), NODE_ONLY),
     Part("bag", ("colcos_bag",), ("contract", "runtime")),
