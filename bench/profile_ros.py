@@ -37,7 +37,7 @@ PARTS = (
     ("LeanExecutor.", "executor: rclpy / LeanExecutor Python"),
     ("await_or_execute (", "executor: rclpy / LeanExecutor Python"),
     ("ArenaNode.", "node: arena Python (referee, bookkeeping)"),
-    ("colcos_arena/node.py", "node: arena Python (referee, bookkeeping)"),
+    ("colcos_arena/node/", "node: arena Python (referee, bookkeeping)"),
     ("RobotNode.", "node: robot Python (pairing, bookkeeping)"),
     ("colcos_robot/node.py", "node: robot Python (pairing, bookkeeping)"),
     ("colcos_arena/", "model: arena simulation, referee, records (numpy)"),

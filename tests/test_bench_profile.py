@@ -7,9 +7,9 @@ from types import ModuleType
 
 import pytest
 
-ROOT = "<module> (colcos-arena:6);main (colcos_arena/node.py:551)"
+ROOT = "<module> (colcos-arena:6);main (colcos_arena/node/main.py:101)"
 FINISH = (ROOT + ";LeanExecutor._spin_once_impl (colcos_interfaces_py/executor.py:73)"
-          ";ArenaNode._finish_step (colcos_arena/node.py:391)")
+          ";ArenaNode._finish_step (colcos_arena/node/arena.py:301)")
 
 
 @pytest.fixture(scope="module")
@@ -24,13 +24,13 @@ def test_the_deepest_marked_frame_names_the_part(profile: ModuleType) -> None:
         # a publish from the node, down into Fast DDS: publish
         FINISH + ";Publisher.publish (rclpy/publisher.py:70);rcl_publish (librcl.so)"
                  ";eprosima::fastdds::dds::DataWriterImpl::write (libfastrtps.so.2.14) 5",
-        # the node's own line: node, although main() in node.py sits at the root too
+        # the node's own line: node, although main() in node/main.py sits at the root too
         FINISH + " 3",
         # blocked in the wait
         ROOT + ";LeanExecutor._wait (colcos_interfaces_py/executor.py:137)"
                ";rcl_wait (librcl.so);pthread_cond_timedwait (libc.so.6) 11",
-        # nothing marked but the root: node (main() of node.py)
-        ROOT + ";_overrides (colcos_arena/node.py:520) 1",
+        # nothing marked but the root: node (main() of node/main.py)
+        ROOT + ";_overrides (colcos_arena/node/main.py:48) 1",
         # building the wait set is the executor's work, not waiting
         ROOT + ";LeanExecutor._wait (colcos_interfaces_py/executor.py:120)"
                ";rcl_wait_set_add_subscription (librcl.so) 13",

@@ -1,0 +1,410 @@
+"""The arena node: the screen and the PC of the rig, simulated (ROS adapter of the trial).
+
+Publishes /clock, the pheromone image, every robot's readings and tracked pose, serves the
+robots' release requests, referees the trial and writes result.json. See docs/interfaces.md.
+In rig mode (``trial.mode: rig``) it takes the poses from a tracker's
+``/<robot>/tracked_pose`` and publishes no readings (the real robots sense for themselves).
+"""
+
+from __future__ import annotations
+
+import time
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.executors import Executor
+from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rclpy.qos import QoSProfile
+from rclpy.task import Future
+from rclpy.timer import Timer
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Image, JointState, LaserScan
+from std_srvs.srv import Trigger
+
+from colcos_arena import result, trajectory
+from colcos_arena.node import rig, startup, status
+from colcos_arena.node.lockstep import Fit, Lockstep
+from colcos_arena.tracked import TrackedSimulation
+from colcos_arena.trial import Simulation
+from colcos_interfaces_py import codec, names
+from colcos_interfaces_py import world as world_config
+from colcos_interfaces_py.errors import MessageFormatError
+from colcos_interfaces_py.spec import DEFAULT_SPEC
+from colcos_interfaces_py.world import ArenaMode, Timing, WorldConfig
+from colcos_runtime import qos
+from colcos_runtime.parameters import (
+    Knob,
+    declare_knobs,
+    refuse_unknown_parameters,
+    reject_changes,
+)
+
+KNOBS = [
+    Knob("seed", ("trial.seed",)),
+    Knob("robots", ("robots.count",)),
+    Knob("sigma_a", ("attractive.sigma_x_m", "attractive.sigma_y_m"),
+         "sigma of the attractive pheromone (m), both axes"),
+    Knob("sigma_r", ("repellent.sigma_x_m", "repellent.sigma_y_m"),
+         "sigma of the repellent pheromone (m), both axes"),
+    Knob("repellent", ("repellent.enabled",)),
+    Knob("timing", ("trial.timing",)),
+    Knob("mode", ("trial.mode",)),
+    Knob("pose_timeout_s", ("trial.pose_timeout_s",)),
+    Knob("sensing", ("trial.sensing",)),
+    Knob("t_out_s", ("trial.t_out_s",)),
+    Knob("control_rate_hz", ("trial.control_rate_hz",)),
+    Knob("response_timeout_s", ("trial.response_timeout_s",)),
+    Knob("startup_timeout_s", ("trial.startup_timeout_s",)),
+]
+_WATCHDOG_S = 0.02
+
+
+class ArenaNode(Node):
+    """The arena of one trial, lockstep or real-time."""
+
+    def __init__(self, config: WorldConfig, out_dir: Path,
+                 wait_for: tuple[str, ...] = ()) -> None:
+        super().__init__(names.ARENA_NODE)
+        self.config = world_config.with_overrides(config, declare_knobs(self, config, KNOBS))
+        self.out_dir = Path(self.declare_parameter("out_dir", str(out_dir), ParameterDescriptor(
+            name="out_dir", type=ParameterType.PARAMETER_STRING, read_only=True,
+            description="run directory for result.json and trajectory.csv (--out)")).value)
+        refuse_unknown_parameters(self)
+        trial = self.config.trial
+        self.spec = DEFAULT_SPEC
+        self.rig = trial.mode is ArenaMode.RIG
+        self.lockstep = trial.timing is Timing.LOCKSTEP
+        self.sim = (TrackedSimulation if self.rig else Simulation)(
+            self.config, [trial.seed], self.spec)
+        self.finished: Future = Future()
+        n = self.config.robots.count
+        self.robots = [names.robot_name(i + 1) for i in range(n)]
+        self.tracked = rig.TrackedPoses(n)
+        self.clock_pub = self.create_publisher(Clock, names.CLOCK, qos.CLOCK_QOS)
+        self.image_pub = self.create_publisher(Image, names.PHEROMONE_IMAGE,
+                                               qos.PHEROMONE_IMAGE_QOS)
+        self.status_pub = self.create_publisher(DiagnosticArray, names.ARENA_STATUS,
+                                                qos.STATUS_QOS)
+        sims = [] if self.rig else self.robots  # rig: the robots and the tracker publish these
+        self.colour_pubs = self._robot_publishers(Image, names.COLOUR_SENSORS, sims)
+        self.prox_pubs = self._robot_publishers(LaserScan, names.PROXIMITY, sims)
+        self.pose_pubs = self._robot_publishers(PoseStamped, names.TRACKED_POSE, sims,
+                                                qos.POSE_QOS)
+        self.pose_subs = [self.create_subscription(
+            PoseStamped, names.robot_topic(r, names.TRACKED_POSE),
+            partial(self._on_tracked_pose, i), qos.POSE_QOS)
+            for i, r in enumerate(self.robots if self.rig else [])]
+        self.cmd_subs = [self.create_subscription(
+            JointState, names.robot_topic(r, names.WHEEL_CMD),
+            partial(self._on_wheel_cmd, i), qos.COMMAND_QOS,
+            event_callbacks=qos.QUIET_SUBSCRIPTION) for i, r in enumerate(self.robots)]
+        self.release_srvs = [self.create_service(
+            Trigger, names.robot_topic(r, names.RELEASE_PHEROMONE), partial(self._on_release, i))
+            for i, r in enumerate(self.robots)]
+
+        self.commands = np.zeros((1, n, 2))
+        self.answers = Lockstep(n, response_timeout_s=trial.response_timeout_s,
+                                startup_timeout_s=trial.startup_timeout_s,
+                                timing=trial.timing, check_stamps=not self.rig)
+        self.sent: list[Any] = [None] * n  # this step's (colour, proximity) per robot
+        self.barrier = startup.Barrier(created_at=time.monotonic(),
+                                       startup_timeout_s=trial.startup_timeout_s,
+                                       wait_for=wait_for, rig=self.rig)
+        self.image_version = -1
+        self.rejected: dict[str, int] = {}
+        self.late_commands = 0
+        self.poses_log = trajectory.Recorder()
+        self.running = False
+        self.started_at = 0.0
+        self.status_due = status.Periodic(trial.status_period_s)
+        self.progress_due = status.Periodic(trial.progress_period_s)
+        source = "rig mode: tracked poses" if self.rig else f"{trial.sensing.value} sensing"
+        self.get_logger().info(
+            f"arena: {n} robots, seed {trial.seed}, {trial.timing.value}, {source}, "
+            f"dt {self.config.dt} s, T_out {trial.t_out_s} s; waiting for robots")
+        self._status(force=True)  # state "waiting" until every robot is there
+        self.startup_timer = self.create_timer(0.05, self._check_startup)
+        self.add_on_set_parameters_callback(reject_changes)
+        self.watchdog: Timer | None = None
+        self.tick_timer: Timer | None = None
+
+    def _robot_publishers(self, kind: Any, topic: str, robots: list[str],
+                          profile: QoSProfile = qos.SENSOR_QOS) -> list[Publisher]:
+        return [self.create_publisher(kind, names.robot_topic(r, topic), profile,
+                                      event_callbacks=qos.QUIET_PUBLISHER) for r in robots]
+
+    # --- start-up barrier -------------------------------------------------------------
+    def missing_robots(self) -> list[str]:
+        """Robots not there yet: the node publishing the robot's wheel_cmd must subscribe to
+        its colour_sensors and proximity (other listeners, e.g. a recorder, do not count).
+
+        Rig mode: robots without a wheel_cmd publisher or without a tracked pose yet.
+        """
+        if self.rig:
+            ready = [self.cmd_subs[i].get_publisher_count() >= 1 and bool(have)
+                     for i, have in enumerate(self.tracked.have())]
+        else:
+            ready = [all(startup.commander_listens(self._commanders(i), self._topic(pub))
+                         for pub in (self.colour_pubs[i], self.prox_pubs[i]))
+                     for i in range(len(self.robots))]
+        return [r for r, ok in zip(self.robots, ready) if not ok]
+
+    def _commanders(self, i: int) -> set[startup.Participant]:
+        return {(e.node_name, e.node_namespace) for e in
+                self.get_publishers_info_by_topic(self.cmd_subs[i].topic_name)}
+
+    def _topic(self, pub: Any) -> startup.Topic:
+        listeners = self.get_subscriptions_info_by_topic(pub.topic_name)
+        return startup.Topic(pub.topic_name, tuple((e.node_name, e.node_namespace)
+                                                   for e in listeners),
+                             pub.get_subscription_count())
+
+    def _check_startup(self) -> None:
+        missing = self.missing_robots()
+        unmatched = [] if missing else startup.unmatched_topics([self._topic(p) for p in (
+            self.clock_pub, self.image_pub, self.status_pub, *self.pose_pubs,
+            *self.colour_pubs, *self.prox_pubs)], self.barrier.wait_for)
+        decision = self.barrier.check(time.monotonic(), missing, unmatched)
+        if decision.action is startup.Action.WAIT:
+            return
+        self.startup_timer.cancel()
+        if decision.action is startup.Action.TIME_OUT:
+            self.get_logger().error(decision.message)
+            self.finished.set_result(1)
+            return
+        if decision.action is startup.Action.START_UNMATCHED:
+            self.get_logger().warning(decision.message)
+        self._start()
+
+    def _start(self) -> None:
+        self.running = True
+        self.started_at = time.monotonic()
+        self.answers.start(self.started_at)
+        self.get_logger().info("all robots present; trial starts")
+        if isinstance(self.sim, TrackedSimulation):
+            self.sim.place(self.tracked.poses.copy())
+        self._record_poses()
+        self._publish_readings()
+        if self.lockstep:
+            self.watchdog = self.create_timer(_WATCHDOG_S, self._check_deadline)
+        else:
+            self.tick_timer = self.create_timer(self.config.dt, self._on_tick)
+
+    # --- the loop ---------------------------------------------------------------------
+    def _publish_readings(self) -> None:
+        """/clock, the image if it changed, then every robot's readings and pose at t_k."""
+        sim = self.sim
+        stamp = sim.step * self.config.dt_ns if self.lockstep else (
+            self.get_clock().now().nanoseconds)
+        if self.lockstep:
+            self.clock_pub.publish(Clock(clock=codec.time_msg(stamp)))
+        if self.image_version != sim.field_version:
+            self.image_version = sim.field_version
+            self.image_pub.publish(codec.encode_rgb_image(sim.image(0), stamp))
+        if not self.rig:  # rig: the real robots sense for themselves; the tracker sends poses
+            # Unresponsive robots get readings too (not waited for): a restarted process
+            # that answers one rejoins (_on_wheel_cmd).
+            raw, ranges = sim.readings()
+            for i, robot in enumerate(self.robots):
+                if self.pose_pubs[i].get_subscription_count():  # volatile: no one gets it
+                    x, y, heading = sim.poses[0, i]
+                    self.pose_pubs[i].publish(codec.encode_pose(x, y, heading, stamp))
+                self.sent[i] = (codec.encode_colour_sensors(raw[0, i], stamp, robot),
+                                codec.encode_proximity(ranges[0, i], stamp, robot, self.spec))
+                self.colour_pubs[i].publish(self.sent[i][0])
+                self.prox_pubs[i].publish(self.sent[i][1])
+        self.answers.published(stamp, sim.responsive[0], time.monotonic())
+
+    def _on_wheel_cmd(self, i: int, msg: JointState) -> None:
+        try:
+            stamp, left, right = codec.decode_wheel_cmd(msg)
+        except MessageFormatError as err:
+            self._reject(err.kind, f"{self.robots[i]} {err}")
+            self.commands[0, i] = 0.0  # keep the robot safe, and count it as its answer
+            if self.running:
+                self._answer(i)
+            return
+        if not self.running or self.finished.done():
+            return
+        now = time.monotonic()
+        if not self.sim.responsive[0, i]:
+            if not self.answers.rejoin(i, stamp, now):
+                return  # a late answer of the lost one
+            self.sim.mark_responsive(0, i)
+            self.get_logger().warning(f"{self.robots[i]} answers again at t = "
+                                      f"{self.answers.stamp / 1e9:.3f} s: rejoined where "
+                                      "it stands")
+        fit = self.answers.fit(stamp)
+        if fit is Fit.LATE:
+            self.late_commands += 1
+        elif fit is Fit.WRONG:
+            self._reject("wheel_cmd stamp", f"{self.robots[i]} wheel_cmd stamp {stamp} ns, "
+                         f"expected {self.answers.stamp} ns (the reading it answers)")
+            return
+        self.commands[0, i] = (left, right)
+        if fit is Fit.CURRENT:
+            self.answers.heard(i, now)
+            self._answer(i)
+
+    def _on_tracked_pose(self, i: int, msg: PoseStamped) -> None:
+        """Rig mode: keep the robot's latest pose and when it arrived (wall time)."""
+        pose = codec.decode_pose(msg)
+        problem = self.tracked.problem(pose, msg.header.frame_id)
+        if problem is not None:
+            self._reject("tracked_pose", f"{self.robots[i]} {problem}")
+            return
+        self.tracked.keep(i, pose, time.monotonic())
+
+    def _answer(self, i: int) -> None:
+        if self.answers.answer(i) and not self.finished.done():
+            self._finish_step()
+
+    def _reject(self, kind: str, what: str) -> None:
+        """Count a rejected message by kind; log the first of each kind."""
+        if kind not in self.rejected:
+            self.get_logger().warning(f"rejected {what}")
+        self.rejected[kind] = self.rejected.get(kind, 0) + 1
+
+    def _check_deadline(self) -> None:
+        """Lockstep: resend first readings, and mark robots that stopped answering.
+
+        A reading written just before the robot's subscriber matched our publisher is lost
+        (volatile durability): only the first readings can be, and they are sent again.
+        Once matched, the reliable QoS delivers every one; the robot answers each stamp
+        once, so repeats are harmless.
+        """
+        if not self.running or self.finished.done():
+            return
+        deadline = self.answers.check(time.monotonic())
+        for i in deadline.resend:
+            colour, proximity = self.sent[i]
+            self.colour_pubs[i].publish(colour)
+            self.prox_pubs[i].publish(proximity)
+        for loss in deadline.lose:
+            self.get_logger().error(
+                f"{self.robots[loss.robot]} did not answer t = {self.answers.stamp / 1e9:.3f} "
+                f"s within {loss.limit_s} s: marked unresponsive")
+            self._lose(loss.robot)
+        if deadline.complete:
+            self._finish_step()
+
+    def _lose(self, i: int) -> None:
+        """Mark robot i unresponsive at this step and hold it still."""
+        self.sim.mark_unresponsive(0, i)
+        self.commands[0, i] = 0.0
+
+    def _on_tick(self) -> None:
+        """Real-time mode: apply each robot's latest command, whatever it answered."""
+        if not self.running or self.finished.done():
+            return
+        for i in self.answers.silent(time.monotonic(), self.sim.responsive[0]):
+            self.get_logger().error(
+                f"{self.robots[i]} sent no command for {self.config.trial.response_timeout_s} "
+                "s: marked unresponsive")
+            self._lose(i)
+        self._finish_step()
+
+    def _finish_step(self) -> None:
+        sim = self.sim
+        sim.apply(self.commands.copy())
+        sim.judge()
+        self._status(force=bool(sim.finished[0]))
+        if sim.finished[0]:
+            self._end(interrupted=False)
+            return
+        if isinstance(sim, TrackedSimulation):
+            was_lost = sim.pose_lost[0].copy()
+            sim.track(self.tracked.poses.copy(), self.tracked.ages(time.monotonic()))
+            warnings, infos = rig.changes(self.robots, was_lost, sim.pose_lost[0],
+                                          self.config.trial.pose_timeout_s)
+            for line in warnings:
+                self.get_logger().warning(line)
+            for line in infos:
+                self.get_logger().info(line)
+        else:
+            sim.advance()
+        self._record_poses()
+        self._publish_readings()
+
+    def lost_robots(self) -> list[str]:
+        """Rig mode: robots whose tracked pose is stale now."""
+        if isinstance(self.sim, TrackedSimulation):
+            return rig.lost_robots(self.robots, self.sim.pose_lost[0])
+        return []
+
+    def _record_poses(self) -> None:
+        self.poses_log.add(self.sim.time_s, self.sim.poses[0], self.sim.released[0])
+
+    def _on_release(self, i: int, _request: Trigger.Request,
+                    response: Trigger.Response) -> Trigger.Response:
+        ok, reason = self.sim.release(0, i)
+        response.success = ok
+        response.message = reason
+        line = f"{self.robots[i]} release at t = {self.sim.time_s:.1f} s: {reason}"
+        if ok:
+            self.get_logger().info(line)
+        else:
+            self.get_logger().warning(line)
+        return response
+
+    # --- status and the end -----------------------------------------------------------
+    def _rtf(self) -> float:
+        wall = time.monotonic() - self.started_at if self.started_at else 0.0
+        return status.real_time_factor(self.sim.time_s, wall)
+
+    def _status(self, force: bool = False) -> None:
+        sim = self.sim
+        if not self.status_due.due(sim.time_s, force):
+            return
+        lost = self.lost_robots()
+        values = status.values(sim, running=self.running, real_time_factor=self._rtf(),
+                               late_commands=self.late_commands,
+                               rejected=sum(self.rejected.values()),
+                               lost=lost if self.rig else None)
+        level = DiagnosticStatus.WARN if status.warns(sim, lost) else DiagnosticStatus.OK
+        array_msg = DiagnosticArray(status=[DiagnosticStatus(
+            level=level, name="colcos arena", message=values["state"],
+            hardware_id=self.config.trial.mode.value,
+            values=[KeyValue(key=k, value=v) for k, v in values.items()])])
+        array_msg.header.stamp = codec.time_msg(self.answers.stamp)
+        self.status_pub.publish(array_msg)
+        if self.progress_due.due(sim.time_s, force):
+            self.get_logger().info(status.progress_line(sim, self._rtf()))
+
+    def _end(self, interrupted: bool) -> None:
+        if self.finished.done():
+            return
+        wall = time.monotonic() - self.started_at if self.started_at else 0.0
+        sim = self.sim
+        record = result.trial_record(sim, 0, interrupted=interrupted, extra={
+            "wall_time_s": round(wall, 3), "real_time_factor": round(self._rtf(), 3),
+            "late_commands": self.late_commands, "resent_readings": self.answers.resends,
+            "rejected_messages": dict(sorted(self.rejected.items())),
+            **(rig.tracking_record(sim, self.robots)
+               if isinstance(sim, TrackedSimulation) else {}),
+        })
+        path = result.write(record, self.out_dir)
+        self._record_poses()  # the final state, with releases made during the last step
+        trajectory.write(self.poses_log.trajectory(), self.out_dir)
+        for line in result.summary_lines(record):
+            self.get_logger().info(line)
+        self.get_logger().info(f"wrote {path}")
+        self.finished.set_result(0)
+
+    def linger(self, executor: Executor, seconds: float) -> None:
+        """Keep serving (late release calls are refused: the trial is over) for a moment."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+
+    def interrupt(self) -> None:
+        """Record an interrupted trial (Ctrl-C, SIGTERM) if it had started."""
+        if self.running and not self.finished.done():
+            self._end(interrupted=True)
+        self.get_logger().warning("interrupted")

@@ -1,0 +1,109 @@
+"""``colcos-arena``: the screen and the PC of the rig, simulated (ROS adapter of ``sim``).
+
+The command line: the world YAML with ``--set`` overrides, ``--check`` and
+``--save-config``, then one trial of the arena node; the exit code says how it ended
+(0 done, 1 start-up timeout or crash, 2 bad configuration, 130 interrupted).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.utilities import remove_ros_args
+
+from colcos_arena.node.arena import ArenaNode
+from colcos_interfaces_py import world as world_config
+from colcos_interfaces_py.errors import ConfigError, InterfaceError
+from colcos_runtime import rosmain
+
+_INTERRUPTED = 130
+_LINGER_S = 0.3  # after the end: let the last responses and the final status go out
+
+
+def _parse(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="colcos-arena", description=__doc__.splitlines()[0])
+    parser.add_argument("--config", type=Path, help="world YAML (default: the paper's world)")
+    parser.add_argument("--out", type=Path, default=Path("."), help="run directory for "
+                        "result.json (default: current directory)")
+    parser.add_argument("--check", action="store_true", help="validate the configuration, "
+                        "print the robot count, seed and timing, and exit")
+    parser.add_argument("--save-config", type=Path, metavar="FILE", help="write the world "
+                        "as configured (the YAML file with every --set applied, every key "
+                        "written out) to FILE; the robots read the same file")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a world key, e.g. --set trial.seed=3 (YAML value)")
+    parser.add_argument("--wait-for-listener", action="append", default=[], metavar="NODE",
+                        help="do not start the trial before node NODE (e.g. a recorder) "
+                        "subscribes to every topic the arena publishes (repeatable)")
+    return parser.parse_args(argv)
+
+
+def _overrides(pairs: list[str]) -> dict[str, Any]:
+    import yaml
+
+    out = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep:
+            raise ConfigError(f"--set {pair!r}: expected KEY=VALUE")
+        out[key.strip()] = yaml.safe_load(value)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv if argv is None else argv)
+    args = _parse(remove_ros_args(argv)[1:])
+    try:
+        config = world_config.load(args.config, _overrides(args.set))
+    except InterfaceError as err:
+        print(f"colcos-arena: {err}", file=sys.stderr)
+        return 2
+    if args.save_config is not None:
+        try:
+            world_config.save(config, args.save_config)
+        except InterfaceError as err:
+            print(f"colcos-arena: {err}", file=sys.stderr)
+            return 2
+    if args.check:
+        print(f"robots {config.robots.count}\nseed {config.trial.seed}\n"
+              f"timing {config.trial.timing.value}")
+        return 0
+    rosmain.init(argv)
+    node = None
+    code = 1
+    interrupted = False
+    try:
+        node = ArenaNode(config, args.out, tuple(args.wait_for_listener))
+        executor = rosmain.executor_for(node)
+        executor.spin_until_future_complete(node.finished)
+        interrupted = not node.finished.done()  # the context was shut down by a signal
+        if not interrupted:
+            node.linger(executor, _LINGER_S)
+    except InterfaceError as err:
+        print(f"colcos-arena: {err}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        interrupted = True
+    except Exception:
+        if rclpy.ok():
+            raise  # a real crash: exit 1 with the traceback, no result.json
+        interrupted = True  # a signal shut the context down under a running callback
+    finally:
+        if node is not None:
+            if interrupted:  # SIGINT / SIGTERM: record what happened so far
+                node.interrupt()
+                code = _INTERRUPTED
+            elif node.finished.done():
+                code = node.finished.result()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

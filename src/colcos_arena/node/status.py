@@ -1,0 +1,69 @@
+"""What ``/arena/status`` says and the progress line of the log, from the simulation and the
+arena's counters (the node wraps them in a DiagnosticArray)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from colcos_arena.trial import Simulation
+
+
+class Periodic:
+    """A schedule in sim time: due at the first call, then ``period_s`` after the last time
+    it was due (or whenever forced)."""
+
+    def __init__(self, period_s: float) -> None:
+        self.period_s = period_s
+        self.next_s = 0.0
+
+    def due(self, time_s: float, force: bool = False) -> bool:
+        """Whether it is due at sim time ``time_s``; if so, the next time is set."""
+        if not force and time_s + 1e-9 < self.next_s:
+            return False
+        self.next_s = time_s + self.period_s
+        return True
+
+
+def real_time_factor(sim_time_s: float, wall_s: float) -> float:
+    """Sim time per wall time since the start (0 before it)."""
+    return sim_time_s / wall_s if wall_s > 0 else 0.0
+
+
+def state(sim: Simulation, running: bool) -> str:
+    """``waiting`` before the start, ``running``, then ``finished``."""
+    return ("finished" if sim.finished[0] else "running") if running else "waiting"
+
+
+def values(sim: Simulation, *, running: bool, real_time_factor: float, late_commands: int,
+           rejected: int, lost: Sequence[str] | None = None) -> dict[str, str]:
+    """The status key-values of trial 0; ``lost``: rig mode's robots without a tracked pose
+    (None outside rig mode: no ``lost`` key)."""
+    n = sim.poses.shape[1]
+    out = {
+        "state": state(sim, running), "sim_time_s": f"{sim.time_s:.3f}",
+        "step": str(sim.step), "robots_done": f"{int(sim.done[0].sum())}/{n}",
+        "goals_occupied": f"{int((sim.assigned()[0] >= 0).sum())}/{sim.goals.shape[1]}",
+        "unresponsive": str(int((~sim.responsive[0]).sum())),
+        "real_time_factor": f"{real_time_factor:.2f}", "late_commands": str(late_commands),
+        "rejected_messages": str(rejected),
+    }
+    if lost is not None:
+        out["lost"] = ", ".join(lost)
+    if sim.finished[0]:
+        out["success"] = str(bool(sim.success[0])).lower()
+        out["reason"] = sim.verdict(0).reason
+    return out
+
+
+def warns(sim: Simulation, lost: Sequence[str] = ()) -> bool:
+    """The status is a warning while a robot is unresponsive or its tracked pose is lost."""
+    return bool((~sim.responsive[0]).any() or lost)
+
+
+def progress_line(sim: Simulation, real_time_factor: float) -> str:
+    """The log's progress line of trial 0."""
+    n = sim.poses.shape[1]
+    word = "released" if sim.config.repellent.enabled else "stopped"
+    return (f"t = {sim.time_s:7.1f} s  {word} {int(sim.done[0].sum())}/{n}  "
+            f"goals {int((sim.assigned()[0] >= 0).sum())}/{sim.goals.shape[1]}  "
+            f"real-time factor {real_time_factor:6.1f}x")

@@ -1,0 +1,138 @@
+"""The arena's status, progress line and rig-mode bookkeeping without ROS."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from colcos_arena.node import rig, status
+from colcos_arena.tracked import TrackedSimulation
+from colcos_arena.trial import Simulation
+from colcos_interfaces_py import world
+from colcos_interfaces_py.spec import DEFAULT_SPEC
+
+ROBOTS = ["robot_1", "robot_2"]
+WORLD = {"robots.count": 2, "goals.grid": [2, 1]}
+
+
+def simulation(**overrides: object) -> Simulation:
+    config = world.load(None, {**WORLD, **overrides})
+    return Simulation(config, [config.trial.seed], DEFAULT_SPEC)
+
+
+def tracked() -> TrackedSimulation:
+    config = world.load(None, {**WORLD, "trial.mode": "rig", "trial.timing": "realtime",
+                               "trial.pose_timeout_s": 1.0})
+    return TrackedSimulation(config, [config.trial.seed], DEFAULT_SPEC)
+
+
+def test_periodic_is_due_first_then_once_a_period_or_when_forced() -> None:
+    every = status.Periodic(1.0)
+    assert [every.due(t) for t in (0.0, 0.2, 0.8)] == [True, False, False]
+    assert every.due(1.0 - 1e-10) is True  # within 1e-9 s of the next time
+    assert every.next_s == (1.0 - 1e-10) + 1.0
+    assert every.due(1.2) is False
+    assert every.due(1.2, force=True) is True
+    assert every.next_s == 2.2
+
+
+def test_real_time_factor() -> None:
+    assert status.real_time_factor(10.0, 4.0) == 2.5
+    assert status.real_time_factor(10.0, 0.0) == 0.0  # before the start
+
+
+def test_status_values_of_a_waiting_trial() -> None:
+    sim = simulation()
+    assert status.values(sim, running=False, real_time_factor=0.0, late_commands=0,
+                         rejected=0) == {
+        "state": "waiting", "sim_time_s": "0.000", "step": "0", "robots_done": "0/2",
+        "goals_occupied": "0/2", "unresponsive": "0", "real_time_factor": "0.00",
+        "late_commands": "0", "rejected_messages": "0"}
+    assert status.warns(sim) is False
+
+
+def test_status_values_of_a_running_trial_with_a_lost_robot_and_rig_keys() -> None:
+    sim = simulation()
+    sim.advance()
+    sim.mark_unresponsive(0, 1)
+    values = status.values(sim, running=True, real_time_factor=12.345, late_commands=3,
+                           rejected=7, lost=["robot_1"])
+    assert values == {
+        "state": "running", "sim_time_s": "0.200", "step": "1", "robots_done": "0/2",
+        "goals_occupied": "0/2", "unresponsive": "1", "real_time_factor": "12.35",
+        "late_commands": "3", "rejected_messages": "7", "lost": "robot_1"}
+    assert status.warns(sim) is True
+    assert status.values(sim, running=True, real_time_factor=0.0, late_commands=0,
+                         rejected=0, lost=[])["lost"] == ""
+
+
+def test_a_lost_tracked_pose_alone_warns() -> None:
+    assert status.warns(simulation(), ["robot_2"]) is True
+
+
+def test_status_values_of_a_finished_trial() -> None:
+    sim = simulation()
+    sim.mark_unresponsive(0, 0)
+    sim.mark_unresponsive(0, 1)
+    sim.judge()
+    values = status.values(sim, running=True, real_time_factor=1.0, late_commands=0,
+                           rejected=0)
+    assert (values["state"], values["success"], values["reason"]) == (
+        "finished", "false", "unresponsive: robot_1, robot_2; no robot on goal 0, 1")
+    assert list(values)[-2:] == ["success", "reason"]
+    assert status.state(sim, running=False) == "waiting"
+
+
+def test_progress_line() -> None:
+    sim = simulation()
+    for _ in range(3):
+        sim.advance()
+    assert status.progress_line(sim, 41.26) == (
+        "t =     0.6 s  released 0/2  goals 0/2  real-time factor   41.3x")
+    assert status.progress_line(simulation(**{"repellent.enabled": False}), 0.0) == (
+        "t =     0.0 s  stopped 0/2  goals 0/2  real-time factor    0.0x")
+
+
+def test_tracked_poses_keep_the_latest_pose_and_its_arrival() -> None:
+    poses = rig.TrackedPoses(2)
+    assert poses.have().tolist() == [False, False]
+    assert poses.ages(5.0).tolist() == [[math.inf, math.inf]]
+    poses.keep(1, (0.5, 0.25, 1.0), 4.0)
+    assert poses.have().tolist() == [False, True]
+    assert poses.ages(5.5).tolist() == [[math.inf, 1.5]]
+    assert np.isnan(poses.poses[0, 0]).all()
+    assert poses.poses[0, 1].tolist() == [0.5, 0.25, 1.0]
+
+
+def test_a_tracked_pose_in_another_frame_or_not_finite_is_refused_with_the_reason() -> None:
+    assert rig.TrackedPoses.problem((0.5, 0.25, 1.0), "arena") is None
+    assert rig.TrackedPoses.problem((0.5, 0.25, 1.0), "map") == (
+        "tracked_pose (0.5, 0.25, 1.0) in frame 'map', expected finite values in 'arena'")
+    assert rig.TrackedPoses.problem((math.nan, 0.25, 1.0), "arena") == (
+        "tracked_pose (nan, 0.25, 1.0) in frame 'arena', expected finite values in 'arena'")
+
+
+def test_lost_and_tracked_again_lines() -> None:
+    was = np.array([False, True])
+    now = np.array([True, False])
+    assert rig.changes(ROBOTS, was, now, 1.0) == (
+        ["robot_1 lost: no tracked pose for 1.0 s"], ["robot_2 tracked again"])
+    assert rig.changes(ROBOTS, now, now, 1.0) == ([], [])
+    assert rig.lost_robots(ROBOTS, now) == ["robot_1"]
+
+
+def test_the_tracking_block_of_result_json() -> None:
+    sim = tracked()
+    start = sim.poses.copy()
+    sim.place(start)
+    assert rig.tracking_record(sim, ROBOTS) == {"tracking": {
+        "pose_timeout_s": 1.0, "lost": [],
+        "robots": [{"name": r, "lost": False, "lost_since_s": None, "times_lost": 0}
+                   for r in ROBOTS]}}
+    sim.track(start, np.array([[0.5, 1.5]]))  # robot_2's pose is too old: lost at step 1
+    sim.track(start, np.array([[0.5, 2.5]]))
+    assert rig.tracking_record(sim, ROBOTS) == {"tracking": {
+        "pose_timeout_s": 1.0, "lost": ["robot_2"],
+        "robots": [{"name": "robot_1", "lost": False, "lost_since_s": None, "times_lost": 0},
+                   {"name": "robot_2", "lost": True, "lost_since_s": 0.2, "times_lost": 1}]}}
