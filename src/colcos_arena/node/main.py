@@ -1,4 +1,4 @@
-"""``colcos-arena``: the screen and the PC of the rig, simulated (ROS adapter of ``sim``).
+"""``colcos-arena``: the screen and the PC of the rig, simulated (ROS adapter of the trial).
 
 The command line: the world YAML with ``--set`` overrides, ``--check`` and
 ``--save-config``, then one trial of the arena node; the exit code says how it ended
