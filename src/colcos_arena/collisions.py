@@ -82,5 +82,5 @@ def resolve(previous: np.ndarray, proposed: np.ndarray, radius: float, width: fl
         moved = np.stack([neighbours.sum_over(pairs, push * ux, batch * n),
                           neighbours.sum_over(pairs, push * uy, batch * n)], axis=-1)
         xy = clamp_to_arena(xy + moved.reshape(batch, n, 2), radius, width, height)
-    stuck = overlaps(xy, radius).any(axis=-1)
+    stuck = np.asarray(overlaps(xy, radius).any(axis=-1))  # [B]
     return np.where(stuck[:, None, None], previous, xy).reshape(lead + (n, 2))

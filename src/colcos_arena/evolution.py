@@ -26,6 +26,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from colcos_interfaces_py.world import Emission, PheromoneConfig
 
@@ -93,8 +94,9 @@ class Terms:
 
     def reach(self, cutoff_sigmas: float) -> np.ndarray:
         """Half-width (m) of each term's cut-off box: ``cutoff_sigmas`` sigmas, widest axis."""
-        widest = 0.5 * (self.var_x + self.var_y + np.sqrt((self.var_x - self.var_y) ** 2
-                                                          + 4.0 * self.cov * self.cov))
+        widest: NDArray[np.float64] = 0.5 * (
+            self.var_x + self.var_y + np.sqrt((self.var_x - self.var_y) ** 2
+                                              + 4.0 * self.cov * self.cov))
         return cutoff_sigmas * np.sqrt(widest)
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
 from colcos_arena import neighbours
 from colcos_interfaces_py.world import PheromoneConfig
@@ -16,8 +17,9 @@ from colcos_interfaces_py.world import PheromoneConfig
 FEW_SOURCES = 16  # up to this many sources a trial, every point meets every source (no search)
 
 
-def gaussian(dx: np.ndarray, dy: np.ndarray, spec: PheromoneConfig,
-             squares: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+def gaussian(dx: NDArray[np.float64], dy: NDArray[np.float64], spec: PheromoneConfig,
+             squares: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+             ) -> NDArray[np.float64]:
     """Eq. 1 at offsets (dx, dy) from a source; with rho = 0 and sigma_x = sigma_y, eq. 2.
 
     With rho = 0 the two factors are evaluated separately, so that a grid of pixels can pass
@@ -127,6 +129,6 @@ def levels(field_values: np.ndarray) -> np.ndarray:
     return 255.0 * field_values
 
 
-def screen_value(level: np.ndarray) -> np.ndarray:
+def screen_value(level: NDArray[np.float64]) -> NDArray[np.uint8]:
     """What one 8-bit screen channel shows for a level: saturated at 255, floored."""
     return np.floor(np.clip(level, 0.0, 255.0)).astype(np.uint8)

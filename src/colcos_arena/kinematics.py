@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
 from colcos_interfaces_py.spec import RobotSpec
 
@@ -13,7 +14,7 @@ def body_velocity(wheels_rad_s: np.ndarray, spec: RobotSpec) -> tuple[np.ndarray
     return (rims[..., 0] + rims[..., 1]) / 2.0, (rims[..., 1] - rims[..., 0]) / spec.wheel_base_m
 
 
-def wrap_angle(angle: np.ndarray) -> np.ndarray:
+def wrap_angle(angle: NDArray[np.float64]) -> NDArray[np.float64]:
     """Angle(s) wrapped into [-pi, pi)."""
     wrapped = np.add(angle, np.pi, out=np.empty(np.shape(angle)))
     np.remainder(wrapped, 2.0 * np.pi, out=wrapped)

@@ -14,6 +14,7 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 CELLS_ABOVE = 4096  # candidate pairs per trial above which cells are used (or when fewer
 # than half the others are active: the cell lists hold only active ones)
@@ -73,10 +74,11 @@ def _cell_pairs(items: np.ndarray, others: np.ndarray, reach: float, skip_self: 
     span = np.floor((np.array([x.max(), y.max()]) - low) / side).astype(np.int64) + 3
     cells = batch * span[0] * span[1]
 
-    def keys(xy: np.ndarray) -> np.ndarray:  # cell (cx, cy) of trial b, one cell of margin
+    def keys(xy: np.ndarray) -> NDArray[np.int64]:  # cell (cx, cy) of trial b, one cell of margin
         c = np.floor((xy - low) / side).astype(np.int64) + 1
         trial = np.arange(xy.shape[0])[:, None]
-        return ((trial * span[0] + c[..., 0]) * span[1] + c[..., 1]).ravel()
+        key: NDArray[np.int64] = ((trial * span[0] + c[..., 0]) * span[1] + c[..., 1]).ravel()
+        return key
 
     offsets = (np.arange(-1, 2)[:, None] * span[1] + np.arange(-1, 2)[None, :]).ravel()
     present = np.arange(batch * s) if active is None else np.flatnonzero(active)

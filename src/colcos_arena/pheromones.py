@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from colcos_arena import evolution
 from colcos_interfaces_py.world import PheromoneConfig, Source, WorldConfig
@@ -148,5 +149,6 @@ def image_steps(config: WorldConfig, step: int, release_step: np.ndarray) -> np.
     first = max(0, math.floor(epoch * config.trial.image_period_s / dt) - 1)
     while image_epoch(config, first * dt) != epoch:  # the first step of this period
         first += 1
-    latest = np.where(release_step <= step, release_step, -1).max(axis=-1, initial=-1)
+    released = np.where(release_step <= step, release_step, -1)
+    latest: NDArray[np.int64] = released.max(axis=-1, initial=-1)
     return np.maximum(latest, first)

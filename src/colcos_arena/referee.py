@@ -10,12 +10,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from colcos_interfaces_py.names import robot_name
 
 
-def assign_goals(xy: np.ndarray, done: np.ndarray, goals: np.ndarray,
-                 tolerance: float) -> np.ndarray:
+def assign_goals(xy: NDArray[np.float64], done: NDArray[np.bool_], goals: NDArray[np.float64],
+                 tolerance: float) -> NDArray[np.intp]:
     """Index of the goal each done robot stands on (nearest, within tolerance), else -1.
 
     Args:
@@ -27,15 +28,17 @@ def assign_goals(xy: np.ndarray, done: np.ndarray, goals: np.ndarray,
     return np.where(done & close, nearest, -1)
 
 
-def occupancy(assigned: np.ndarray, goal_count: int) -> np.ndarray:
+def occupancy(assigned: NDArray[np.intp], goal_count: int) -> NDArray[np.intp]:
     """``[B, G]`` number of done robots on each goal."""
     hits = assigned[..., None] == np.arange(goal_count)
-    return hits.sum(axis=-2)
+    counts: NDArray[np.intp] = hits.sum(axis=-2)
+    return counts
 
 
-def deployed(assigned: np.ndarray, goal_count: int) -> np.ndarray:
+def deployed(assigned: NDArray[np.intp], goal_count: int) -> NDArray[np.bool_]:
     """``[B]`` True where every goal holds exactly one done robot."""
-    return (occupancy(assigned, goal_count) == 1).all(axis=-1)
+    every: NDArray[np.bool_] = (occupancy(assigned, goal_count) == 1).all(axis=-1)
+    return every
 
 
 @dataclass(frozen=True)
@@ -63,16 +66,17 @@ def verdict(assigned: np.ndarray, done: np.ndarray, responsive: np.ndarray, goal
                if timed_out else "off-goal" if off.size else "empty")
     parts = []
     if lost.size:
-        parts.append("unresponsive: " + ", ".join(robot_name(i + 1) for i in lost))
+        parts.append("unresponsive: " + ", ".join(robot_name(int(i) + 1) for i in lost))
     for g in crowded:
         who = ", ".join(robot_name(i + 1) for i in occupants[g])
         parts.append(f"goal {g} holds {len(occupants[g])} robots ({who})")
     if empty:
         parts.append("no robot on goal " + ", ".join(str(g) for g in empty))
     if off.size:
-        parts.append(f"{done_word} off every goal: " + ", ".join(robot_name(i + 1) for i in off))
+        parts.append(f"{done_word} off every goal: "
+                     + ", ".join(robot_name(int(i) + 1) for i in off))
     if timed_out:
         pending = np.flatnonzero(~done & responsive)
-        parts.insert(0, "time-out" + (" with " + ", ".join(robot_name(i + 1) for i in pending)
-                                      + f" not {done_word}" if pending.size else ""))
+        waiting = ", ".join(robot_name(int(i) + 1) for i in pending)
+        parts.insert(0, "time-out" + (f" with {waiting} not {done_word}" if pending.size else ""))
     return Verdict(False, "; ".join(parts), occupants, failure)

@@ -16,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 
 from colcos_arena import collisions, kinematics, pheromones, placement, referee, sensors
 from colcos_arena.field import FEW_SOURCES
@@ -84,7 +85,8 @@ class Simulation:
     @property
     def zero(self) -> np.ndarray:
         """``[B, N]`` whether the last applied command was zero (the robot stands still)."""
-        return (self.wheels[..., 0] == 0.0) & (self.wheels[..., 1] == 0.0)
+        zero: NDArray[np.bool_] = (self.wheels[..., 0] == 0.0) & (self.wheels[..., 1] == 0.0)
+        return zero
 
     @property
     def done(self) -> np.ndarray:

@@ -9,6 +9,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
 
 def _points(summary: dict[str, Any], experiment: str) -> list[dict[str, Any]]:
@@ -21,7 +23,7 @@ def _wilson_bars(points: list[dict[str, Any]]) -> list[list[float]]:
             [max(0.0, p["wilson_95"][1] - p["success_rate"]) for p in points]]
 
 
-def _sr_tf(ax_sr: Any, ax_tf: Any, xs: list[float], points: list[dict[str, Any]],
+def _sr_tf(ax_sr: Axes, ax_tf: Axes, xs: list[float], points: list[dict[str, Any]],
            rows: list[dict[str, Any]], key: str, xlabel: str) -> None:
     sr = [p["success_rate"] for p in points]
     ax_sr.errorbar(xs, sr, yerr=_wilson_bars(points), fmt="o-", color="tab:red", capsize=3,
@@ -39,7 +41,7 @@ def _sr_tf(ax_sr: Any, ax_tf: Any, xs: list[float], points: list[dict[str, Any]]
     ax_tf.set_ylabel("finishing time T_f (s), successful trials", color="tab:blue")
 
 
-def _label(value: Any) -> str:
+def _label(value: object) -> str:
     """A grid value as a tick label (null: "none")."""
     if value is None:
         return "none"
@@ -92,7 +94,7 @@ def draw(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path) -> list
     return written
 
 
-def save(fig: Any, path: Path) -> Path:
+def save(fig: Figure, path: Path) -> Path:
     """Write ``fig`` as a PNG (tight layout, 120 dpi) and close it."""
     fig.tight_layout()
     fig.savefig(path, dpi=120)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import matplotlib
 import numpy as np
@@ -24,6 +24,7 @@ from colcos_interfaces_py.world import ArenaConfig
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+from matplotlib.axes import Axes
 from matplotlib.patches import Circle, Rectangle
 
 if TYPE_CHECKING:  # a bag's trace; drawing needs no bag reader
@@ -35,7 +36,7 @@ ARROW_EVERY_S = 10.0
 SENSOR_LABELS = ("sensor 0 (left)", "sensor 1 (front)", "sensor 2 (right)", "sensor 3 (back)")
 
 
-def _arena_axes(ax: Any, arena: ArenaConfig) -> None:
+def _arena_axes(ax: Axes, arena: ArenaConfig) -> None:
     ax.add_patch(Rectangle((0, 0), arena.width_m, arena.height_m, fill=False, lw=1.5))
     ax.set_xlim(-0.02, arena.width_m + 0.02)
     ax.set_ylim(-0.02, arena.height_m + 0.02)

@@ -12,6 +12,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import yaml
+from numpy.typing import NDArray
 
 from colcos_interfaces_py.screen import screen_to_arena
 from colcos_rig.detection import MarkerDetector
@@ -22,10 +23,10 @@ from colcos_rig.rig_config import RigConfig
 CALIBRATION_VERSION = 1
 
 
-def apply_homography(h: np.ndarray, points: np.ndarray) -> np.ndarray:
+def apply_homography(h: np.ndarray, points: np.ndarray) -> NDArray[np.float64]:
     """Points ``[..., 2]`` mapped through the 3x3 homography ``h``."""
     p = np.asarray(points, dtype=np.float64)
-    q = p @ h[:, :2].T + h[:, 2]
+    q: NDArray[np.float64] = p @ h[:, :2].T + h[:, 2]
     return q[..., :2] / q[..., 2:3]
 
 

@@ -11,8 +11,9 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -53,7 +54,7 @@ class DisplayNode(Node):
             "event_rate_hz", 30.0, ParameterDescriptor(description="window event handling "
                                                        "rate", read_only=True)).value)
         self.add_on_set_parameters_callback(self._on_set)
-        self.image = None
+        self.image: NDArray[np.uint8] | None = None
         self.bad = 0
         self.screen = Screen(config.arena, fullscreen=fullscreen, title="colcos arena")
         self._redraw()
@@ -92,14 +93,16 @@ class DisplayNode(Node):
         self.image = image
         self._redraw()
 
-    def _on_markers(self, request: SetBool.Request, response: SetBool.Response) -> Any:
+    def _on_markers(self, request: SetBool.Request, response: SetBool.Response
+                    ) -> SetBool.Response:
         self.set_parameters([Parameter("calibration_markers", Parameter.Type.BOOL,
                                        bool(request.data))])
         response.success = True
         response.message = f"calibration markers {'shown' if self.markers else 'hidden'}"
         return response
 
-    def _on_screenshot(self, request: Trigger.Request, response: Trigger.Response) -> Any:
+    def _on_screenshot(self, request: Trigger.Request, response: Trigger.Response
+                       ) -> Trigger.Response:
         try:
             self.screen.save(self.screenshot_path)
         except (OSError, RuntimeError) as err:  # pygame.error is a RuntimeError

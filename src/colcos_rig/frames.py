@@ -115,8 +115,7 @@ def decode_telemetry(payload: bytes) -> Telemetry:
     return Telemetry(robot_id=v[0], system_time=v[1], battery_voltage=v[2],
                      battery_current=v[3], attitude=tuple(v[4:7]), ir_on=tuple(v[7:10]),
                      ir_off=tuple(v[10:13]), proximity=tuple(v[13:15]),
-                     colour=colour,  # type: ignore[arg-type]
-                     floats=tuple(v[27:36]), reserved=tuple(v[36:43]))
+                     colour=colour, floats=tuple(v[27:36]), reserved=tuple(v[36:43]))
 
 
 def _check_id(robot_id: int, *, broadcast_ok: bool) -> None:
@@ -204,7 +203,7 @@ class FrameParser:
     def feed(self, data: bytes) -> list[bytes]:
         """Payloads of the complete good frames in ``data`` (with what was buffered)."""
         self.buffer += data
-        payloads = []
+        payloads: list[bytes] = []
         while True:
             start = self.buffer.find(HEADER)
             if start < 0:

@@ -9,6 +9,7 @@ shutdown every robot is sent zero wheel speeds.
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 import threading
 import time
@@ -52,7 +53,7 @@ class SerialBridgeNode(Node):
                 LaserScan, names.robot_topic(name, names.PROXIMITY), qos.SENSOR_QOS)
             self.subs.append(self.create_subscription(
                 JointState, names.robot_topic(name, names.WHEEL_CMD),
-                lambda msg, name=name: self._on_wheel_cmd(name, msg), qos.COMMAND_QOS))
+                functools.partial(self._on_wheel_cmd, name), qos.COMMAND_QOS))
         self.status_pub = self.create_publisher(DiagnosticArray, names.NODE_STATUS,
                                                 qos.STATUS_QOS)
         self.wake = self.create_guard_condition(self._drain)

@@ -129,5 +129,5 @@ def render_frame(screen_rgb: np.ndarray, arena: ArenaConfig, cam_from_arena: np.
         frame = cv2.GaussianBlur(frame, (0, 0), blur_sigma_px)
     if noise_sigma > 0:
         rng = rng if rng is not None else np.random.default_rng(0)
-        frame = frame + rng.normal(0.0, noise_sigma, frame.shape).astype(np.float32)
+        frame = frame + rng.normal(0.0, noise_sigma, np.shape(frame)).astype(np.float32)
     return np.clip(np.rint(frame), 0, 255).astype(np.uint8)

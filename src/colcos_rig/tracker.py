@@ -7,11 +7,11 @@ and the direction of the marker's top edge. Plain Python (numpy, OpenCV), no rcl
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Container
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from colcos_rig.calibration import Calibration, apply_homography
 from colcos_rig.detection import MarkerDetector
@@ -19,7 +19,8 @@ from colcos_rig.errors import CalibrationError, ConfigError
 from colcos_rig.rig_config import RigConfig, TrackerSettings
 
 
-def correct_parallax(points_m: np.ndarray, settings: TrackerSettings) -> np.ndarray:
+def correct_parallax(points_m: NDArray[np.float64], settings: TrackerSettings
+                     ) -> NDArray[np.float64]:
     """Where the camera ray through screen-plane points meets the marker plane."""
     if settings.marker_height_m == 0.0:
         return points_m
@@ -27,7 +28,7 @@ def correct_parallax(points_m: np.ndarray, settings: TrackerSettings) -> np.ndar
     if cam[2] <= settings.marker_height_m:
         raise ConfigError(f"tracker.camera_position_m {list(cam)}: z must exceed "
                           f"marker_height_m {settings.marker_height_m}")
-    scale = (cam[2] - settings.marker_height_m) / cam[2]
+    scale: float = (cam[2] - settings.marker_height_m) / cam[2]
     return cam[:2] + (points_m - cam[:2]) * scale
 
 
@@ -52,7 +53,8 @@ def poses_from_corners(corners_m: np.ndarray) -> np.ndarray:
 def marker_sides_m(corners_m: np.ndarray) -> np.ndarray:
     """Mean side length ``[K]`` of markers ``[K, 4, 2]``."""
     c = np.asarray(corners_m, dtype=np.float64)
-    return np.linalg.norm(c - np.roll(c, -1, axis=1), axis=-1).mean(axis=-1)
+    sides: NDArray[np.float64] = np.linalg.norm(c - np.roll(c, -1, axis=1), axis=-1).mean(axis=-1)
+    return sides
 
 
 @dataclass(frozen=True)
@@ -116,7 +118,7 @@ class Tracker:
             out[robot] = (float(poses[k, 0]), float(poses[k, 1]), float(poses[k, 2]))
         return out
 
-    def update(self, seen: set[str] | Mapping[str, Any], stamp_ns: int) -> Visibility:
+    def update(self, seen: Container[str], stamp_ns: int) -> Visibility:
         """Record who was seen at ``stamp_ns``; robots unseen for lost_after_s become lost."""
         if self.start_ns is None:
             self.start_ns = stamp_ns

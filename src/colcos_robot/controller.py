@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from colcos_interfaces_py.controller_params import ControllerParams
 from colcos_interfaces_py.spec import RobotSpec
@@ -92,7 +93,7 @@ def after_release(new: Memory, old: Memory, taken: np.ndarray | bool) -> Memory:
                   np.where(taken, new.timer_s, old.timer_s))
 
 
-def uphill_angle(values: np.ndarray) -> np.ndarray:
+def uphill_angle(values: NDArray[np.float64]) -> NDArray[np.float64]:
     """Uphill direction in the robot frame from four sensor values (erratum 2 and 3).
 
     ``values[..., j]`` is sensor j at Y+, X+, Y-, X-; the gradient's x component is
@@ -101,13 +102,14 @@ def uphill_angle(values: np.ndarray) -> np.ndarray:
     return np.arctan2(values[..., 0] - values[..., 2], values[..., 1] - values[..., 3])
 
 
-def _mean4(values: np.ndarray) -> np.ndarray:
+def _mean4(values: NDArray[np.float64]) -> NDArray[np.float64]:
     """Mean of the four sensors ``values[..., 4]``, added in sensor order (as ``mean`` adds
     four values; written out, it saves the reduction's set-up on small batches)."""
     return (((values[..., 0] + values[..., 1]) + values[..., 2]) + values[..., 3]) / 4.0
 
 
-def _unit_gradient(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _unit_gradient(values: NDArray[np.float64]
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Unit vector (x, y) up the gradient; zero where the four values are level."""
     gx = values[..., 1] - values[..., 3]
     gy = values[..., 0] - values[..., 2]
@@ -119,7 +121,8 @@ def _unit_gradient(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             np.divide(gy, norm, out=np.zeros_like(gy), where=slope))
 
 
-def fused_heading(attractive: np.ndarray, repellent: np.ndarray) -> np.ndarray:
+def fused_heading(attractive: NDArray[np.float64],
+                  repellent: NDArray[np.float64]) -> NDArray[np.float64]:
     """Desired heading in the robot frame (eq. 4-5): direction of M_a + M_r.
 
     M_a has the attractive mean as length and points uphill; M_r has the repellent mean as

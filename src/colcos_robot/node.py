@@ -11,11 +11,13 @@ import argparse
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import cast
 
 import numpy as np
 import rclpy
 from rclpy.node import Node
+from rclpy.subscription import Subscription
+from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import Image, JointState, LaserScan
 from std_srvs.srv import Trigger
@@ -70,13 +72,13 @@ class RobotNode(Node):
         self.index = index
         self.rng = robot_rng(seed, index)
         self.memory = Memory.initial(())
-        self.readings = ReadingPairer()
+        self.readings: ReadingPairer[Image | LaserScan] = ReadingPairer()
         self.releasing = False
         self.faults: set[str] = set()
         self.cmd_pub = self.create_publisher(JointState, names.WHEEL_CMD, qos.COMMAND_QOS,
                                              event_callbacks=qos.QUIET_PUBLISHER)
         self.release_client = self.create_client(Trigger, names.RELEASE_PHEROMONE)
-        self.subs: list[Any] = []
+        self.subs: list[Subscription] = []
         # Subscribe only once the arena can hear us: a reading must never go unanswered.
         self.ready_timer = self.create_timer(0.02, self._check_ready)
         self.last_reading_at = 0.0  # monotonic time of the last reading (0: none yet)
@@ -108,7 +110,7 @@ class RobotNode(Node):
     def _on_proximity(self, msg: LaserScan) -> None:
         self._pair(codec.stamp_ns(msg.header.stamp), "proximity", msg)
 
-    def _pair(self, stamp: int, kind: str, msg: Any) -> None:
+    def _pair(self, stamp: int, kind: str, msg: Image | LaserScan) -> None:
         jumps = self.readings.clock_jumps
         reading = self.readings.add(stamp, kind, msg)
         if reading is None:
@@ -117,7 +119,9 @@ class RobotNode(Node):
             self.get_logger().warning(
                 f"{self.name}: reading stamps went back to {stamp} ns; following the new "
                 f"stamps ({self.readings.clock_jumps} times so far)", throttle_duration_sec=5.0)
-        self._on_reading(stamp, reading[1]["colour"], reading[1]["proximity"])
+        halves = reading[1]  # each kind holds what _on_colour or _on_proximity gave
+        self._on_reading(stamp, cast(Image, halves["colour"]),
+                         cast(LaserScan, halves["proximity"]))
 
     def _fault(self, err: MessageFormatError) -> None:
         kind = f"{err.kind} {err.detail.split(' ')[0]}"  # e.g. "colour_sensors encoding"
@@ -176,7 +180,7 @@ class RobotNode(Node):
         self.memory = new_memory
         self._send(stamp, float(wheels[0]), float(wheels[1]))
 
-    def _on_released(self, future: Any, stamp: int, new_memory: Memory) -> None:
+    def _on_released(self, future: Future, stamp: int, new_memory: Memory) -> None:
         self.releasing = False
         answer = future.result()
         taken = answer is not None and release.taken(answer.success, answer.message)

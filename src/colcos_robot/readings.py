@@ -15,21 +15,23 @@ robot answers each reading once:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Generic, TypeVar
 
 # Unpaired halves kept while their partner is on the way.
 KEEP_PENDING = 8
 
+M = TypeVar("M")  # the messages paired (any type; the robot node: Image | LaserScan)
+
 
 @dataclass
-class ReadingPairer:
+class ReadingPairer(Generic[M]):
     """Pairs messages by stamp; ``add`` returns a complete new reading or None."""
 
     last: int = -1  # stamp of the last reading handed out (-1: none yet)
-    pending: dict[int, dict[str, Any]] = field(default_factory=dict)
+    pending: dict[int, dict[str, M]] = field(default_factory=dict)
     clock_jumps: int = 0  # times the stamps went back
 
-    def add(self, stamp: int, kind: str, msg: Any) -> tuple[int, dict[str, Any]] | None:
+    def add(self, stamp: int, kind: str, msg: M) -> tuple[int, dict[str, M]] | None:
         """Take one message; the (stamp, {kind: msg}) of a new complete reading, or None."""
         if stamp == self.last:
             return None
