@@ -26,7 +26,7 @@ from baseline import LoopWorld  # noqa: E402
 from scale import scaled_world  # noqa: E402
 
 from colcos_interfaces_py import world as world_config  # noqa: E402
-from colcos_arena import engine  # noqa: E402
+from colcos_experiments import engine  # noqa: E402
 from colcos_interfaces_py.settings import replace_path  # noqa: E402
 from colcos_interfaces_py.spec import DEFAULT_SPEC  # noqa: E402
 

@@ -5,6 +5,8 @@ Tests import these from here (``from support import BIN``); conftest.py holds th
 
 from __future__ import annotations
 
+import fcntl
+import itertools
 import os
 import signal
 import subprocess
@@ -14,6 +16,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
+SHM = Path("/dev/shm")
+# Domain ids 1..100 (valid for Fast DDS on one host); one per test, in order.
+DOMAINS = itertools.cycle(range(1, 101))
 
 
 class Processes:
@@ -65,3 +70,46 @@ def kill_group(proc: subprocess.Popen[bytes], sig: int) -> None:
         os.killpg(proc.pid, sig)
     except ProcessLookupError:
         pass
+
+
+def loopback_only() -> bool:
+    """True inside a network namespace whose only interface is an up loopback."""
+    # /proc/net/dev is per network namespace (/sys/class/net shows the mount's namespace).
+    lines = Path("/proc/self/net/dev").read_text().splitlines()[2:]
+    interfaces = sorted(line.split(":")[0].strip() for line in lines)
+    if interfaces != ["lo"]:
+        return False
+    link = subprocess.run(["ip", "-o", "link", "show", "lo"], capture_output=True, text=True)
+    return ",UP" in link.stdout
+
+
+def shm_files() -> set[str]:
+    """Names of the Fast DDS shared-memory files in /dev/shm."""
+    return {p.name for p in SHM.glob("*fastrtps_*")} if SHM.is_dir() else set()
+
+
+def lock_is_free(lock: Path) -> bool:
+    """True when no live process holds the Fast DDS file lock ``lock`` (or it is gone)."""
+    try:
+        fd = os.open(lock, os.O_RDWR)
+    except OSError:
+        return True
+    try:
+        fcntl.lockf(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)
+
+
+def clean_stale_shm(names: set[str]) -> None:
+    """Remove the Fast DDS segments among ``names`` that no live process uses any more.
+
+    A segment ``fastrtps_X`` is in use while its lock file ``fastrtps_X_el`` is locked; port
+    segments of finished participants stay behind without a lock file.
+    """
+    for name in sorted(n for n in names if n.startswith("fastrtps_") and not n.endswith("_el")):
+        if lock_is_free(SHM / f"{name}_el"):
+            for stale in (name, f"{name}_el", f"sem.{name}_mutex"):
+                (SHM / stale).unlink(missing_ok=True)

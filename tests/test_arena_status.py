@@ -136,3 +136,17 @@ def test_the_tracking_block_of_result_json() -> None:
         "pose_timeout_s": 1.0, "lost": ["robot_2"],
         "robots": [{"name": "robot_1", "lost": False, "lost_since_s": None, "times_lost": 0},
                    {"name": "robot_2", "lost": True, "lost_since_s": 0.2, "times_lost": 1}]}}
+
+
+def test_colcos_summary_refuses_a_record_of_another_schema(tmp_path) -> None:
+    import subprocess
+
+    from support import BIN
+
+    old = tmp_path / "result.json"
+    old.write_text('{"success": true, "reason": "r", "mode": "lockstep", "seed": 1}')
+    done = subprocess.run([str(BIN / "colcos-summary"), str(tmp_path)], capture_output=True,
+                          text=True)
+    assert (done.returncode, done.stdout) == (1, "")
+    assert done.stderr == (f"colcos-summary: {str(old)!r} is not a result.json of this schema "
+                           "(docs/interfaces.md): missing or malformed 'finishing_time_s'\n")

@@ -19,7 +19,7 @@ from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 from rosprobe import _Participant
 from sensor_msgs.msg import JointState
-from test_bag import joint_state, wait_for
+from test_bag_record import joint_state, wait_for
 
 from colcos_bag import reader
 from colcos_interfaces_py.qos import Qos
@@ -120,9 +120,9 @@ rclpy.spin(node)
 
 
 def test_play_waits_for_every_subscriber_to_acknowledge_before_it_exits(procs, tmp_path):
-    # Bug fixed (a CI run): a subscriber matched late lost the last samples of a short bag,
-    # as the player exited before they were re-sent. The player now waits, up to DRAIN_S,
-    # for every reliable sample to be acknowledged. A stopped subscriber never does.
+    # A subscriber matched late would lose the last samples of a short bag if the player
+    # exited before they were re-sent: the player waits, up to DRAIN_S, for every reliable
+    # sample to be acknowledged. A stopped subscriber never does.
     import os
 
     from colcos_bag.player import DRAIN_S
@@ -183,7 +183,7 @@ def test_play_loop_repeats_the_bag_until_sigint(procs, listener, tmp_path):
 
 
 def test_play_loop_of_a_bag_with_nothing_to_play_ends(procs, tmp_path):
-    """Bug fixed: --loop over no message spun a core and ignored SIGINT and SIGTERM."""
+    """--loop over no message neither spins a core nor ignores SIGINT and SIGTERM."""
     bag = tmp_path / "empty"
     writer = BagWriter(bag)
     writer.add_topic(CMD, "sensor_msgs/msg/JointState", [Qos()])
@@ -195,9 +195,9 @@ def test_play_loop_of_a_bag_with_nothing_to_play_ends(procs, tmp_path):
 
 
 def test_play_waits_for_a_clock_subscriber(procs, ros_env, tmp_path):
-    """Bugs fixed: --wait-for-subscribers did not wait for a /clock subscriber, and the
-    clock's depth-1 history lost the first ticks to a subscriber that had not matched the
-    player yet (the player had matched it: discovery is not symmetric)."""
+    """--wait-for-subscribers waits for a /clock subscriber too, and the first ticks reach
+    a subscriber that the player matched before it matched the player (discovery is not
+    symmetric; the clock's depth-1 history alone would lose them)."""
     bag = write_bag(tmp_path / "bag")
     player = play(procs, bag, "--clock", "20", "--topics", CMD)
     # A subscriber of the messages only: the player waits on for a /clock subscriber.
@@ -262,10 +262,10 @@ def record(procs: Processes, bag: Path, *args: str, ticks_count: int = 30,
 
 
 def test_recorder_logs_a_clock_tick_the_time_source_has_not_taken_yet(ros_env, tmp_path):
-    """Bug fixed: a recorded /clock message was logged with the node's ROS time, and rclpy's
-    time source (a reader of its own) had sometimes not taken that tick yet: the tick and
-    the messages right after it were logged with the tick before (2 of 20 ticks in a run
-    by hand). Here the time source never gets a tick (no /clock publisher)."""
+    """A recorded /clock message is logged at its own time, not the node's ROS time: rclpy's
+    time source (a reader of its own) may not have taken that tick yet, and the tick and
+    the messages right after it would be logged with the tick before. Here the time
+    source never gets a tick (no /clock publisher)."""
     import rclpy
 
     from colcos_bag.recorder import RecorderNode

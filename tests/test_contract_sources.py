@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
-from support import _DOMAINS, BIN, Processes, _shm_files, clean_stale_shm, loopback_only
+from support import BIN, DOMAINS, Processes, clean_stale_shm, loopback_only, shm_files
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.serialization import deserialize_message
@@ -468,20 +468,20 @@ def run(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
     if not loopback_only():
         pytest.fail("ROS tests must run in a loopback-only network namespace: use ./test.sh")
     env = dict(os.environ)
-    env.update({"ROS_DOMAIN_ID": str(next(_DOMAINS)),
+    env.update({"ROS_DOMAIN_ID": str(next(DOMAINS)),
                 "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
                 "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4", "PYTHONUNBUFFERED": "1",
                 "PATH": f"{BIN}:{env.get('PATH', '')}"})
     tmp = tmp_path_factory.mktemp(request.param)
     logs = tmp / "proc-logs"
     logs.mkdir()
-    before = _shm_files()
+    before = shm_files()
     procs = Processes(env, logs)
     try:
         return SOURCES[request.param](procs, int(env["ROS_DOMAIN_ID"]), tmp)
     finally:
         procs.stop_all()
-        clean_stale_shm(_shm_files() - before)
+        clean_stale_shm(shm_files() - before)
 
 
 # --- the contract ------------------------------------------------------------------------

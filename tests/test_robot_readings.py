@@ -52,7 +52,7 @@ def test_unpaired_halves_are_bounded():
 
 
 def test_a_far_future_stamp_does_not_silence_the_robot():
-    """Bug (issue 6): one reading stamped far ahead made the robot drop every later one."""
+    """Regression: one reading stamped far ahead made the robot drop every later one."""
     pairer = ReadingPairer()
     assert feed(pairer, [DT, 10**18, 2 * DT, 3 * DT]) == [DT, 10**18, 2 * DT, 3 * DT]
     assert pairer.clock_jumps == 1

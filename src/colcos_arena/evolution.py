@@ -10,7 +10,7 @@ continuous emitter, emitting K per second from t0, is the time integral of those
 Without diffusion the integral is K G(x; S0) times the closed form of the decay's integral.
 With diffusion it is summed by Gauss-Legendre quadrature over panels that double in length
 (the kernel and the decay change fastest while the deposit is young), ``NODES`` nodes a
-panel; each node is a Gaussian term like an instantaneous deposit. tests/test_evolution.py
+panel; each node is a Gaussian term like an instantaneous deposit. tests/test_world_evolution.py
 checks the sum against an independent fine integration (trapezoids on a geometric grid)
 for half-lives from 0.05 s to none: within 1e-6 of full scale, far below one 8-bit level.
 

@@ -20,7 +20,13 @@ def main(argv: list[str] | None = None) -> int:
     except (OSError, json.JSONDecodeError) as err:
         print(f"colcos-summary: cannot read {str(path)!r}: {err}", file=sys.stderr)
         return 1
-    print("\n".join(summary_lines(record, str(path.parent))))
+    try:
+        lines = summary_lines(record, str(path.parent))
+    except (KeyError, TypeError) as err:
+        print(f"colcos-summary: {str(path)!r} is not a result.json of this schema "
+              f"(docs/interfaces.md): missing or malformed {err}", file=sys.stderr)
+        return 1
+    print("\n".join(lines))
     return 0
 
 

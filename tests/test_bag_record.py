@@ -377,7 +377,7 @@ def test_twelve_robots_at_full_speed_every_message_is_recorded(udp_only, procs, 
 
 
 def test_a_recorded_evolving_world_holds_every_image_the_screen_showed(udp_only, procs, tmp_path):
-    # Issue 7: "bags replay the same field". The arena re-renders an evolving world's screen
+    # Bags replay the same field: the arena re-renders an evolving world's screen
     # once an image period and at releases; every image is recorded, stamped with its step,
     # and equal to the screen the batch engine's simulation shows at that step.
     from colcos_interfaces_py import world as world_config

@@ -6,8 +6,8 @@ import json
 import time
 
 from support import BIN
-from test_ros_robot import STEP, good_reading, start_robot
-from test_ros_system import start_two_robots
+from test_robot_node import STEP, good_reading, start_robot
+from test_system_deployment import start_two_robots
 
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 

@@ -1,5 +1,5 @@
 """Bad input the arena and the robot must survive: malformed or mis-stamped wheel commands,
-refused release calls, and wrong ROS parameters and configuration (issue 6)."""
+refused release calls, and wrong ROS parameters and configuration."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ from rcl_interfaces.srv import (
 from rosprobe import FakeRobot, _Participant
 from sensor_msgs.msg import Image, JointState, LaserScan
 from std_srvs.srv import Trigger
-from test_ros_system import write_world
+from test_system_deployment import write_world
 
 from colcos_interfaces_py import codec, names
 from colcos_interfaces_py.release import Refusal

@@ -1,5 +1,5 @@
 """A message storm (hypothesis): thousands of random messages at every input of a running
-arena and robot, and both stay alive and keep answering (issue 6)."""
+arena and robot, and both stay alive and keep answering."""
 
 from __future__ import annotations
 

@@ -319,7 +319,7 @@ def test_plot_of_a_recorded_deployment_equals_its_run_directory(procs, tmp_path)
     A 5 mm screen pixel: the 6 MB image makes recordings lossy (docs/bag.md, problem 2)."""
     import yaml
     from support import BIN
-    from test_bag import deploy, expected_steps
+    from test_bag_record import deploy, expected_steps
 
     world = tmp_path / "world.yaml"
     world.write_text(yaml.safe_dump({"arena": {"pixels_x": 286, "pixels_y": 160},

@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 from colcos_arena import result
-from test_ros_system import QUICK_WORLD, deploy, write_world
+from test_system_deployment import QUICK_WORLD, deploy, write_world
 
 BUSY = "import time\nend = time.monotonic() + 600\nwhile time.monotonic() < end: pass\n"
 

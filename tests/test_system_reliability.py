@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 from support import ROOT
-from test_ros_system import wait_for_line
+from test_system_deployment import wait_for_line
 
 DEPLOY = str(ROOT / "scripts" / "deploy.sh")
 
@@ -57,7 +57,7 @@ def test_dead_arena_makes_the_launcher_exit_nonzero_naming_it_and_stop_robots(pr
     arena = [pid for pid in processes_in_domain(ros_env["ROS_DOMAIN_ID"])
              if b"colcos-arena" in Path(f"/proc/{pid}/cmdline").read_bytes()]
     assert len(arena) == 1
-    # (A robot left running would hold still: test_ros_faults; deploy.sh stops them.)
+    # (A robot left running would hold still: test_arena_faults; deploy.sh stops them.)
     os.kill(arena[0], signal.SIGKILL)
     rc = deploy.wait(timeout=30)
     log = deploy.log_path.read_text()

@@ -84,7 +84,7 @@ def test_robot_on_a_goal_stops_then_releases_once(procs, ros_env):
 
 
 def test_robot_answers_again_after_a_far_future_stamp_and_a_new_trial(procs, ros_env):
-    """Bug (issue 6): one reading stamped far ahead made the robot ignore all later ones."""
+    """Regression: one reading stamped far ahead made the robot ignore all later ones."""
     robot, arena = start_robot(procs, ros_env, "seed:=5")
     try:
         colour, prox = good_reading()

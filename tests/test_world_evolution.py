@@ -1,5 +1,5 @@
-"""Pheromones that evaporate, diffuse and emit (issue 7): the exact time evolution, the
-species layers, the screen, and the paper's static case unchanged."""
+"""Pheromones that evaporate, diffuse and emit: the exact time evolution, the species
+layers, the screen, and the paper's static case pinned."""
 
 from __future__ import annotations
 
@@ -246,8 +246,8 @@ def test_species_sources_follow_goals_and_releases() -> None:
     assert [s.source for s in cfg.species] == [Source.GOALS, Source.RELEASE]
 
 
-def test_the_paper_worlds_give_exactly_the_results_of_before_species() -> None:
-    # Digest of the code before issue 7 (commit d3e743b), same script: engine runs
+def test_the_paper_worlds_give_the_pinned_results() -> None:
+    # Digest of commit d3e743b's engine (before any species existed), same script: engine runs
     # of the paper world (12 seeds, screen sensing) and of a 4-robot analytic world.
     cfg = config.load(None, {"trial.t_out_s": 120.0})
     sim = engine.run(cfg, list(range(1, 13))).sim
@@ -323,8 +323,8 @@ def _emitter_by_trapezoids(spec: PheromoneConfig, r2: float, age: float) -> floa
 @pytest.mark.parametrize("diffusion", [1e-6, 1e-5, 2e-4])
 def test_the_emitter_equals_an_independent_integration(half_life: float | None,
                                                        diffusion: float) -> None:
-    # A review found the panels too long for half-lives shorter than sigma^2 / 2D: at
-    # h = 2 s, D = 1e-6 the centre was 27 levels low. The panels now start at h / 2 too.
+    # Half-lives shorter than sigma^2 / 2D need panels that start at h / 2 too: with
+    # panels too long, at h = 2 s, D = 1e-6 the centre would be 27 levels low.
     spec = PheromoneConfig(sigma_x_m=0.075, sigma_y_m=0.075, peak=0.045, half_life_s=half_life,
                            diffusion_m2_s=diffusion, emission=Emission.CONTINUOUS)
     radii = np.array([0.0, 0.03, 0.1, 0.25])
@@ -334,7 +334,7 @@ def test_the_emitter_equals_an_independent_integration(half_life: float | None,
 
 
 def test_points_that_appear_later_are_absent_until_then_static_or_not() -> None:
-    # A review found a static species' t0 ignored: a point at t0 = 100 s was sensed at t = 0.
+    # A static species' t0 counts: a point at t0 = 100 s is not sensed at t = 0.
     late = {"name": "late", "channel": "green", "points": [[0.3, 0.3, 2.0]]}
     cfg = _world(species=[late])
     assert pheromones.evolving(cfg)  # the screen must change when it appears

@@ -1,4 +1,4 @@
-"""Regression tests of bugs found in review (each names the bug it pins)."""
+"""Regression tests (each names the bug it pins)."""
 
 from __future__ import annotations
 

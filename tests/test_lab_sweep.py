@@ -115,7 +115,7 @@ def test_cli_draws_the_paper_figures(tmp_path):
 
 
 def test_a_custom_sweep_of_one_key_gets_its_figure(tmp_path):
-    # Issue 7's example is such a sweep: S_r and T_f against the key's values, in order.
+    # docs/pheromones.md's example is such a sweep: S_r and T_f against the key's values, in order.
     out = run_custom(tmp_path, "evap", "name: evap\nbase: {robots.count: 2, trial.t_out_s: 60}\n"
                      "grid: {repellent.half_life_s: [null, 30.0]}\n", 2)
     assert (out / "figures" / "evap.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

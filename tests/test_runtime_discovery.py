@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 import yaml
 from support import BIN, ROOT
-from test_bag import assert_complete
-from test_bag import deploy as deploy_recorded
-from test_ros_system import wait_for_line
+from test_bag_record import assert_complete
+from test_bag_record import deploy as deploy_recorded
+from test_system_deployment import wait_for_line
 
 from colcos_interfaces_py import world as world_config
 from colcos_experiments import engine

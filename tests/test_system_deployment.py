@@ -78,7 +78,7 @@ def test_lockstep_ros_run_equals_the_batch_engine(procs, tmp_path, robots, seed)
 
 
 def test_evolving_species_in_the_ros_run_equal_the_batch_engine(procs, tmp_path):
-    # Issue 7: an evaporating, diffusing repellent and a green species from points, one of
+    # An evaporating, diffusing repellent and a green species from points, one of
     # them emitting from t = 3 s: the arena evolves the field with /clock's time, as the engine.
     world = write_world(tmp_path, {
         "robots": {"count": 4}, "trial": {"t_out_s": 40.0, "image_period_s": 0.5},

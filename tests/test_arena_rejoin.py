@@ -1,5 +1,5 @@
 """A robot process that dies and is restarted with the same name rejoins the trial; what it
-had released stays released, and a second release call deposits nothing (issue 6)."""
+had released stays released, and a second release call deposits nothing."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from support import BIN
 from rosprobe import FakeRobot, spin_all
 from sensor_msgs.msg import Image
 from std_srvs.srv import Trigger
-from test_ros_system import wait_for_line, write_world
+from test_system_deployment import wait_for_line, write_world
 
 from colcos_interfaces_py import names
 from colcos_interfaces_py.release import Refusal
