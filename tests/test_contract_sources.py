@@ -425,16 +425,20 @@ def run_serial(procs: Processes, domain: int, tmp: Path) -> Run:
         obs.wait_for_commander()
         if not obs.spin_until(lambda: obs.subscribers(2), 30.0):
             raise AssertionError("the robot never subscribed to its sensors")
-        # Zero frames one at a time until one is answered (earlier ones may be lost).
+        # Zero frames one at a time until one reaches both the robot (it answers) and us:
+        # the bridge's publishers may match our subscriptions later than the robot's, and a
+        # volatile reading sent before is lost to us.
         deadline = time.monotonic() + 15.0
-        while not obs.commands and time.monotonic() < deadline:
+        warmed = lambda: bool(obs.commands) and bool(obs.offered())  # noqa: E731
+        while not warmed() and time.monotonic() < deadline:
             if not script:
                 script.append(frame())
-            obs.spin_until(lambda: bool(obs.commands), 0.3)
-        if not obs.commands:
+            obs.spin_until(warmed, 0.3)
+        if not warmed():
             raise AssertionError(
-                f"the robot never answered a reading through the bridge ({len(obs.offered())} "
-                f"readings published, {len(radio.requests)} polls)\nbridge:\n"
+                f"the robot never answered a reading through the bridge that we saw too "
+                f"({len(obs.offered())} readings seen, {len(obs.commands)} commands, "
+                f"{len(radio.requests)} polls)\nbridge:\n"
                 f"{bridge.log_path.read_text()}\nrobot:\n{robot.log_path.read_text()}")
         obs.spin_until(lambda: False, 0.3)
         warm = len(obs.offered())
