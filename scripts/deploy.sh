@@ -137,14 +137,22 @@ start_robots() {
         pids+=("$!")
     done
 }
-# Wait until the recorder has matched $1 topics (it logs "matched /topic" for each).
+# Wait until the recorder has matched every robot's wheel_cmd (its --matched-file lists
+# each topic whose publishers it has all matched, one a line).
+recorder_matched() {
+    local i
+    for i in $(seq 1 "$n"); do
+        grep -qxF "/robot_${i}/wheel_cmd" "$out/logs/recorder-matched.txt" 2>/dev/null || return 1
+    done
+}
 wait_recorder() {
     for t in $(seq 1 300); do
-        [ "$(grep -c '] matched /' "$out/logs/bag.log")" -ge "$1" ] && return 0
+        recorder_matched && return 0
         kill -0 "$recorder" 2>/dev/null || { echo "deploy.sh: the recorder failed (see $out/logs/bag.log)" >&2; return 1; }
         sleep 0.1
     done
-    echo "deploy.sh: the recorder matched fewer than $1 topics in 30 s; going on" >&2
+    echo "deploy.sh: the recorder has not matched every robot's wheel_cmd in 30 s" \
+         "(see $out/logs/bag.log); going on" >&2
 }
 
 echo "deploy: arena + ${n} robots, seed ${seed}, ${timing}; run directory ${out}"
@@ -181,10 +189,11 @@ if $record; then
     super_client=()
     [ -n "${ROS_DISCOVERY_SERVER:-}" ] && super_client=(ROS_SUPER_CLIENT=TRUE)
     env "${super_client[@]}" colcos-bag record -o "$out/bag" --all \
-        --exclude '^/(rosout|parameter_events)$' > "$out/logs/bag.log" 2>&1 &
+        --exclude '^/(rosout|parameter_events)$' \
+        --matched-file "$out/logs/recorder-matched.txt" > "$out/logs/bag.log" 2>&1 &
     recorder=$!
     start_robots
-    wait_recorder "$n"
+    wait_recorder
     arena_args+=(--wait-for-listener colcos_bag_recorder)
 fi
 colcos-arena "${arena_args[@]}" > "$out/logs/arena.log" 2>&1 &

@@ -364,6 +364,24 @@ def test_recorded_deployment_is_complete_readable_and_replays_into_a_fresh_robot
         sink.close()
 
 
+@pytest.mark.parametrize("log_format", ["[{severity}] [{name}]: {message}", "{message}"])
+def test_a_recorded_start_waits_on_the_recorders_matched_file_not_its_log(
+        udp_only, procs, tmp_path, log_format):
+    world = tmp_path / "world.yaml"
+    world.write_text(yaml.safe_dump(SHORT_WORLD))
+    out = tmp_path / "run"
+    procs.env["RCUTILS_CONSOLE_OUTPUT_FORMAT"] = log_format
+    done = procs.run([str(ROOT / "scripts" / "deploy.sh"), "--out", str(out), "--no-plot",
+                      "--record", "--config", str(world)], 120.0)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "going on" not in done.stderr and "trial starts" in done.stdout, done.stderr
+    matched = (out / "logs" / "recorder-matched.txt").read_text().splitlines()
+    assert matched == sorted(matched) and len(set(matched)) == len(matched)
+    robots = SHORT_WORLD["robots"]["count"]
+    assert {f"/robot_{i}/wheel_cmd" for i in range(1, robots + 1)} <= set(matched)
+    assert_complete(out / "bag", json.loads((out / "result.json").read_text()))
+
+
 def test_twelve_robots_at_full_speed_every_message_is_recorded(udp_only, procs, tmp_path):
     world = tmp_path / "world.yaml"
     world.write_text(yaml.safe_dump({"robots": {"count": 12}, "trial": {"t_out_s": 4.0}}))

@@ -45,6 +45,10 @@ def _parser() -> argparse.ArgumentParser:
                      "regular expression (searched anywhere in the name)")
     rec.add_argument("--use-sim-time", action="store_true",
                      help="timestamps from /clock instead of the system clock")
+    rec.add_argument("--matched-file", type=Path, metavar="FILE",
+                     help="keep FILE listing, one a line, every topic whose publishers the "
+                     "recorder has all matched (rewritten atomically as it grows; created "
+                     "empty at start): what a launcher waits on before starting a trial")
     rec.add_argument("--chunk-size", type=int, default=768 * 1024, metavar="BYTES",
                      help="MCAP chunk size (default 786432)")
     rec.add_argument("--flush-period", type=float, default=1.0, metavar="S",
@@ -114,7 +118,7 @@ def _record(args: argparse.Namespace, argv: list[str]) -> int:
     writer = BagWriter(args.output, chunk_bytes=args.chunk_size)
     try:
         node = RecorderNode(writer, selection, use_sim_time=args.use_sim_time,
-                            flush_period_s=args.flush_period)
+                            flush_period_s=args.flush_period, matched_file=args.matched_file)
         executor = rosmain.executor_for(node)
         while not stop["signal"]:
             executor.spin_once(timeout_sec=0.1)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
+from pathlib import Path
 
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
@@ -30,10 +31,10 @@ from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from colcos_runtime import qos as rosqos
 from colcos_bag.selection import TopicSelection
 from colcos_bag.writer import BagWriter
 from colcos_interfaces_py import names
+from colcos_runtime import qos as rosqos
 
 RECORDER_NODE = names.BAG_RECORDER_NODE
 QUEUE_DEPTH = 1000
@@ -54,13 +55,14 @@ class RecorderNode(Node):
     def __init__(self, writer: BagWriter, selection: TopicSelection, *,
                  use_sim_time: bool = False, discovery_period_s: float = 0.05,
                  flush_period_s: float = 1.0, report_period_s: float = 5.0,
-                 context: Context | None = None) -> None:
+                 matched_file: Path | None = None, context: Context | None = None) -> None:
         super().__init__(RECORDER_NODE, context=context, parameter_overrides=[
             Parameter("use_sim_time", Parameter.Type.BOOL, use_sim_time)])
         self.writer = writer
         self.selection = selection
         self.subs: dict[str, Subscription] = {}
         self.matched: set[str] = set()  # subscriptions matched with every publisher
+        self.matched_file = matched_file
         self.types: dict[str, str] = {}
         self.skipped: set[str] = set()
         self.clock = self.get_clock()
@@ -72,6 +74,7 @@ class RecorderNode(Node):
         self.report_timer = self.create_timer(report_period_s, self.report, clock=steady)
         time_source = "/clock (sim time)" if use_sim_time else "the system clock"
         self.get_logger().info(f"recording into {writer.path}; timestamps from {time_source}")
+        self._write_matched()
         self.discover()
 
     def discover(self) -> None:
@@ -81,6 +84,7 @@ class RecorderNode(Node):
                     self.get_publishers_info_by_topic(name))):
                 self.matched.add(name)
                 self.get_logger().info(f"matched {name}")
+                self._write_matched()
         for name, types in self.get_topic_names_and_types():
             if name in self.subs or name in self.skipped or not self.selection.wants(name):
                 continue
@@ -100,6 +104,15 @@ class RecorderNode(Node):
             self.subs[name] = self.create_subscription(
                 cls, name, self._callback(name), self._request_qos(name), raw=True)
             self.get_logger().info(f"recording {name} [{types[0]}]")
+
+    def _write_matched(self) -> None:
+        """Rewrite ``matched_file`` (atomically): every topic whose publishers all match one
+        of our subscriptions, one a line, sorted. A launcher waits on it (not on the log)."""
+        if self.matched_file is None:
+            return
+        tmp = self.matched_file.with_name(self.matched_file.name + ".tmp")
+        tmp.write_text("".join(f"{name}\n" for name in sorted(self.matched)), encoding="utf-8")
+        tmp.replace(self.matched_file)
 
     def _request_qos(self, topic: str) -> QoSProfile:
         offers = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
