@@ -18,7 +18,13 @@ from colcos_interfaces_py.world import (
     with_repellent,
 )
 from colcos_arena.errors import PlacementError
-from colcos_arena.placement import goal_grid, goal_positions, initial_poses
+from colcos_arena.placement import (
+    compact_rows,
+    goal_grid,
+    goal_positions,
+    goal_rows,
+    initial_poses,
+)
 from colcos_interfaces_py.errors import ConfigError
 from colcos_interfaces_py.settings import check_record, from_mapping, replace_path, to_plain
 from colcos_interfaces_py.spec import DEFAULT_SPEC
@@ -233,14 +239,42 @@ def test_paper_grids_are_the_papers() -> None:
                                        [0.495, 0.51], [0.715, 0.51], [0.935, 0.51]], atol=1e-12)
 
 
-def test_goal_grid_for_a_count_without_a_paper_grid() -> None:
-    with pytest.raises(ConfigError) as info:
-        load(None, {"robots.count": 5})
-    assert str(info.value) == ("world.robots.count = 5: the paper has no goal grid for it (it has "
-                               "[2, 4, 6, 8, 10, 12]); set goals.grid or goals.positions")
+@pytest.mark.parametrize("count, max_cols, rows", [
+    (1, 7, [1]), (2, 7, [2]), (3, 7, [2, 1]), (4, 7, [2, 2]), (5, 7, [3, 2]), (7, 7, [4, 3]),
+    (13, 7, [7, 6]), (14, 7, [7, 7]), (15, 7, [5, 5, 5]), (20, 7, [7, 7, 6]),
+    (29, 7, [6, 6, 6, 6, 5]), (3, 1, [1, 1, 1]), (2, 1, [2])])
+def test_compact_rows(count: int, max_cols: int, rows: list[int]) -> None:
+    assert compact_rows(count, max_cols) == rows
+    assert sum(rows) == count and max(rows) - min(rows) <= 1 and rows == sorted(rows)[::-1]
+    with pytest.raises(ConfigError, match="goal count 0: expected >= 1"):
+        compact_rows(0, max_cols)
+
+
+def test_a_count_without_a_paper_grid_gets_the_compact_layout() -> None:
+    cfg = load(None, {"robots.count": 5})
+    assert goal_grid(cfg) is None and goal_rows(cfg) == [3, 2]
+    np.testing.assert_allclose(goal_positions(cfg), [
+        [0.495, 0.29], [0.715, 0.29], [0.935, 0.29], [0.605, 0.51], [0.825, 0.51]], atol=1e-12)
+    one = goal_positions(load(None, {"robots.count": 1}))
+    np.testing.assert_allclose(one, [[0.715, 0.4]], atol=1e-12)
     cfg = load(None, {"robots.count": 5, "goals.grid": [5, 1]})
     np.testing.assert_allclose(goal_positions(cfg)[:, 0], 0.715 + 0.22 * np.arange(-2, 3),
                                atol=1e-12)
+
+
+def test_a_compact_layout_that_does_not_fit_is_refused_with_the_count_that_fits() -> None:
+    assert goal_rows(load(None, {"robots.count": 28})) == [7, 7, 7, 7]  # fits, just
+    cfg = load(None, {"robots.count": 29})  # the schema is valid; the layout does not fit
+    with pytest.raises(ConfigError) as info:
+        goal_positions(cfg)
+    assert str(info.value).startswith(
+        "world.robots.count = 29: the compact goal layout (rows [6, 6, 6, 6, 5], spacing "
+        "[0.22, 0.22] m) does not fit: goal [")
+    assert str(info.value).endswith(
+        "lies outside the 1.43 x 0.8 m arena; at most 28 robots fit it; set goals.grid, "
+        "goals.positions or a smaller goals.spacing_m")
+    assert len(goal_positions(load(None, {"robots.count": 29, "goals.spacing_m": [0.15, 0.15]
+                                          }))) == 29
 
 
 def test_explicit_goals_and_goals_outside() -> None:

@@ -171,3 +171,23 @@ def test_progress_callback_sees_every_step(config: WorldConfig) -> None:
     run = engine.run(config, [3], progress=lambda sim: seen.append(sim.step))
     assert seen == list(range(int(run.sim.finish_step[0]) + 1))
     assert run.trajectory is None
+
+
+@pytest.mark.parametrize("robots", range(1, 14))
+def test_every_robot_count_deploys_on_its_default_goal_layout(robots: int) -> None:
+    from colcos_arena import placement
+
+    cfg = load(None, {"robots.count": robots, "trial.t_out_s": 120.0})
+    run = engine.run(cfg, [1, 2])
+    sim = run.sim
+    assert sim.goals.shape == (2, robots, 2) and sim.poses.shape == (2, robots, 3)
+    np.testing.assert_array_equal(sim.goals[0], placement.goal_positions(cfg))
+    assert sim.finished.all() and (sim.finish_step <= 600).all()
+    for b in range(2):
+        verdict = sim.verdict(b)
+        assert verdict.success == bool(sim.success[b])
+        assert verdict.failure == ("" if verdict.success else "time-out")
+    alone = engine.run(cfg, [2]).sim  # the batch changes nothing in a trial
+    assert (alone.success[0], alone.finish_step[0]) == (sim.success[1], sim.finish_step[1])
+    if robots == 1:
+        assert sim.success.tolist() == [True, True]  # one robot, one goal: it finds it

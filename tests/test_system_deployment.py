@@ -64,7 +64,7 @@ def test_two_robot_lockstep_succeeds_and_equals_the_batch_engine(procs, tmp_path
         k: v for k, v in result.reproducible_part(record).items() if k in batch}
 
 
-@pytest.mark.parametrize(("robots", "seed"), [(4, 2), (6, 3)])
+@pytest.mark.parametrize(("robots", "seed"), [(4, 2), (6, 3), (3, 5), (5, 4)])  # odd N too
 def test_lockstep_ros_run_equals_the_batch_engine(procs, tmp_path, robots, seed):
     world = write_world(tmp_path, {"robots": {"count": robots}, "trial": {"t_out_s": 60.0}})
     _, record = deploy(procs, tmp_path / "run", "--config", str(world), "--seed", str(seed))

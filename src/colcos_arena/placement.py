@@ -2,37 +2,95 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from colcos_interfaces_py.world import PAPER_GRIDS, WorldConfig
 from colcos_arena.errors import ConfigError, PlacementError
 from colcos_interfaces_py.seeding import placement_rng
 from colcos_interfaces_py.spec import RobotSpec
+from colcos_interfaces_py.world import PAPER_GRIDS, WorldConfig
 
 
-def goal_grid(config: WorldConfig) -> tuple[int, int]:
-    """(columns, rows) of the goal grid: the config's, or the paper's for the robot count."""
+def goal_grid(config: WorldConfig) -> tuple[int, int] | None:
+    """(columns, rows) of the goal grid: the config's, or the paper's for the robot count;
+    None where neither gives one (the compact layout, :func:`goal_rows`)."""
     if config.goals.grid is not None:
         return config.goals.grid
-    return PAPER_GRIDS[config.robots.count]  # WorldConfig checked that the count has one
+    return PAPER_GRIDS.get(config.robots.count)
+
+
+def compact_rows(count: int, max_cols: int) -> list[int]:
+    """Goals per row of the compact layout of ``count`` goals: the paper's pattern (one row
+    for one or two goals, else two rows along the arena's length) with as few rows as hold
+    ``count`` at ``max_cols`` goals a row, the goals spread evenly and the longer rows
+    first (``compact_rows(7, 7) == [4, 3]``, ``compact_rows(15, 7) == [5, 5, 5]``)."""
+    if count < 1:
+        raise ConfigError(f"goal count {count!r}: expected >= 1")
+    rows = 1 if count <= 2 else max(2, -(-count // max(1, max_cols)))
+    base, longer = divmod(count, rows)
+    return [base + 1] * longer + [base] * (rows - longer)
+
+
+def _max_cols(config: WorldConfig) -> int:
+    """How many goals one row holds inside the arena at the configured x spacing."""
+    width, sx = config.arena.width_m, config.goals.spacing_m[0]
+    return max(1, math.ceil(width / sx))  # (cols - 1) * sx < width: strictly inside
+
+
+def goal_rows(config: WorldConfig) -> list[int]:
+    """Goals per row, from the arena's near edge (y = 0) up: the grid's (columns in every
+    row), or for a robot count without one (the paper has grids for 2, 4, ..., 12) the
+    compact layout of that many goals."""
+    grid = goal_grid(config)
+    if grid is not None:
+        cols, rows = grid
+        return [cols] * rows
+    return compact_rows(config.robots.count, _max_cols(config))
+
+
+def _layout(rows: list[int], config: WorldConfig) -> np.ndarray:
+    """Goal centres ``[G, 2]`` of rows of ``rows[j]`` goals, each row and the rows centred in
+    the arena at the configured spacing."""
+    arena = config.arena
+    sx, sy = config.goals.spacing_m
+    ys = arena.height_m / 2 + (np.arange(len(rows)) - (len(rows) - 1) / 2) * sy
+    goals = []
+    for y, cols in zip(ys, rows):
+        xs = arena.width_m / 2 + (np.arange(cols) - (cols - 1) / 2) * sx
+        goals += [(x, y) for x in xs]
+    return np.array(goals, dtype=np.float64)
+
+
+def _inside(goals: np.ndarray, config: WorldConfig) -> np.ndarray:
+    arena = config.arena
+    return ((goals[:, 0] > 0) & (goals[:, 0] < arena.width_m) & (goals[:, 1] > 0)
+            & (goals[:, 1] < arena.height_m))
 
 
 def goal_positions(config: WorldConfig) -> np.ndarray:
-    """Goal centres ``[G, 2]`` (m): a grid centred in the arena, or the explicit list."""
+    """Goal centres ``[G, 2]`` (m): the explicit list, or rows centred in the arena
+    (:func:`goal_rows`). Every goal must lie inside the arena."""
     arena = config.arena
     if config.goals.positions is not None:
         goals = np.array(config.goals.positions, dtype=np.float64).reshape(-1, 2)
     else:
-        cols, rows = goal_grid(config)
-        sx, sy = config.goals.spacing_m
-        xs = arena.width_m / 2 + (np.arange(cols) - (cols - 1) / 2) * sx
-        ys = arena.height_m / 2 + (np.arange(rows) - (rows - 1) / 2) * sy
-        goals = np.array([(x, y) for y in ys for x in xs], dtype=np.float64)
-    outside = (goals[:, 0] <= 0) | (goals[:, 0] >= arena.width_m) | (goals[:, 1] <= 0) | (
-        goals[:, 1] >= arena.height_m)
+        goals = _layout(goal_rows(config), config)
+    outside = ~_inside(goals, config)
     if outside.any():
-        raise ConfigError(f"goal {goals[outside][0].tolist()} lies outside the "
-                          f"{arena.width_m} x {arena.height_m} m arena")
+        where = f"goal {goals[outside][0].tolist()} lies outside the {arena.width_m} x " \
+                f"{arena.height_m} m arena"
+        if config.goals.positions is None and goal_grid(config) is None:
+            fits = [n for n in range(1, config.robots.count)
+                    if _inside(_layout(compact_rows(n, _max_cols(config)), config),
+                               config).all()]
+            raise ConfigError(
+                f"world.robots.count = {config.robots.count}: the compact goal layout "
+                f"(rows {goal_rows(config)}, spacing "
+                f"{list(config.goals.spacing_m)} m) does not fit: {where}; at most "
+                f"{max(fits, default=0)} robots fit it; set goals.grid, goals.positions or a "
+                "smaller goals.spacing_m")
+        raise ConfigError(where)
     return goals
 
 

@@ -145,7 +145,11 @@ def _repellent_default() -> PheromoneConfig:
 @dataclass(frozen=True, kw_only=True)
 class GoalConfig:
     grid: tuple[int, int] | None = setting(None, "goal grid (columns along x, rows along y); "
-                                           "null: the paper's grid for the robot count",
+                                           "null: the paper's grid for the robot count, or "
+                                           "for a count without one the compact layout (one "
+                                           "row for N <= 2, else two rows along x, more where "
+                                           "two do not fit; goals spread evenly, longer rows "
+                                           "first, every row centred)",
                                            lo=1, hi=1000, source="paper IV-C")
     spacing_m: tuple[float, float] = setting((0.22, 0.22), "grid spacing in x and y, "
                                              "centred in the arena", lo=0.0, hi=1000.0,
@@ -277,11 +281,6 @@ class WorldConfig:
                     raise ConfigError(f"{where}.points[{j}] = {[x, y]}: expected a point "
                                       f"inside the {self.arena.width_m} x "
                                       f"{self.arena.height_m} m arena")
-        if (self.goals.grid is None and self.goals.positions is None
-                and self.robots.count not in PAPER_GRIDS):
-            raise ConfigError(f"world.robots.count = {self.robots.count}: the paper has no goal "
-                              f"grid for it (it has {sorted(PAPER_GRIDS)}); set goals.grid or "
-                              "goals.positions")
         return self
 
     @property

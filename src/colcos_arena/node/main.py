@@ -16,9 +16,11 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.utilities import remove_ros_args
 
+from colcos_arena import placement
 from colcos_arena.node.arena import ArenaNode
 from colcos_interfaces_py import world as world_config
 from colcos_interfaces_py.errors import ConfigError, InterfaceError
+from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_runtime import rosmain
 
 _INTERRUPTED = 130
@@ -60,6 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parse(remove_ros_args(argv)[1:])
     try:
         config = world_config.load(args.config, _overrides(args.set))
+        placement.initial_poses(config, DEFAULT_SPEC)  # the goals and start poses fit
     except InterfaceError as err:
         print(f"colcos-arena: {err}", file=sys.stderr)
         return 2
