@@ -13,6 +13,7 @@ from colcos_experiments.errors import SweepError
 from colcos_experiments.experiments import custom_points, paper_points
 from colcos_experiments.stats import finishing_times, summarise, wilson
 from colcos_experiments.sweep import run_points
+from colcos_interfaces_py.seeding import trial_seeds
 
 
 def test_wilson_interval_known_values():
@@ -77,8 +78,9 @@ def test_same_seed_gives_the_same_rows(tmp_path):
     one = run_points(points, 3, 7, 1, "batch", tmp_path)
     two = run_points(points, 3, 7, 2, "batch", tmp_path)
     assert one == two
+    seeds = trial_seeds(7, 3)
     assert [(r["robots.count"], r["seed"]) for r in one] == [
-        (2, 7), (2, 8), (2, 9), (4, 7), (4, 8), (4, 9)]
+        (2, seeds[0]), (2, seeds[1]), (2, seeds[2]), (4, seeds[0]), (4, seeds[1]), (4, seeds[2])]
 
 
 def run_custom(tmp_path, name: str, spec_text: str, trials: int):
@@ -95,7 +97,7 @@ def test_cli_tiny_sweep_end_to_end(tmp_path, capsys):
     out = run_custom(tmp_path, "tiny", "name: tiny\nbase: {trial.t_out_s: 60}\n"
                      "grid: {robots.count: [2], repellent.enabled: [true, false]}\n", 3)
     rows = list(csv.DictReader((out / "trials.csv").open()))
-    assert [r["seed"] for r in rows] == ["1", "2", "3"] * 2
+    assert [r["seed"] for r in rows] == [str(s) for s in trial_seeds(1, 3)] * 2
     assert list(rows[0]) == ["experiment", "robots.count", "repellent.enabled", "seed",
                              "success", "finishing_time_s", "failure", "reason"]
     summary = json.loads((out / "summary.json").read_text())
@@ -162,3 +164,27 @@ def test_figures_are_drawn_for_every_outcome(tmp_path, counts):
     assert sorted(p.name for p in written) == ["ablation.png", "custom.png", "diffusion.png",
                                                "swarm-size.png"]
     assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in written)
+
+
+def test_different_base_seeds_give_independent_trials_and_points_share_them():
+    one, five = trial_seeds(1, 100), trial_seeds(5, 100)
+    assert len(set(one)) == 100 and not set(one) & set(five)  # no trial shared
+    assert trial_seeds(5, 3) == five[:3]  # a longer sweep extends a shorter one
+    assert all(0 <= s < 2 ** 32 for s in one + five)
+    assert trial_seeds(0, 0) == []
+    with pytest.raises(ValueError, match="base seed -1 must be >= 0"):
+        trial_seeds(-1, 3)
+
+
+def test_a_trials_seed_reruns_that_trial_alone(tmp_path):
+    from colcos_experiments import engine
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("base: {trial.t_out_s: 60}\ngrid: {robots.count: [3]}\n")
+    points = custom_points(spec, world_config.load(None))
+    rows = run_points(points, 4, 11, 1, "batch", tmp_path)  # base seed 11: no other test's
+    for row in rows:
+        config = world_config.load(None, {"robots.count": 3, "trial.t_out_s": 60.0,
+                                          "trial.seed": row["seed"]})
+        sim = engine.run(config, [config.trial.seed]).sim
+        assert (bool(sim.success[0]), sim.verdict(0).reason) == (row["success"], row["reason"])

@@ -20,8 +20,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("experiment", choices=EXPERIMENTS, help="ablation (Fig. 9), swarm-size "
                    "(Fig. 10a), diffusion (Fig. 10c), paper (all three) or custom (--spec)")
     p.add_argument("--trials", type=int, default=100, help="trials per point (default 100)")
-    p.add_argument("--seed", type=int, default=1, help="seed of trial 0; trial k uses "
-                   "seed + k at every point (default 1)")
+    p.add_argument("--seed", type=int, default=1, help="base seed: trial k's seed is drawn "
+                   "from (seed, k), the same at every point, independent across base seeds "
+                   "(trials.csv lists each; default 1)")
     p.add_argument("--out", type=Path, help="output directory (default runs/sweep-<name>-<time>)")
     p.add_argument("--workers", type=int, default=default_workers(),
                    help="worker processes for the batch engine (default: the CPU count)")

@@ -22,6 +22,7 @@ from colcos_experiments.errors import SweepError
 from colcos_experiments.experiments import Point
 from colcos_experiments.stats import summarise
 from colcos_interfaces_py import world as world_config
+from colcos_interfaces_py.seeding import trial_seeds
 
 CHUNK = 100  # trials per batch-engine call (a batch runs until its slowest trial ends)
 ROOT = Path(__file__).resolve().parents[2]
@@ -104,8 +105,9 @@ class Progress:
 def run_points(points: Sequence[Point], trials: int, seed: int, workers: int,
                engine_name: str, out: Path,
                progress: Callable[[int], None] | None = None) -> list[dict[str, Any]]:
-    """All trial rows: trial k of every point uses seed ``seed + k`` (common seeds)."""
-    seeds = list(range(seed, seed + trials))
+    """All trial rows: trial k of every point uses the seed ``trial_seeds(seed, trials)[k]``
+    (common seeds across points, independent sets across base seeds)."""
+    seeds = trial_seeds(seed, trials)
     results: dict[tuple[int, int], list[dict[str, Any]]] = {}
     if engine_name == "ros":
         for i, point in enumerate(points):

@@ -6,6 +6,7 @@ import numpy as np
 
 _PLACEMENT = 0
 _ROBOT = 1
+_TRIAL = 2
 
 
 def _generator(seed: int, *key: int) -> np.random.Generator:
@@ -24,3 +25,19 @@ def robot_rng(seed: int, index: int) -> np.random.Generator:
     if index < 1:
         raise ValueError(f"robot index {index!r} must be >= 1")
     return _generator(seed, _ROBOT, index)
+
+
+def trial_seeds(base: int, count: int) -> list[int]:
+    """The seeds of trials 0 .. ``count - 1`` of a sweep with base seed ``base``.
+
+    Trial k's seed is drawn from ``SeedSequence(base, spawn_key=(2, k))`` (32 bits): every
+    point of one sweep uses the same trial seeds (paired comparisons), and sweeps with
+    different base seeds get independent sets of trials. A trial's seed is its world's
+    ``trial.seed``: ``deploy.sh --seed S`` runs that one trial.
+    """
+    if base < 0:
+        raise ValueError(f"base seed {base!r} must be >= 0")
+    if count < 0:
+        raise ValueError(f"trial count {count!r} must be >= 0")
+    return [int(np.random.SeedSequence(base, spawn_key=(_TRIAL, k)).generate_state(1)[0])
+            for k in range(count)]
