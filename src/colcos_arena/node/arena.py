@@ -9,26 +9,21 @@ In rig mode (``trial.mode: rig``) it takes the poses from a tracker's
 from __future__ import annotations
 
 import time
-from functools import partial
 from pathlib import Path
-from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.executors import Executor
 from rclpy.node import Node
-from rclpy.publisher import Publisher
-from rclpy.qos import QoSProfile
 from rclpy.task import Future
 from rclpy.timer import Timer
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Image, JointState, LaserScan
+from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from colcos_arena import result, trajectory
-from colcos_arena.node import rig, startup, status
+from colcos_arena import trajectory
+from colcos_arena.node import publish, records, rig, startup, status
+from colcos_arena.node.endpoints import Endpoints
 from colcos_arena.node.lockstep import Fit, Lockstep
 from colcos_arena.tracked import TrackedSimulation
 from colcos_arena.trial import Simulation
@@ -37,7 +32,6 @@ from colcos_interfaces_py import world as world_config
 from colcos_interfaces_py.errors import MessageFormatError
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_interfaces_py.world import ArenaMode, Timing, WorldConfig
-from colcos_runtime import qos
 from colcos_runtime.parameters import (
     Knob,
     declare_knobs,
@@ -86,37 +80,20 @@ class ArenaNode(Node):
         n = self.config.robots.count
         self.robots = [names.robot_name(i + 1) for i in range(n)]
         self.tracked = rig.TrackedPoses(n)
-        self.clock_pub = self.create_publisher(Clock, names.CLOCK, qos.CLOCK_QOS)
-        self.image_pub = self.create_publisher(Image, names.PHEROMONE_IMAGE,
-                                               qos.PHEROMONE_IMAGE_QOS)
-        self.status_pub = self.create_publisher(DiagnosticArray, names.ARENA_STATUS,
-                                                qos.STATUS_QOS)
-        sims = [] if self.rig else self.robots  # rig: the robots and the tracker publish these
-        self.colour_pubs = self._robot_publishers(Image, names.COLOUR_SENSORS, sims)
-        self.prox_pubs = self._robot_publishers(LaserScan, names.PROXIMITY, sims)
-        self.pose_pubs = self._robot_publishers(PoseStamped, names.TRACKED_POSE, sims,
-                                                qos.POSE_QOS)
-        self.pose_subs = [self.create_subscription(
-            PoseStamped, names.robot_topic(r, names.TRACKED_POSE),
-            partial(self._on_tracked_pose, i), qos.POSE_QOS)
-            for i, r in enumerate(self.robots if self.rig else [])]
-        self.cmd_subs = [self.create_subscription(
-            JointState, names.robot_topic(r, names.WHEEL_CMD),
-            partial(self._on_wheel_cmd, i), qos.COMMAND_QOS,
-            event_callbacks=qos.QUIET_SUBSCRIPTION) for i, r in enumerate(self.robots)]
-        self.release_srvs = [self.create_service(
-            Trigger, names.robot_topic(r, names.RELEASE_PHEROMONE), partial(self._on_release, i))
-            for i, r in enumerate(self.robots)]
+        self.endpoints = Endpoints(self, self.robots, rig=self.rig,
+                                   on_wheel_cmd=self._on_wheel_cmd,
+                                   on_tracked_pose=self._on_tracked_pose,
+                                   on_release=self._on_release)
+        self.out = publish.StepPublisher(self.endpoints, self.spec, clock=self.lockstep,
+                                         readings=not self.rig)
 
         self.commands = np.zeros((1, n, 2))
         self.answers = Lockstep(n, response_timeout_s=trial.response_timeout_s,
                                 startup_timeout_s=trial.startup_timeout_s,
                                 timing=trial.timing, check_stamps=not self.rig)
-        self.sent: list[Any] = [None] * n  # this step's (colour, proximity) per robot
         self.barrier = startup.Barrier(created_at=time.monotonic(),
                                        startup_timeout_s=trial.startup_timeout_s,
                                        wait_for=wait_for, rig=self.rig)
-        self.image_version = -1
         self.rejected: dict[str, int] = {}
         self.late_commands = 0
         self.poses_log = trajectory.Recorder()
@@ -134,42 +111,10 @@ class ArenaNode(Node):
         self.watchdog: Timer | None = None
         self.tick_timer: Timer | None = None
 
-    def _robot_publishers(self, kind: Any, topic: str, robots: list[str],
-                          profile: QoSProfile = qos.SENSOR_QOS) -> list[Publisher]:
-        return [self.create_publisher(kind, names.robot_topic(r, topic), profile,
-                                      event_callbacks=qos.QUIET_PUBLISHER) for r in robots]
-
     # --- start-up barrier -------------------------------------------------------------
-    def missing_robots(self) -> list[str]:
-        """Robots not there yet: the node publishing the robot's wheel_cmd must subscribe to
-        its colour_sensors and proximity (other listeners, e.g. a recorder, do not count).
-
-        Rig mode: robots without a wheel_cmd publisher or without a tracked pose yet.
-        """
-        if self.rig:
-            ready = [self.cmd_subs[i].get_publisher_count() >= 1 and bool(have)
-                     for i, have in enumerate(self.tracked.have())]
-        else:
-            ready = [all(startup.commander_listens(self._commanders(i), self._topic(pub))
-                         for pub in (self.colour_pubs[i], self.prox_pubs[i]))
-                     for i in range(len(self.robots))]
-        return [r for r, ok in zip(self.robots, ready) if not ok]
-
-    def _commanders(self, i: int) -> set[startup.Participant]:
-        return {(e.node_name, e.node_namespace) for e in
-                self.get_publishers_info_by_topic(self.cmd_subs[i].topic_name)}
-
-    def _topic(self, pub: Any) -> startup.Topic:
-        listeners = self.get_subscriptions_info_by_topic(pub.topic_name)
-        return startup.Topic(pub.topic_name, tuple((e.node_name, e.node_namespace)
-                                                   for e in listeners),
-                             pub.get_subscription_count())
-
     def _check_startup(self) -> None:
-        missing = self.missing_robots()
-        unmatched = [] if missing else startup.unmatched_topics([self._topic(p) for p in (
-            self.clock_pub, self.image_pub, self.status_pub, *self.pose_pubs,
-            *self.colour_pubs, *self.prox_pubs)], self.barrier.wait_for)
+        missing = self.endpoints.missing_robots(self.tracked.have())
+        unmatched = [] if missing else self.endpoints.unmatched(self.barrier.wait_for)
         decision = self.barrier.check(time.monotonic(), missing, unmatched)
         if decision.action is startup.Action.WAIT:
             return
@@ -198,28 +143,11 @@ class ArenaNode(Node):
 
     # --- the loop ---------------------------------------------------------------------
     def _publish_readings(self) -> None:
-        """/clock, the image if it changed, then every robot's readings and pose at t_k."""
-        sim = self.sim
-        stamp = sim.step * self.config.dt_ns if self.lockstep else (
+        """Step k's messages at t_k (sim time in lockstep, the node's clock in real time)."""
+        stamp = self.sim.step * self.config.dt_ns if self.lockstep else (
             self.get_clock().now().nanoseconds)
-        if self.lockstep:
-            self.clock_pub.publish(Clock(clock=codec.time_msg(stamp)))
-        if self.image_version != sim.field_version:
-            self.image_version = sim.field_version
-            self.image_pub.publish(codec.encode_rgb_image(sim.image(0), stamp))
-        if not self.rig:  # rig: the real robots sense for themselves; the tracker sends poses
-            # Unresponsive robots get readings too (not waited for): a restarted process
-            # that answers one rejoins (_on_wheel_cmd).
-            raw, ranges = sim.readings()
-            for i, robot in enumerate(self.robots):
-                if self.pose_pubs[i].get_subscription_count():  # volatile: no one gets it
-                    x, y, heading = sim.poses[0, i]
-                    self.pose_pubs[i].publish(codec.encode_pose(x, y, heading, stamp))
-                self.sent[i] = (codec.encode_colour_sensors(raw[0, i], stamp, robot),
-                                codec.encode_proximity(ranges[0, i], stamp, robot, self.spec))
-                self.colour_pubs[i].publish(self.sent[i][0])
-                self.prox_pubs[i].publish(self.sent[i][1])
-        self.answers.published(stamp, sim.responsive[0], time.monotonic())
+        self.out.step(self.sim, stamp)
+        self.answers.published(stamp, self.sim.responsive[0], time.monotonic())
 
     def _on_wheel_cmd(self, i: int, msg: JointState) -> None:
         try:
@@ -283,9 +211,7 @@ class ArenaNode(Node):
             return
         deadline = self.answers.check(time.monotonic())
         for i in deadline.resend:
-            colour, proximity = self.sent[i]
-            self.colour_pubs[i].publish(colour)
-            self.prox_pubs[i].publish(proximity)
+            self.out.resend(i)
         for loss in deadline.lose:
             self.get_logger().error(
                 f"{self.robots[loss.robot]} did not answer t = {self.answers.stamp / 1e9:.3f} "
@@ -367,13 +293,9 @@ class ArenaNode(Node):
                                late_commands=self.late_commands,
                                rejected=sum(self.rejected.values()),
                                lost=lost if self.rig else None)
-        level = DiagnosticStatus.WARN if status.warns(sim, lost) else DiagnosticStatus.OK
-        array_msg = DiagnosticArray(status=[DiagnosticStatus(
-            level=level, name="colcos arena", message=values["state"],
-            hardware_id=self.config.trial.mode.value,
-            values=[KeyValue(key=k, value=v) for k, v in values.items()])])
-        array_msg.header.stamp = codec.time_msg(self.answers.stamp)
-        self.status_pub.publish(array_msg)
+        self.endpoints.status_pub.publish(publish.status_array(
+            values, warn=status.warns(sim, lost), hardware_id=self.config.trial.mode.value,
+            stamp=self.answers.stamp))
         if self.progress_due.due(sim.time_s, force):
             self.get_logger().info(status.progress_line(sim, self._rtf()))
 
@@ -381,20 +303,13 @@ class ArenaNode(Node):
         if self.finished.done():
             return
         wall = time.monotonic() - self.started_at if self.started_at else 0.0
-        sim = self.sim
-        record = result.trial_record(sim, 0, interrupted=interrupted, extra={
-            "wall_time_s": round(wall, 3), "real_time_factor": round(self._rtf(), 3),
-            "late_commands": self.late_commands, "resent_readings": self.answers.resends,
-            "rejected_messages": dict(sorted(self.rejected.items())),
-            **(rig.tracking_record(sim, self.robots)
-               if isinstance(sim, TrackedSimulation) else {}),
-        })
-        path = result.write(record, self.out_dir)
         self._record_poses()  # the final state, with releases made during the last step
-        trajectory.write(self.poses_log.trajectory(), self.out_dir)
-        for line in result.summary_lines(record):
+        for line in records.write(
+                self.sim, self.poses_log.trajectory(), self.out_dir, robots=self.robots,
+                interrupted=interrupted, wall_s=wall, real_time_factor=self._rtf(),
+                late_commands=self.late_commands, resent_readings=self.answers.resends,
+                rejected=self.rejected):
             self.get_logger().info(line)
-        self.get_logger().info(f"wrote {path}")
         self.finished.set_result(0)
 
     def linger(self, executor: Executor, seconds: float) -> None:

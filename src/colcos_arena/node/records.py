@@ -1,0 +1,28 @@
+"""The end of a trial: result.json with the arena's counters, trajectory.csv, and the lines
+that sum it up in the log."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from colcos_arena import result, trajectory
+from colcos_arena.node import rig
+from colcos_arena.tracked import TrackedSimulation
+from colcos_arena.trial import Simulation
+
+
+def write(sim: Simulation, poses: trajectory.Trajectory, out_dir: Path, *,
+          robots: Sequence[str], interrupted: bool, wall_s: float, real_time_factor: float,
+          late_commands: int, resent_readings: int, rejected: Mapping[str, int]) -> list[str]:
+    """Write trial 0's result.json and its ``poses`` as trajectory.csv into ``out_dir``;
+    returns the summary lines to log, the last one naming result.json."""
+    record = result.trial_record(sim, 0, interrupted=interrupted, extra={
+        "wall_time_s": round(wall_s, 3), "real_time_factor": round(real_time_factor, 3),
+        "late_commands": late_commands, "resent_readings": resent_readings,
+        "rejected_messages": dict(sorted(rejected.items())),
+        **(rig.tracking_record(sim, robots) if isinstance(sim, TrackedSimulation) else {}),
+    })
+    path = result.write(record, out_dir)
+    trajectory.write(poses, out_dir)
+    return [*result.summary_lines(record), f"wrote {path}"]
