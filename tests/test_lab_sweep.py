@@ -188,3 +188,63 @@ def test_a_trials_seed_reruns_that_trial_alone(tmp_path):
                                           "trial.seed": row["seed"]})
         sim = engine.run(config, [config.trial.seed]).sim
         assert (bool(sim.success[0]), sim.verdict(0).reason) == (row["success"], row["reason"])
+
+
+def test_a_resumed_sweep_runs_only_the_missing_trials_and_equals_a_whole_one(tmp_path):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("base: {trial.t_out_s: 40}\ngrid: {robots.count: [2, 3]}\n")
+    points = custom_points(spec, world_config.load(None))
+    whole = run_points(points, 4, 13, 1, "batch", tmp_path)
+    done = [r for r in whole if r["robots.count"] == 3] + whole[:1]  # a world and one trial
+    ran: list[int] = []
+    resumed = run_points(points, 4, 13, 1, "batch", tmp_path, ran.append, done_rows=done)
+    assert resumed == whole and sum(ran) == len(whole) - len(done)
+    assert run_points(points, 4, 13, 1, "batch", tmp_path, ran.append, done_rows=whole) == whole
+    assert sum(ran) == len(whole) - len(done)  # nothing left to run
+
+
+def test_an_interrupted_sweep_keeps_its_trials_and_resume_finishes_it(tmp_path):
+    import signal
+    import subprocess
+    import time
+
+    from support import BIN
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("name: resume\nbase: {trial.t_out_s: 300}\n"
+                    "grid: {robots.count: [4, 6, 8]}\n")
+    sweep = [str(BIN / "colcos-sweep"), "custom", "--spec", str(spec), "--trials", "3",
+             "--seed", "17", "--workers", "1", "--no-figures"]
+    whole = tmp_path / "whole"
+    assert subprocess.run([*sweep, "--out", str(whole)], capture_output=True).returncode == 0
+    cut = tmp_path / "cut"
+    proc = subprocess.Popen([*sweep, "--out", str(cut)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    lines = cut / "trials.csv"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None and not (
+            lines.exists() and len(lines.read_text().splitlines()) >= 4):  # header + a world
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    kept = lines.read_text().splitlines()
+    assert 4 <= len(kept) < 10 and f"colcos-sweep --resume {cut} runs the rest" in err
+    assert set(kept[1:]) <= set((whole / "trials.csv").read_text().splitlines()[1:])
+    again = subprocess.run([str(BIN / "colcos-sweep"), "--resume", str(cut), "--workers", "1",
+                            "--no-figures"], capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr
+    assert f"(resumed: {len(kept) - 1} trials done)" in again.stderr
+    assert lines.read_bytes() == (whole / "trials.csv").read_bytes()
+    assert json.loads((cut / "summary.json").read_text())["points"] == \
+        json.loads((whole / "summary.json").read_text())["points"]
+
+
+def test_resume_refuses_settings_and_a_directory_without_a_sweep(tmp_path, capsys):
+    assert cli.main(["paper", "--resume", str(tmp_path)]) == 2
+    assert "takes the sweep's settings from sweep.json; give none of them (got: an " \
+        "experiment)" in capsys.readouterr().err
+    assert cli.main(["--resume", str(tmp_path)]) == 2
+    assert "expected the output directory of a colcos-sweep run" in capsys.readouterr().err
+    assert cli.main([]) == 2
+    assert "expected an experiment (or --resume DIR)" in capsys.readouterr().err

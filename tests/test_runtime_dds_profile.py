@@ -102,9 +102,10 @@ for _ in range(400):  # until the robot has found the arena and subscribed to it
         break
 def count(entities):
     return [len(e.event_handlers) for e in entities]
+ends = arena.endpoints
 print(json.dumps({
-    "per_robot": count(arena.colour_pubs + arena.prox_pubs + arena.pose_pubs + arena.cmd_subs),
-    "shared": count([arena.clock_pub, arena.image_pub, arena.status_pub]),
+    "per_robot": count(ends.colour_pubs + ends.prox_pubs + ends.pose_pubs + ends.cmd_subs),
+    "shared": count([ends.clock_pub, ends.image_pub, ends.status_pub]),
     "robot": count([robot.cmd_pub, *robot.subs]),
 }))
 """

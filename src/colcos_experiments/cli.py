@@ -4,21 +4,35 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 from pathlib import Path
+from types import FrameType
 
-from colcos_interfaces_py import world as world_config
 from colcos_experiments import figures
-from colcos_experiments.experiments import EXPERIMENTS, custom_points, paper_points
-from colcos_experiments.sweep import Progress, default_workers, run_points, write_outputs
+from colcos_experiments.errors import SweepError
+from colcos_experiments.experiments import EXPERIMENTS, Point, custom_points, paper_points
+from colcos_experiments.sweep import (
+    Progress,
+    TrialLog,
+    default_workers,
+    read_rows,
+    run_points,
+    write_outputs,
+)
+from colcos_interfaces_py import world as world_config
 from colcos_interfaces_py.errors import InterfaceError
+
+SETTINGS = "sweep.json"  # in the output directory: what --resume runs again
+_INTERRUPTED = 130
 
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="colcos-sweep", description=__doc__.splitlines()[0])
-    p.add_argument("experiment", choices=EXPERIMENTS, help="ablation (Fig. 9), swarm-size "
-                   "(Fig. 10a), diffusion (Fig. 10c), paper (all three) or custom (--spec)")
+    p.add_argument("experiment", nargs="?", choices=EXPERIMENTS, help="ablation (Fig. 9), "
+                   "swarm-size (Fig. 10a), diffusion (Fig. 10c), paper (all three) or custom "
+                   "(--spec)")
     p.add_argument("--trials", type=int, default=100, help="trials per point (default 100)")
     p.add_argument("--seed", type=int, default=1, help="base seed: trial k's seed is drawn "
                    "from (seed, k), the same at every point, independent across base seeds "
@@ -33,40 +47,107 @@ def _parser() -> argparse.ArgumentParser:
                    "grid: {dotted.key: [values]}")
     p.add_argument("--config", type=Path, help="base world YAML (default: the paper's)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--resume", type=Path, metavar="DIR", help="finish the interrupted sweep "
+                   "in DIR: its settings come from DIR/sweep.json, the trials already in "
+                   "DIR/trials.csv are kept, only the missing ones run (give no experiment; "
+                   "--workers and --no-figures may be given)")
     return p
+
+
+def _settings(args: argparse.Namespace) -> dict[str, object]:
+    """What a sweep is, as DIR/sweep.json keeps it for --resume."""
+    return {"experiment": args.experiment, "trials": args.trials, "seed": args.seed,
+            "engine": args.engine,
+            "spec": str(args.spec.resolve()) if args.spec else None,
+            "config": str(args.config.resolve()) if args.config else None}
+
+
+def _resumed(args: argparse.Namespace) -> None:
+    """Fill ``args`` from ``args.resume``/sweep.json (the sweep to finish)."""
+    given = [flag for flag, value, default in (
+        ("an experiment", args.experiment, None), ("--trials", args.trials, 100),
+        ("--seed", args.seed, 1), ("--engine", args.engine, "batch"),
+        ("--spec", args.spec, None), ("--config", args.config, None),
+        ("--out", args.out, None)) if value != default]
+    if given:
+        raise SweepError(f"--resume {str(args.resume)!r} takes the sweep's settings from "
+                         f"{SETTINGS}; give none of them (got: {', '.join(given)})")
+    path = args.resume / SETTINGS
+    try:
+        saved = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as err:
+        raise SweepError(f"--resume {str(args.resume)!r}: cannot read {str(path)!r} ({err}); "
+                         "expected the output directory of a colcos-sweep run") from err
+    args.experiment, args.trials, args.seed = saved["experiment"], saved["trials"], saved["seed"]
+    args.engine = saved["engine"]
+    args.spec = Path(saved["spec"]) if saved["spec"] else None
+    args.config = Path(saved["config"]) if saved["config"] else None
+    args.out = args.resume
+
+
+def _on_sigterm(signum: int, frame: FrameType | None) -> None:
+    raise KeyboardInterrupt  # as Ctrl-C: the finished trials stay in trials.csv
+
+
+def _points(args: argparse.Namespace) -> list[Point]:
+    base = world_config.load(args.config)
+    if args.experiment == "custom":
+        if args.spec is None:
+            raise InterfaceError("custom needs --spec FILE")
+        return custom_points(args.spec, base)
+    return paper_points(args.experiment, base)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    try:
+        if args.resume is not None:
+            _resumed(args)
+        elif args.experiment is None:
+            raise SweepError("expected an experiment (or --resume DIR)")
+    except InterfaceError as err:
+        print(f"colcos-sweep: {err}", file=sys.stderr)
+        return 2
     if args.trials < 1:
         print(f"colcos-sweep: --trials {args.trials}: expected >= 1", file=sys.stderr)
         return 2
     if args.seed < 0:
         print(f"colcos-sweep: --seed {args.seed}: expected >= 0", file=sys.stderr)
         return 2
+    out = args.out or Path("runs") / f"sweep-{args.experiment}-{time.strftime('%Y%m%d-%H%M%S')}"
     try:
-        base = world_config.load(args.config)
-        if args.experiment == "custom":
-            if args.spec is None:
-                raise InterfaceError("custom needs --spec FILE")
-            points = custom_points(args.spec, base)
-        else:
-            points = paper_points(args.experiment, base)
+        points = _points(args)
+        done = read_rows(out / "trials.csv", points) if args.resume is not None else []
     except InterfaceError as err:
         print(f"colcos-sweep: {err}", file=sys.stderr)
         return 2
-    out = args.out or Path("runs") / f"sweep-{args.experiment}-{time.strftime('%Y%m%d-%H%M%S')}"
     total = len(points) * args.trials
     print(f"colcos-sweep: {args.experiment}, {len(points)} points x {args.trials} trials, "
-          f"{args.engine} engine, {args.workers} workers -> {out}", file=sys.stderr)
+          f"{args.engine} engine, {args.workers} workers -> {out}"
+          + (f" (resumed: {len(done)} trials done)" if args.resume is not None else ""),
+          file=sys.stderr)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / SETTINGS).write_text(json.dumps(_settings(args), indent=2) + "\n", encoding="utf-8")
+    log = TrialLog(out / "trials.csv", points, done)
     bar = Progress(total, args.experiment)
+    if done:
+        bar.add(len(done))
     start = time.monotonic()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         rows = run_points(points, args.trials, args.seed, args.workers, args.engine, out,
-                          bar.add)
+                          bar.add, done_rows=done, on_rows=log.append)
     except InterfaceError as err:
         print(f"\ncolcos-sweep: {err}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print(f"\ncolcos-sweep: interrupted with {bar.done} of {total} trials in "
+              f"{out / 'trials.csv'}; colcos-sweep --resume {out} runs the rest",
+              file=sys.stderr)
+        return _INTERRUPTED
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        log.close()
     meta = {"experiment": args.experiment, "trials_per_point": args.trials,
             "seed": args.seed, "engine": args.engine,
             "wall_time_s": round(time.monotonic() - start, 2)}

@@ -102,61 +102,142 @@ class Progress:
             print(line, file=sys.stderr, flush=True)
 
 
+def columns(points: Sequence[Point]) -> list[str]:
+    """The columns of trials.csv for these points."""
+    cols: list[str] = ["experiment"]
+    for point in points:
+        cols += [k for k in point.params if k not in cols]
+    return cols + ["seed", "success", "finishing_time_s", "failure", "reason"]
+
+
+class TrialLog:
+    """trials.csv as the sweep goes: rows appended as each batch of trials finishes, flushed
+    and fsync'd, so that an interrupted sweep keeps every finished trial."""
+
+    def __init__(self, path: Path, points: Sequence[Point], rows: Sequence[dict[str, Any]] = ()
+                 ) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.path = path
+        self.file = open(path, "w", newline="", encoding="utf-8")  # noqa: SIM115
+        self.writer = csv.DictWriter(self.file, fieldnames=columns(points), restval="")
+        self.writer.writeheader()
+        self.append(rows)
+
+    def append(self, rows: Sequence[dict[str, Any]]) -> None:
+        for row in rows:
+            self.writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
+        self.file.flush()
+        os.fsync(self.file.fileno())
+
+    def close(self) -> None:
+        self.file.close()
+
+
+def read_rows(path: Path, points: Sequence[Point]) -> list[dict[str, Any]]:
+    """The finished trials of a trials.csv (as written by :class:`TrialLog`), as rows of the
+    matching points; a line cut short by an interruption, or of no point, is left out."""
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            lines = list(csv.DictReader(f))
+    except OSError as err:
+        raise SweepError(f"cannot read {str(path)!r}: {err}") from err
+    def cell(value: Any) -> str:  # as csv writes it
+        return "" if value is None else str(value)
+
+    by_key = {(p.experiment, tuple(cell(v) for v in p.params.values())): p for p in points}
+    rows = []
+    for line in lines:
+        if None in line.values() or line.get("success") not in ("True", "False"):
+            continue
+        point = by_key.get((line["experiment"], tuple(line.get(k, "") for k in
+                                                      _params_of(points, line["experiment"]))))
+        if point is None:
+            continue
+        t_f = line["finishing_time_s"]
+        rows.append(_row(point, int(line["seed"]), line["success"] == "True",
+                         float(t_f) if t_f else None, line["failure"], line["reason"]))
+    return rows
+
+
+def _params_of(points: Sequence[Point], experiment: str) -> list[str]:
+    return next((list(p.params) for p in points if p.experiment == experiment), [])
+
+
 def run_points(points: Sequence[Point], trials: int, seed: int, workers: int,
                engine_name: str, out: Path,
-               progress: Callable[[int], None] | None = None) -> list[dict[str, Any]]:
-    """All trial rows: trial k of every point uses the seed ``trial_seeds(seed, trials)[k]``
-    (common seeds across points, independent sets across base seeds)."""
+               progress: Callable[[int], None] | None = None,
+               done_rows: Sequence[dict[str, Any]] = (),
+               on_rows: Callable[[list[dict[str, Any]]], None] | None = None
+               ) -> list[dict[str, Any]]:
+    """All trial rows, point by point in trial order: trial k of every point uses the seed
+    ``trial_seeds(seed, trials)[k]`` (common seeds across points, independent sets across
+    base seeds). Trials in ``done_rows`` (a resumed sweep's) are not run again; ``on_rows``
+    gets the rows of each batch as it finishes."""
     seeds = trial_seeds(seed, trials)
-    results: dict[tuple[int, int], list[dict[str, Any]]] = {}
+    found: dict[tuple[int, int], dict[str, Any]] = {}  # (point, seed) -> row
+    for row in done_rows:
+        for j, point in enumerate(points):
+            if row["experiment"] == point.experiment and all(
+                    row.get(k) == v for k, v in point.params.items()):
+                found[(j, row["seed"])] = row
+
+    def keep(rows: list[dict[str, Any]], point_index: list[int]) -> None:
+        for row, j in zip(rows, point_index):
+            found[(j, row["seed"])] = row
+        if on_rows is not None and rows:
+            on_rows(rows)
+
     if engine_name == "ros":
         for i, point in enumerate(points):
-            for k, s in enumerate(seeds):
-                results[(i, k)] = ros_rows(point, [s], out)
+            for s in seeds:
+                if (i, s) in found:
+                    continue
+                keep(ros_rows(point, [s], out), [i])
                 if progress:
                     progress(1)
     else:
         # Points with the same world (e.g. N = 6 in every paper experiment) run once.
         worlds = list(dict.fromkeys(p.config for p in points))
+        sharing = [[i for i, p in enumerate(points) if p.config == w] for w in worlds]
         # Largest worlds first, so that two workers finish at about the same time.
         order = sorted(range(len(worlds)), key=lambda w: -worlds[w].robots.count)
-        tasks = [(w, k) for w in order for k in range(0, trials, CHUNK)]
-        outcomes: dict[tuple[int, int], list[dict[str, Any]]] = {}
+        todo = {w: [s for s in seeds if not all((i, s) in found for i in sharing[w])]
+                for w in order}
+        tasks = [(w, todo[w][k:k + CHUNK]) for w in order for k in range(0, len(todo[w]), CHUNK)]
 
-        def done(task: tuple[int, int], got: list[dict[str, Any]]) -> None:
-            outcomes[task] = got
+        def done(w: int, got: list[dict[str, Any]]) -> None:
+            rows, index = [], []
+            for i in sharing[w]:
+                rows += [_row(points[i], **o) for o in got]
+                index += [i] * len(got)
+            keep(rows, index)
             if progress:
-                progress(len(got) * sum(p.config == worlds[task[0]] for p in points))
+                progress(len(got) * len(sharing[w]))
         if workers <= 1:
-            for w, k in tasks:
-                done((w, k), batch_outcomes(worlds[w], seeds[k:k + CHUNK]))
+            for w, chunk in tasks:
+                done(w, batch_outcomes(worlds[w], chunk))
         else:
             ctx = multiprocessing.get_context("fork")
-            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-                futures = {pool.submit(batch_outcomes, worlds[w], seeds[k:k + CHUNK]): (w, k)
-                           for w, k in tasks}
+            pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+            try:
+                futures = {pool.submit(batch_outcomes, worlds[w], chunk): w
+                           for w, chunk in tasks}
                 for future in as_completed(futures):
                     done(futures[future], future.result())
-        for i, point in enumerate(points):
-            w = worlds.index(point.config)
-            for k in range(0, trials, CHUNK):
-                results[(i, k)] = [_row(point, **o) for o in outcomes[(w, k)]]
-    return [row for key in sorted(results) for row in results[key]]
+            finally:  # an interruption does not wait for the batches still running
+                pool.shutdown(wait=False, cancel_futures=True)
+    return [found[(i, s)] for i in range(len(points)) for s in seeds]
 
 
 def write_outputs(points: Sequence[Point], rows: list[dict[str, Any]], out: Path,
                   meta: dict[str, Any]) -> dict[str, Any]:
-    """Write trials.csv and summary.json; return the summary."""
+    """Write trials.csv (in point and trial order, atomically) and summary.json; return the
+    summary."""
     out.mkdir(parents=True, exist_ok=True)
-    columns: list[str] = ["experiment"]
-    for point in points:
-        columns += [k for k in point.params if k not in columns]
-    columns += ["seed", "success", "finishing_time_s", "failure", "reason"]
-    with open(out / "trials.csv", "w", newline="", encoding="utf-8") as f:
-        writer = csv.DictWriter(f, fieldnames=columns, restval="")
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
+    tmp = out / "trials.csv.tmp"
+    log = TrialLog(tmp, points, rows)
+    log.close()
+    tmp.replace(out / "trials.csv")
     summary = {**meta, "points": []}
     for point in points:
         mine = [r for r in rows if r["experiment"] == point.experiment
