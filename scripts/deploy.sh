@@ -121,6 +121,12 @@ on_signal() {
     stop_all
     kill "$follower" 2>/dev/null
     wait 2>/dev/null
+    # Every run directory says what happened: the arena records an interruption itself;
+    # one that came before the arena was up (no result from it) is recorded here.
+    if [ ! -f "$out/result.json" ]; then
+        colcos-arena --config "$out/world.yaml" --out "$out" --record-interruption launch \
+            2>>"$out/logs/deploy.log"
+    fi
     [ -f "$out/result.json" ] && colcos-summary "$out"
     exit "$1"
 }

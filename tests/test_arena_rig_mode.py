@@ -177,4 +177,6 @@ def test_rig_start_waits_for_every_tracked_pose(procs, tmp_path, ros_env):
     assert arena.returncode == 1, arena.log_path.read_text()
     assert ("missing robots robot_2 (no wheel_cmd publisher or no tracked_pose yet)"
             in arena.log_path.read_text())
-    assert not (tmp_path / "run" / "result.json").exists()
+    record = json.loads((tmp_path / "run" / "result.json").read_text())
+    assert (record["phase"], record["failure"], record["robots_present"]) == (
+        "start-up", "start-up", ["robot_1"])

@@ -150,3 +150,19 @@ def test_colcos_summary_refuses_a_record_of_another_schema(tmp_path) -> None:
     assert (done.returncode, done.stdout) == (1, "")
     assert done.stderr == (f"colcos-summary: {str(old)!r} is not a result.json of this schema "
                            "(docs/interfaces.md): missing or malformed 'finishing_time_s'\n")
+
+
+def test_colcos_arena_records_an_interruption_before_it_ran(tmp_path) -> None:
+    import json
+    import subprocess
+
+    from support import BIN
+
+    done = subprocess.run([str(BIN / "colcos-arena"), "--set", "robots.count=3", "--out",
+                           str(tmp_path), "--record-interruption", "launch"],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    record = json.loads((tmp_path / "result.json").read_text())
+    assert (record["success"], record["interrupted"], record["phase"], record["failure"],
+            record["reason"], len(record["robots"]), record["finishing_time_s"]) == (
+        False, True, "launch", "interrupted", "interrupted before the arena started", 3, None)

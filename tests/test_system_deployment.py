@@ -228,6 +228,45 @@ def test_deploy_sigterm_stops_every_process_and_records_the_interruption(procs, 
     assert record["reason"] == "interrupted before the trial ended"
 
 
+def test_an_arena_interrupted_in_start_up_records_it(procs, tmp_path):
+    out = tmp_path / "run"
+    arena = procs.start("arena", [str(BIN / "colcos-arena"), "--out", str(out), "--set",
+                                  "robots.count=3"])
+    wait_for_line(arena.log_path, "waiting for robots", 30.0)
+    arena.send_signal(signal.SIGTERM)
+    assert arena.wait(timeout=10) == 130, arena.log_path.read_text()
+    record = json.loads((out / "result.json").read_text())
+    assert (record["success"], record["interrupted"], record["phase"], record["failure"],
+            record["reason"], record["robots_present"], record["sim_time_s"]) == (
+        False, True, "start-up", "interrupted",
+        "interrupted during start-up, before the trial began", [], 0.0)
+    assert len(record["robots"]) == 3 and (out / "trajectory.csv").exists()
+
+
+@pytest.mark.parametrize("record_flag", [[], ["--record"]])
+def test_deploy_interrupted_at_launch_leaves_a_result(procs, tmp_path, record_flag):
+    out = tmp_path / "run"
+    deploy_proc = subprocess.Popen(
+        [str(ROOT / "scripts" / "deploy.sh"), "--out", str(out), "--robots", "2", "--no-plot",
+         *record_flag], env=procs.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True, start_new_session=True)
+    assert deploy_proc.stdout is not None
+    for line in deploy_proc.stdout:  # the run directory exists; the arena may not yet
+        if line.startswith("deploy: arena + 2 robots"):
+            break
+    deploy_proc.send_signal(signal.SIGTERM)
+    _, err = deploy_proc.communicate(timeout=30)
+    assert deploy_proc.returncode == 143, err
+    record = json.loads((out / "result.json").read_text())
+    assert (record["success"], record["interrupted"], record["failure"]) == (
+        False, True, "interrupted")
+    assert record["phase"] in ("launch", "start-up", "trial")
+    if record_flag and (out / "bag").exists():  # the bag, if begun, is closed and readable
+        info = subprocess.run([str(BIN / "colcos-bag"), "info", str(out / "bag")],
+                              capture_output=True, text=True)
+        assert info.returncode == 0, info.stderr
+
+
 def test_params_file_sets_knobs_and_startup_barrier_names_missing_robots(procs, tmp_path):
     params = tmp_path / "arena.yaml"
     params.write_text(yaml.safe_dump({"arena": {"ros__parameters": {
@@ -237,4 +276,9 @@ def test_params_file_sets_knobs_and_startup_barrier_names_missing_robots(procs, 
     assert done.returncode == 1, done.stderr
     assert "4 robots, seed 9" in done.stderr
     assert "missing robots robot_1, robot_2, robot_3, robot_4" in done.stderr
-    assert not (tmp_path / "result.json").exists()
+    record = json.loads((tmp_path / "result.json").read_text())  # it says what happened
+    assert (record["success"], record["interrupted"], record["phase"], record["failure"]) == (
+        False, False, "start-up", "start-up")
+    assert record["reason"].startswith("start-up timeout after 0.5 s: missing robots robot_1, "
+                                       "robot_2, robot_3, robot_4")
+    assert (record["robots_present"], record["sim_time_s"]) == ([], 0.0)

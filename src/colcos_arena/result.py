@@ -20,14 +20,35 @@ def _time(step: int, dt: float) -> float | None:
     return None if step < 0 else round(step * dt, 9)
 
 
+# Where a run was when it ended: in the trial (refereed, or interrupted), in the arena's
+# start-up barrier (interrupted, or timed out waiting for robots), or before any arena ran.
+PHASES = ("trial", "start-up", "launch")
+_INTERRUPTED_IN = {"trial": "interrupted before the trial ended",
+                   "start-up": "interrupted during start-up, before the trial began",
+                   "launch": "interrupted before the arena started"}
+
+
 def trial_record(sim: Simulation, trial: int = 0, *, interrupted: bool = False,
+                 phase: str = "trial", stopped: str | None = None,
                  extra: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The result.json record of trial ``trial`` of ``sim``."""
+    """The result.json record of trial ``trial`` of ``sim``.
+
+    ``phase`` (one of :data:`PHASES`) is where the run was when it ended; ``stopped`` is why
+    a trial that never began ended (a start-up timeout), which then fails with failure
+    ``start-up``.
+    """
+    if phase not in PHASES:
+        raise ValueError(f"phase {phase!r}: expected one of {', '.join(PHASES)}")
     cfg = sim.config
     dt = cfg.dt
     verdict = sim.verdict(trial)
-    success = bool(sim.success[trial]) and not interrupted
-    reason = verdict.reason if not interrupted else "interrupted before the trial ended"
+    success = bool(sim.success[trial]) and not interrupted and stopped is None
+    if interrupted:
+        reason, failure = _INTERRUPTED_IN[phase], "interrupted"
+    elif stopped is not None:
+        reason, failure = stopped, "start-up"
+    else:
+        reason, failure = verdict.reason, "" if success else verdict.failure
     assigned = sim.assigned()[trial]
     robots = []
     for i in range(cfg.robots.count):
@@ -59,7 +80,8 @@ def trial_record(sim: Simulation, trial: int = 0, *, interrupted: bool = False,
     record: dict[str, Any] = {
         "success": success,
         "reason": reason,
-        "failure": "interrupted" if interrupted else ("" if success else verdict.failure),
+        "failure": failure,
+        "phase": phase,
         "seed": sim.seeds[trial],
         "mode": cfg.trial.mode.value,
         "timing": cfg.trial.timing.value,

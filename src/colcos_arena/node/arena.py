@@ -106,6 +106,7 @@ class ArenaNode(Node):
             f"arena: {n} robots, seed {trial.seed}, {trial.timing.value}, {source}, "
             f"dt {self.config.dt} s, T_out {trial.t_out_s} s; waiting for robots")
         self._status(force=True)  # state "waiting" until every robot is there
+        self.missing = list(self.robots)  # robots not there at the last start-up check
         self.startup_timer = self.create_timer(0.05, self._check_startup)
         self.add_on_set_parameters_callback(reject_changes)
         self.watchdog: Timer | None = None
@@ -114,6 +115,7 @@ class ArenaNode(Node):
     # --- start-up barrier -------------------------------------------------------------
     def _check_startup(self) -> None:
         missing = self.endpoints.missing_robots(self.tracked.have())
+        self.missing = missing
         unmatched = [] if missing else self.endpoints.unmatched(self.barrier.wait_for)
         decision = self.barrier.check(time.monotonic(), missing, unmatched)
         if decision.action is startup.Action.WAIT:
@@ -121,7 +123,7 @@ class ArenaNode(Node):
         self.startup_timer.cancel()
         if decision.action is startup.Action.TIME_OUT:
             self.get_logger().error(decision.message)
-            self.finished.set_result(1)
+            self._end(interrupted=False, stopped=decision.message, code=1)
             return
         if decision.action is startup.Action.START_UNMATCHED:
             self.get_logger().warning(decision.message)
@@ -299,18 +301,24 @@ class ArenaNode(Node):
         if self.progress_due.due(sim.time_s, force):
             self.get_logger().info(status.progress_line(sim, self._rtf()))
 
-    def _end(self, interrupted: bool) -> None:
+    def _end(self, interrupted: bool, stopped: str | None = None, code: int = 0) -> None:
+        """Write the run's result: a refereed or interrupted trial, or (``stopped``: why)
+        one that never began; in start-up with the robots that were there."""
         if self.finished.done():
             return
         wall = time.monotonic() - self.started_at if self.started_at else 0.0
         self._record_poses()  # the final state, with releases made during the last step
+        in_startup = not self.running
         for line in records.write(
                 self.sim, self.poses_log.trajectory(), self.out_dir, robots=self.robots,
                 interrupted=interrupted, wall_s=wall, real_time_factor=self._rtf(),
                 late_commands=self.late_commands, resent_readings=self.answers.resends,
-                rejected=self.rejected):
+                rejected=self.rejected, phase="start-up" if in_startup else "trial",
+                stopped=stopped,
+                present=[r for r in self.robots if r not in self.missing] if in_startup
+                else None):
             self.get_logger().info(line)
-        self.finished.set_result(0)
+        self.finished.set_result(code)
 
     def linger(self, executor: Executor, seconds: float) -> None:
         """Keep serving (late release calls are refused: the trial is over) for a moment."""
@@ -319,7 +327,8 @@ class ArenaNode(Node):
             executor.spin_once(timeout_sec=0.05)
 
     def interrupt(self) -> None:
-        """Record an interrupted trial (Ctrl-C, SIGTERM) if it had started."""
-        if self.running and not self.finished.done():
+        """Record an interruption (Ctrl-C, SIGTERM) in the trial or in start-up; a trial
+        that has ended keeps its result."""
+        if not self.finished.done():
             self._end(interrupted=True)
         self.get_logger().warning("interrupted")

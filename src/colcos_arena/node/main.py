@@ -16,8 +16,9 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.utilities import remove_ros_args
 
-from colcos_arena import placement
+from colcos_arena import placement, result
 from colcos_arena.node.arena import ArenaNode
+from colcos_arena.trial import Simulation
 from colcos_interfaces_py import world as world_config
 from colcos_interfaces_py.errors import ConfigError, InterfaceError
 from colcos_interfaces_py.spec import DEFAULT_SPEC
@@ -34,6 +35,10 @@ def _parse(argv: list[str]) -> argparse.Namespace:
                         "result.json (default: current directory)")
     parser.add_argument("--check", action="store_true", help="validate the configuration, "
                         "print the robot count, seed and timing, and exit")
+    parser.add_argument("--record-interruption", choices=("launch",), help="write the "
+                        "result.json of a run interrupted before this arena ran (the "
+                        "configured world, interrupted in phase 'launch') and exit; "
+                        "deploy.sh uses it so that every run directory says what happened")
     parser.add_argument("--save-config", type=Path, metavar="FILE", help="write the world "
                         "as configured (the YAML file with every --set applied, every key "
                         "written out) to FILE; the robots read the same file")
@@ -72,6 +77,11 @@ def main(argv: list[str] | None = None) -> int:
         except InterfaceError as err:
             print(f"colcos-arena: {err}", file=sys.stderr)
             return 2
+    if args.record_interruption is not None:
+        sim = Simulation(config, [config.trial.seed], DEFAULT_SPEC)
+        record = result.trial_record(sim, interrupted=True, phase=args.record_interruption)
+        print(f"colcos-arena: wrote {result.write(record, args.out)}", file=sys.stderr)
+        return 0
     if args.check:
         print(f"robots {config.robots.count}\nseed {config.trial.seed}\n"
               f"timing {config.trial.timing.value}")

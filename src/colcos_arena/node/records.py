@@ -14,10 +14,18 @@ from colcos_arena.trial import Simulation
 
 def write(sim: Simulation, poses: trajectory.Trajectory, out_dir: Path, *,
           robots: Sequence[str], interrupted: bool, wall_s: float, real_time_factor: float,
-          late_commands: int, resent_readings: int, rejected: Mapping[str, int]) -> list[str]:
+          late_commands: int, resent_readings: int, rejected: Mapping[str, int],
+          phase: str = "trial", stopped: str | None = None,
+          present: Sequence[str] | None = None) -> list[str]:
     """Write trial 0's result.json and its ``poses`` as trajectory.csv into ``out_dir``;
-    returns the summary lines to log, the last one naming result.json."""
-    record = result.trial_record(sim, 0, interrupted=interrupted, extra={
+    returns the summary lines to log, the last one naming result.json.
+
+    ``phase``, ``stopped``: as ``result.trial_record``; ``present``: in start-up, the robots
+    that were there.
+    """
+    record = result.trial_record(sim, 0, interrupted=interrupted, phase=phase,
+                                 stopped=stopped, extra={
+        **({"robots_present": list(present)} if present is not None else {}),
         "wall_time_s": round(wall_s, 3), "real_time_factor": round(real_time_factor, 3),
         "late_commands": late_commands, "resent_readings": resent_readings,
         "rejected_messages": dict(sorted(rejected.items())),
