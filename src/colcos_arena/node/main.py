@@ -20,6 +20,7 @@ from colcos_arena import placement, result
 from colcos_arena.node.arena import ArenaNode
 from colcos_arena.trial import Simulation
 from colcos_interfaces_py import world as world_config
+from colcos_interfaces_py.world import WorldConfig
 from colcos_interfaces_py.errors import ConfigError, InterfaceError
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_runtime import rosmain
@@ -62,6 +63,12 @@ def _overrides(pairs: list[str]) -> dict[str, Any]:
     return out
 
 
+def record_interruption(config: WorldConfig, out: Path, phase: str) -> Path:
+    """Write the result.json of a run interrupted before the arena node was up."""
+    sim = Simulation(config, [config.trial.seed], DEFAULT_SPEC)
+    return result.write(result.trial_record(sim, interrupted=True, phase=phase), out)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv if argv is None else argv)
     args = _parse(remove_ros_args(argv)[1:])
@@ -78,9 +85,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"colcos-arena: {err}", file=sys.stderr)
             return 2
     if args.record_interruption is not None:
-        sim = Simulation(config, [config.trial.seed], DEFAULT_SPEC)
-        record = result.trial_record(sim, interrupted=True, phase=args.record_interruption)
-        print(f"colcos-arena: wrote {result.write(record, args.out)}", file=sys.stderr)
+        path = record_interruption(config, args.out, args.record_interruption)
+        print(f"colcos-arena: wrote {path}", file=sys.stderr)
         return 0
     if args.check:
         print(f"robots {config.robots.count}\nseed {config.trial.seed}\n"
@@ -114,6 +120,9 @@ def main(argv: list[str] | None = None) -> int:
             elif node.finished.done():
                 code = node.finished.result()
             node.destroy_node()
+        elif interrupted:  # a signal while the node was being built: still in start-up
+            record_interruption(config, args.out, "start-up")
+            code = _INTERRUPTED
         rclpy.try_shutdown()
     return code
 
