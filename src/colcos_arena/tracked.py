@@ -18,7 +18,8 @@ class TrackedSimulation(Simulation):
     No physics and no sensing: ``place`` takes the first tracked poses, and ``track`` takes
     the place of ``advance`` (the step to t_k+1 with the poses tracked by then). A robot
     whose latest pose is older than ``trial.pose_timeout_s`` is lost: it keeps its last
-    pose, its release is refused (``Refusal.POSE_LOST``), and it is tracked again with its next pose.
+    pose, its release is refused (``Refusal.POSE_LOST``), and it is tracked again with its
+    next pose.
     """
 
     def __init__(self, config: WorldConfig, seeds: Sequence[int], spec: RobotSpec) -> None:

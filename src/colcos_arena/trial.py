@@ -28,8 +28,8 @@ from colcos_interfaces_py.world import Sensing, WorldConfig
 # Per-trial state: arrays with a leading batch axis (what the batch engine's compaction,
 # ``colcos_experiments.engine``, takes apart and puts back).
 PER_TRIAL = ("goals", "poses", "wheels", "released", "release_xy", "stop_step",
-              "release_step", "deposit_xy", "deposit_made", "deposit_step", "responsive",
-              "lost_step", "rejoin_step", "finished", "success", "finish_step")
+             "release_step", "deposit_xy", "deposit_made", "deposit_step", "responsive",
+             "lost_step", "rejoin_step", "finished", "success", "finish_step")
 
 
 class Simulation:

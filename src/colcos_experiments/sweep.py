@@ -15,7 +15,6 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
-
 from colcos_experiments import engine
 from colcos_interfaces_py.world import WorldConfig
 from colcos_experiments.errors import SweepError
@@ -117,7 +116,6 @@ class TrialLog:
     def __init__(self, path: Path, points: Sequence[Point], rows: Sequence[dict[str, Any]] = ()
                  ) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
-        self.path = path
         self.file = open(path, "w", newline="", encoding="utf-8")  # noqa: SIM115
         self.writer = csv.DictWriter(self.file, fieldnames=columns(points), restval="")
         self.writer.writeheader()
@@ -125,7 +123,7 @@ class TrialLog:
 
     def append(self, rows: Sequence[dict[str, Any]]) -> None:
         for row in rows:
-            self.writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
+            self.writer.writerow({k: _cell(v) for k, v in row.items()})
         self.file.flush()
         os.fsync(self.file.fileno())
 
@@ -141,16 +139,11 @@ def read_rows(path: Path, points: Sequence[Point]) -> list[dict[str, Any]]:
             lines = list(csv.DictReader(f))
     except OSError as err:
         raise SweepError(f"cannot read {str(path)!r}: {err}") from err
-    def cell(value: Any) -> str:  # as csv writes it
-        return "" if value is None else str(value)
-
-    by_key = {(p.experiment, tuple(cell(v) for v in p.params.values())): p for p in points}
     rows = []
     for line in lines:
         if None in line.values() or line.get("success") not in ("True", "False"):
             continue
-        point = by_key.get((line["experiment"], tuple(line.get(k, "") for k in
-                                                      _params_of(points, line["experiment"]))))
+        point = next((p for p in points if _of_point(line, p, _cell)), None)
         if point is None:
             continue
         t_f = line["finishing_time_s"]
@@ -159,8 +152,16 @@ def read_rows(path: Path, points: Sequence[Point]) -> list[dict[str, Any]]:
     return rows
 
 
-def _params_of(points: Sequence[Point], experiment: str) -> list[str]:
-    return next((list(p.params) for p in points if p.experiment == experiment), [])
+def _cell(value: Any) -> Any:
+    """A value as trials.csv holds it."""
+    return "" if value is None else str(value)
+
+
+def _of_point(row: dict[str, Any], point: Point, form: Callable[[Any], Any] = lambda v: v
+              ) -> bool:
+    """Whether ``row`` is a trial of ``point`` (its values compared in ``form``)."""
+    return row["experiment"] == point.experiment and all(
+        row.get(k) == form(v) for k, v in point.params.items())
 
 
 def run_points(points: Sequence[Point], trials: int, seed: int, workers: int,
@@ -177,8 +178,7 @@ def run_points(points: Sequence[Point], trials: int, seed: int, workers: int,
     found: dict[tuple[int, int], dict[str, Any]] = {}  # (point, seed) -> row
     for row in done_rows:
         for j, point in enumerate(points):
-            if row["experiment"] == point.experiment and all(
-                    row.get(k) == v for k, v in point.params.items()):
+            if _of_point(row, point):
                 found[(j, row["seed"])] = row
 
     def keep(rows: list[dict[str, Any]], point_index: list[int]) -> None:
@@ -240,8 +240,7 @@ def write_outputs(points: Sequence[Point], rows: list[dict[str, Any]], out: Path
     tmp.replace(out / "trials.csv")
     summary = {**meta, "points": []}
     for point in points:
-        mine = [r for r in rows if r["experiment"] == point.experiment
-                and all(r.get(k) == v for k, v in point.params.items())]
+        mine = [r for r in rows if _of_point(r, point)]
         summary["points"].append({"experiment": point.experiment, "params": point.params,
                                   **summarise(mine)})
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")

@@ -25,7 +25,11 @@ from colcos_interfaces_py.settings import (
     to_plain,
 )
 from colcos_interfaces_py.spec import DEFAULT_SPEC
-from colcos_interfaces_py.controller_params import Channel, ControllerParams, release_follows_repellent
+from colcos_interfaces_py.controller_params import (
+    Channel,
+    ControllerParams,
+    release_follows_repellent,
+)
 
 # Paper IV-C: goal grids 2x1 ... 4x3 for N = 2 ... 12 (columns along x, rows along y).
 PAPER_GRIDS = {2: (2, 1), 4: (2, 2), 6: (3, 2), 8: (4, 2), 10: (5, 2), 12: (4, 3)}
