@@ -16,6 +16,7 @@ SRC = ROOT / "src"
 ROS_MESSAGES = ("rclpy", "builtin_interfaces", "geometry_msgs", "sensor_msgs", "std_msgs",
                 "std_srvs", "rosgraph_msgs", "diagnostic_msgs", "rcl_interfaces")
 NODE_ONLY = ("rclpy",)
+LAB_ONLY = ("dask", "distributed", "optuna")  # the lab's heavy dependencies: no node loads them
 
 
 @dataclass(frozen=True)
@@ -31,18 +32,18 @@ class Part:
 
 # The table docs/architecture.md shows (test_the_document_shows_this_table keeps them equal).
 PARTS = (
-    Part("contract", ("colcos_interfaces_py",), (), NODE_ONLY),
-    Part("runtime", ("colcos_runtime",), ("contract",)),
-    Part("world", ("colcos_arena",), ("contract",), ROS_MESSAGES),
+    Part("contract", ("colcos_interfaces_py",), (), NODE_ONLY + LAB_ONLY),
+    Part("runtime", ("colcos_runtime",), ("contract",), LAB_ONLY),
+    Part("world", ("colcos_arena",), ("contract",), ROS_MESSAGES + LAB_ONLY),
     Part("brain", ("colcos_robot.controller", "colcos_robot.errors"), ("contract",),
-         ROS_MESSAGES),
+         ROS_MESSAGES + LAB_ONLY),
     Part("arena node", ("colcos_arena.node", "colcos_arena.summary"),
-         ("world", "contract", "runtime")),
+         ("world", "contract", "runtime"), LAB_ONLY),
     Part("robot node", ("colcos_robot",),
-         ("brain", "contract", "runtime")),
+         ("brain", "contract", "runtime"), LAB_ONLY),
     Part("lab", ("colcos_experiments",), ("world", "brain", "contract", "bag"), NODE_ONLY),
-    Part("bag", ("colcos_bag",), ("contract", "runtime")),
-    Part("rig", ("colcos_rig",), ("contract", "runtime")),
+    Part("bag", ("colcos_bag",), ("contract", "runtime"), LAB_ONLY),
+    Part("rig", ("colcos_rig",), ("contract", "runtime"), LAB_ONLY),
 )
 BY_NAME = {p.name: p for p in PARTS}
 # Narrower rules inside a part: only these modules of it may import that package.
@@ -147,6 +148,9 @@ def test_every_part_owns_modules() -> None:
       "robot node may import brain, contract, runtime"]),
     ("colcos_arena.node.lockstep", "from colcos_arena import trial\nfrom . import status\n",
      []),
+    ("colcos_robot.node", "def f():\n    import distributed\n",
+     ["src/x.py:2: robot node imports distributed, which it never may"]),
+    ("colcos_experiments.cluster", "import distributed\nimport optuna\n", []),
     ("colcos_newthing", "x = 1\n",
      ["src/x.py: module colcos_newthing belongs to no part of docs/architecture.md"]),
 ])

@@ -16,6 +16,7 @@ from colcos_experiments.experiments import EXPERIMENTS, Point, custom_points, pa
 from colcos_experiments.sweep import (
     Progress,
     TrialLog,
+    cluster_spec,
     default_workers,
     read_rows,
     run_points,
@@ -40,6 +41,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="output directory (default runs/sweep-<name>-<time>)")
     p.add_argument("--workers", type=int, default=default_workers(),
                    help="worker processes for the batch engine (default: the CPU count)")
+    p.add_argument("--cluster", metavar="tcp://HOST:PORT|local:W",
+                   help="run the batch engine's batches on a Dask cluster: a running "
+                   "scheduler's address, or local:W to start W worker processes on "
+                   "127.0.0.1 (docs/cluster.md); --workers is then unused")
     p.add_argument("--engine", choices=("batch", "ros"), default="batch",
                    help="batch (fast, in-process) or ros (every trial a multi-process "
                    "deployment via scripts/deploy.sh; slow, for validation)")
@@ -50,7 +55,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", type=Path, metavar="DIR", help="finish the interrupted sweep "
                    "in DIR: its settings come from DIR/sweep.json, the trials already in "
                    "DIR/trials.csv are kept, only the missing ones run (give no experiment; "
-                   "--workers and --no-figures may be given)")
+                   "--workers, --cluster and --no-figures may be given)")
     return p
 
 
@@ -114,6 +119,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.seed < 0:
         print(f"colcos-sweep: --seed {args.seed}: expected >= 0", file=sys.stderr)
         return 2
+    try:
+        on_cluster = cluster_spec(args.cluster, args.engine)
+        where = on_cluster.describe() if on_cluster else f"{args.workers} workers"
+    except InterfaceError as err:
+        print(f"colcos-sweep: {err}", file=sys.stderr)
+        return 2
     out = args.out or Path("runs") / f"sweep-{args.experiment}-{time.strftime('%Y%m%d-%H%M%S')}"
     try:
         points = _points(args)
@@ -123,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     total = len(points) * args.trials
     print(f"colcos-sweep: {args.experiment}, {len(points)} points x {args.trials} trials, "
-          f"{args.engine} engine, {args.workers} workers -> {out}"
+          f"{args.engine} engine, {where} -> {out}"
           + (f" (resumed: {len(done)} trials done)" if args.resume is not None else ""),
           file=sys.stderr)
     out.mkdir(parents=True, exist_ok=True)
@@ -136,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         rows = run_points(points, args.trials, args.seed, args.workers, args.engine, out,
-                          bar.add, done_rows=done, on_rows=log.append)
+                          bar.add, done_rows=done, on_rows=log.append, cluster=args.cluster)
     except InterfaceError as err:
         print(f"\ncolcos-sweep: {err}", file=sys.stderr)
         return 1

@@ -15,6 +15,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
+from colcos_experiments import cluster as dask_cluster
 from colcos_experiments import engine
 from colcos_interfaces_py.world import WorldConfig
 from colcos_experiments.errors import SweepError
@@ -168,12 +169,15 @@ def run_points(points: Sequence[Point], trials: int, seed: int, workers: int,
                engine_name: str, out: Path,
                progress: Callable[[int], None] | None = None,
                done_rows: Sequence[dict[str, Any]] = (),
-               on_rows: Callable[[list[dict[str, Any]]], None] | None = None
-               ) -> list[dict[str, Any]]:
+               on_rows: Callable[[list[dict[str, Any]]], None] | None = None,
+               cluster: str | None = None) -> list[dict[str, Any]]:
     """All trial rows, point by point in trial order: trial k of every point uses the seed
     ``trial_seeds(seed, trials)[k]`` (common seeds across points, independent sets across
     base seeds). Trials in ``done_rows`` (a resumed sweep's) are not run again; ``on_rows``
-    gets the rows of each batch as it finishes."""
+    gets the rows of each batch as it finishes. With ``cluster`` (``tcp://HOST:PORT`` or
+    ``local:W``, see :mod:`colcos_experiments.cluster`) the batch engine's batches run on
+    that Dask cluster instead of ``workers`` local processes, giving the same rows."""
+    on_cluster = cluster_spec(cluster, engine_name)
     seeds = trial_seeds(seed, trials)
     found: dict[tuple[int, int], dict[str, Any]] = {}  # (point, seed) -> row
     for row in done_rows:
@@ -213,7 +217,12 @@ def run_points(points: Sequence[Point], trials: int, seed: int, workers: int,
             keep(rows, index)
             if progress:
                 progress(len(got) * len(sharing[w]))
-        if workers <= 1:
+        if on_cluster is not None:
+            with dask_cluster.client(on_cluster) as c:
+                for t, got in dask_cluster.map_unordered(
+                        c, batch_outcomes, [(worlds[w], chunk) for w, chunk in tasks]):
+                    done(tasks[t][0], got)
+        elif workers <= 1:
             for w, chunk in tasks:
                 done(w, batch_outcomes(worlds[w], chunk))
         else:
@@ -227,6 +236,17 @@ def run_points(points: Sequence[Point], trials: int, seed: int, workers: int,
             finally:  # an interruption does not wait for the batches still running
                 pool.shutdown(wait=False, cancel_futures=True)
     return [found[(i, s)] for i in range(len(points)) for s in seeds]
+
+
+def cluster_spec(cluster: str | None, engine_name: str) -> dask_cluster.ClusterSpec | None:
+    """The parsed ``--cluster`` value (None without one); the ros engine refuses one."""
+    if cluster is None:
+        return None
+    if engine_name == "ros":
+        raise SweepError(f"--cluster {cluster}: runs the batch engine only; the ros engine "
+                         "deploys every trial on this machine (give --workers, or --engine "
+                         "batch)")
+    return dask_cluster.parse(cluster)
 
 
 def write_outputs(points: Sequence[Point], rows: list[dict[str, Any]], out: Path,
@@ -251,5 +271,5 @@ def default_workers() -> int:
     return max(1, len(os.sched_getaffinity(0)))
 
 
-__all__ = ["Progress", "WorldConfig", "batch_rows", "default_workers", "ros_rows",
+__all__ = ["Progress", "WorldConfig", "batch_rows", "cluster_spec", "default_workers", "ros_rows",
            "run_points", "write_outputs"]
