@@ -165,7 +165,7 @@ def test_an_absent_scheduler_is_named(points: list[Point], tmp_path: Path,
         sweep.run_points(points, 1, SEED, 1, "batch", tmp_path, cluster="tcp://127.0.0.1:9")
 
 
-def test_the_cli_on_a_local_cluster_writes_the_file_of_local_workers(
+def test_the_cli_on_a_local_cluster_writes_and_resumes_the_file_of_local_workers(
         spec: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     common = ["custom", "--spec", str(spec), "--trials", "3", "--seed", str(SEED),
               "--no-figures"]
@@ -174,8 +174,15 @@ def test_the_cli_on_a_local_cluster_writes_the_file_of_local_workers(
     err = capsys.readouterr().err
     assert f"batch engine, local Dask cluster of 2 workers on 127.0.0.1 -> {tmp_path / 'dask'}" \
         in err
-    assert (tmp_path / "dask" / "trials.csv").read_bytes() == \
-        (tmp_path / "local" / "trials.csv").read_bytes()
+    expected = (tmp_path / "local" / "trials.csv").read_bytes()
+    assert (tmp_path / "dask" / "trials.csv").read_bytes() == expected
+    # an interrupted sweep (header and two trials kept) resumed on a cluster
+    kept = expected.decode().splitlines(keepends=True)[:3]
+    (tmp_path / "dask" / "trials.csv").write_text("".join(kept), encoding="utf-8")
+    assert cli.main(["--resume", str(tmp_path / "dask"), "--cluster", "local:2",
+                     "--no-figures"]) == 0
+    assert "(resumed: 2 trials done)" in capsys.readouterr().err
+    assert (tmp_path / "dask" / "trials.csv").read_bytes() == expected
 
 
 @pytest.mark.parametrize("argv, message", [
