@@ -13,6 +13,7 @@ from array import array
 from pathlib import Path
 from typing import Any
 
+import cv2
 import matplotlib.image
 import numpy as np
 import pytest
@@ -24,8 +25,9 @@ from colcos_arena import result, trajectory
 from colcos_interfaces_py.world import WorldConfig, load
 from colcos_arena.screen import render
 from colcos_interfaces_py.qos import Qos
+from colcos_interfaces_py.screen import arena_to_screen
 from colcos_bag.writer import BagWriter
-from colcos_experiments import bag_view, plot, run_figures, run_view
+from colcos_experiments import bag_view, plot, run_figures, run_view, video
 from colcos_interfaces_py import codec, names
 from colcos_interfaces_py.settings import replace_path
 from colcos_interfaces_py.spec import DEFAULT_SPEC
@@ -251,6 +253,37 @@ def test_main_with_a_bag_writes_three_figures_without_rendering(
     np.testing.assert_array_equal(shown[0], view.screens.images[-1])  # the end by default
     assert sorted(p.name for p in run_dir.iterdir()) == ["bag", "bag-plots", "result.json",
                                                          "trajectory.csv"]
+
+
+def test_a_bags_video_shows_its_recorded_screens_without_rendering(
+        run_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    def no_render(*args: object) -> None:
+        raise AssertionError("the bag's screen is recorded, not rendered")
+
+    monkeypatch.setattr(run_view, "render_layers", no_render)
+    out = tmp_path / "v"
+    assert plot.main(["--bag", str(run_dir / "bag"), "-o", str(out), "--video", "--speedup",
+                      "40", "--fps", "5"]) == 0
+    view = bag_view.load_bag(run_dir / "bag").view
+    assert view.screens is not None
+    times = view.path.times
+    capture = cv2.VideoCapture(str(out / "trial.mp4"))
+    count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
+    assert count == len(video.frame_times(float(times[0]), float(times[-1]), 40.0, 5.0))
+    capture.set(cv2.CAP_PROP_POS_FRAMES, count - 1)
+    ok, last = capture.read()
+    assert ok
+    # away from robots and text, the last frame is the last recorded screen (BGR, resized)
+    screen = cv2.resize(cv2.cvtColor(view.screens.images[-1], cv2.COLOR_RGB2BGR),
+                        last.shape[1::-1], interpolation=cv2.INTER_AREA)
+    far = np.ones(last.shape[:2], dtype=bool)
+    far[:30] = False  # the time line
+    scale = np.array(last.shape[1::-1]) / [view.arena.pixels_x, view.arena.pixels_y]
+    for xy in [*view.path.poses[-1, :, :2], *view.goals]:  # robots, labels, goal rings
+        col, row = (int(v) for v in arena_to_screen(xy, view.arena) * scale)
+        far[max(0, row - 30):row + 30, max(0, col - 30):col + 30] = False
+    gap = np.abs(last.astype(int) - screen.astype(int))[far]
+    assert gap.mean() < 4 and screen[far].max() > 100  # MPEG-4 loses a little; not black
 
 
 def test_main_at_and_robot_and_run(run_dir: Path, tmp_path: Path,

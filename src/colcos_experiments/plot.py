@@ -1,7 +1,7 @@
 """colcos-plot: figures of one run in the style of the paper's Fig. 4, Fig. 6b-d and Fig. 7.
 
-    colcos-plot RUN_DIR [-o OUT_DIR] [--at SECONDS]
-    colcos-plot --bag BAG_DIR [--run RUN_DIR] [--robot I] [-o OUT_DIR] [--at SECONDS]
+    colcos-plot RUN_DIR [-o OUT_DIR] [--at SECONDS] [--video [--speedup X] [--fps F]]
+    colcos-plot --bag BAG_DIR [--run RUN_DIR] [--robot I] [-o OUT_DIR] [--at SECONDS] [--video]
 
 From a run directory's ``result.json`` and ``trajectory.csv`` (written by the arena) it
 draws ``trajectories.png`` (every robot's path with heading arrows, goals, and the
@@ -14,6 +14,10 @@ with the paths from ``/robot_i/tracked_pose`` and the screen from the recorded
 readings and its wheel commands over time (Fig. 6b-d). The world (arena, pheromones,
 goals, release times) comes from the run's ``result.json`` (by default the bag's parent
 directory, where deploy.sh puts it).
+
+With ``--video`` it also writes ``trial.mp4``: the trial at ``--speedup`` times real time
+(default 10) and ``--fps`` frames per second (default 30), drawn from the scene model
+(``colcos_experiments.video``).
 """
 
 from __future__ import annotations
@@ -22,11 +26,13 @@ import argparse
 import sys
 from pathlib import Path
 
+from colcos_experiments import video
 from colcos_experiments.bag_view import READ_ERRORS, load_bag
 from colcos_experiments.run_figures import draw_heatmap, draw_sensor_traces, draw_trajectories
 from colcos_experiments.run_view import load_run
 
 BAG_FIGURES = "bag-plots"  # default output folder of --bag, inside the run directory
+VIDEO = "trial.mp4"
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -42,6 +48,15 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("-o", "--out", type=Path, help="where to write the PNGs (default: the "
                         f"run directory; with --bag: RUN_DIR/{BAG_FIGURES})")
     parser.add_argument("--at", type=float, help="heat map time in s (default: the end)")
+    parser.add_argument("--video", action="store_true", help=f"also write {VIDEO}: the trial "
+                        "as an MP4 (screen, goals, robots with trails, sensors and states)")
+    parser.add_argument("--speedup", type=float, default=video.SPEEDUP, metavar="X",
+                        help=f"with --video: sim seconds per video second (default "
+                        f"{video.SPEEDUP:g})")
+    parser.add_argument("--fps", type=float, default=video.FPS,
+                        help=f"with --video: frames per second (default {video.FPS:g})")
+    parser.add_argument("--video-width", type=int, default=video.WIDTH_PX, metavar="PX",
+                        help=f"with --video: width in pixels (default {video.WIDTH_PX})")
     return parser
 
 
@@ -52,6 +67,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("give a run directory or --bag BAG_DIR (one of them)")
     if args.bag is None and (args.run is not None or args.robot != 1):
         parser.error("--run and --robot go with --bag")
+    try:
+        video.frame_times(0.0, 0.0, args.speedup, args.fps)
+        video.video_size_check(args.video_width)
+    except video.VideoError as err:
+        parser.error(str(err))
     try:
         if args.bag is None:
             view = load_run(args.run_dir)
@@ -71,6 +91,14 @@ def main(argv: list[str] | None = None) -> int:
     written = [draw_trajectories(view, out), draw_heatmap(view, out, args.at)]
     if args.bag is not None:
         written.append(draw_sensor_traces(run.trace, view.title, out))
+    if args.video:
+        try:
+            video.write_video(view, out / VIDEO, args.speedup, args.fps, args.video_width,
+                              video.print_progress(f"colcos-plot: {out / VIDEO}"))
+        except video.VideoError as err:
+            print(f"colcos-plot: --video: {err}", file=sys.stderr)
+            return 2
+        written.append(out / VIDEO)
     for path in written:
         print(f"wrote {path}")
     return 0

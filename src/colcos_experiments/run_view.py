@@ -42,6 +42,25 @@ class Screens:
 
 
 @dataclass(frozen=True)
+class RobotEvents:
+    """When a robot stopped, released, was lost and rejoined (s; None: never), its goal and
+    whether it answered at the end: its entry of result.json."""
+
+    stop_s: float | None = None
+    release_s: float | None = None
+    lost_s: float | None = None
+    rejoined_s: float | None = None
+    goal: int | None = None
+    responsive: bool = True
+
+    @classmethod
+    def of(cls, entry: dict[str, Any]) -> RobotEvents:
+        return cls(entry.get("stop_time_s"), entry.get("release_time_s"),
+                   entry.get("lost_time_s"), entry.get("rejoined_time_s"), entry.get("goal"),
+                   bool(entry.get("responsive", True)))
+
+
+@dataclass(frozen=True)
 class RunView:
     """What the figures need of a run: the world's geometry and every robot's path.
 
@@ -60,6 +79,7 @@ class RunView:
     control_period_s: float = 0.2
     image_period_s: float = 1.0
     release_s: tuple[float | None, ...] = ()  # each robot's release time (result.json)
+    events: tuple[RobotEvents, ...] = ()  # each robot's events (result.json)
 
     @property
     def world(self) -> WorldConfig:
@@ -109,7 +129,8 @@ def view_of(record: dict[str, Any], path: Trajectory, title: str,
                          for i, one in enumerate(record["pheromones"].get("species", []))),
                    float(record.get("control_period_s", 0.2)),
                    float(record.get("image_period_s", 1.0)),
-                   tuple(r.get("release_time_s") for r in record.get("robots", [])))
+                   tuple(r.get("release_time_s") for r in record.get("robots", [])),
+                   tuple(RobotEvents.of(r) for r in record.get("robots", [])))
 
 
 def load_run(run_dir: Path) -> RunView:
@@ -130,6 +151,19 @@ def releases_at(view: RunView, index: int) -> tuple[np.ndarray, np.ndarray]:
     first = np.argmax(view.path.released, axis=0)  # first row released, per robot
     xy = view.path.poses[first, np.arange(released.size), :2]
     return xy, released
+
+
+def screen_key(view: RunView, index: int) -> tuple[int, bytes, int]:
+    """What the screen at trajectory row ``index`` depends on: rows with equal keys show the
+    same image (the recorded image shown; else the releases made and, in an evolving world,
+    the image period)."""
+    if view.screens is not None:
+        t = float(view.path.times[index])
+        return int(np.searchsorted(view.screens.times, t, side="right")), b"", 0
+    world = view.world
+    epoch = pheromones.image_epoch(world, float(view.path.times[index])) \
+        if pheromones.evolving(world) else 0
+    return -1, view.path.released[index].tobytes(), epoch
 
 
 def screen_at(view: RunView, index: int) -> np.ndarray:
