@@ -6,6 +6,8 @@
 # Arguments go to pytest.
 set -euo pipefail
 cd "$(dirname "$0")"
+# The viewers' optional dependencies are under test too.
+export COLCOS_EXTRAS="${COLCOS_EXTRAS:-view}"
 source scripts/setup.sh
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 # Type-check every message field rclpy sets (catches a wrong type at the line that sets it).

@@ -21,13 +21,26 @@ if [ ! -x "$COLCOS_VENV/bin/python" ]; then
     echo "colcos: creating $COLCOS_VENV with $py" >&2
     "$py" -m venv "$COLCOS_VENV" || { return 1 2>/dev/null || exit 1; }
 fi
+# COLCOS_EXTRAS: optional dependency groups of pyproject.toml to install too, comma-separated
+# (test.sh: view). The stamp holds the pyproject hash and the groups installed with it; a
+# run asking for no more groups than installed installs nothing.
 stamp="$COLCOS_VENV/.colcos-installed"
 want="$(sha256sum "$colcos_root/pyproject.toml" | cut -d' ' -f1)"
-if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
-    echo "colcos: installing colcos and its pinned dependencies into $COLCOS_VENV" >&2
+read -r have_hash have_extras 2>/dev/null < "$stamp" || { have_hash=""; have_extras=""; }
+colcos_missing=""
+colcos_extras="${COLCOS_EXTRAS:-}"
+for extra in ${colcos_extras//,/ }; do
+    case ",$have_extras," in *",$extra,"*) ;; *) colcos_missing=1 ;; esac
+done
+if [ "$have_hash" != "$want" ] || [ -n "$colcos_missing" ]; then
+    [ "$have_hash" = "$want" ] || have_extras=""
+    extras="$(printf '%s\n' ${have_extras//,/ } ${colcos_extras//,/ } | sort -u | paste -sd, -)"
+    echo "colcos: installing colcos${extras:+[$extras]} and its pinned dependencies into" \
+         "$COLCOS_VENV" >&2
     "$COLCOS_VENV/bin/python" -m pip install --quiet --upgrade pip &&
-    "$COLCOS_VENV/bin/python" -m pip install --quiet -e "$colcos_root" &&
-    echo "$want" > "$stamp" || { echo "colcos: installation failed" >&2; return 1 2>/dev/null || exit 1; }
+    "$COLCOS_VENV/bin/python" -m pip install --quiet -e "$colcos_root${extras:+[$extras]}" &&
+    echo "$want $extras" > "$stamp" || { echo "colcos: installation failed" >&2; return 1 2>/dev/null || exit 1; }
 fi
+unset have_hash have_extras colcos_missing colcos_extras extras extra
 export PATH="$COLCOS_VENV/bin:$PATH"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"

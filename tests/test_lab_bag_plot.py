@@ -27,7 +27,7 @@ from colcos_arena.screen import render
 from colcos_interfaces_py.qos import Qos
 from colcos_interfaces_py.screen import arena_to_screen
 from colcos_bag.writer import BagWriter
-from colcos_experiments import bag_view, plot, run_figures, run_view, video
+from colcos_experiments import bag_view, plot, run_figures, run_view, video, view
 from colcos_interfaces_py import codec, names
 from colcos_interfaces_py.settings import replace_path
 from colcos_interfaces_py.spec import DEFAULT_SPEC
@@ -284,6 +284,29 @@ def test_a_bags_video_shows_its_recorded_screens_without_rendering(
         far[max(0, row - 30):row + 30, max(0, col - 30):col + 30] = False
     gap = np.abs(last.astype(int) - screen.astype(int))[far]
     assert gap.mean() < 4 and screen[far].max() > 100  # MPEG-4 loses a little; not black
+
+
+def test_colcos_view_of_a_bag_logs_one_robots_sensors_and_commands(
+        run_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import rerun as rr
+
+    sent: dict[str, int] = {}
+    original = rr.RecordingStream.send_columns
+
+    def spy(self: Any, entity: str, indexes: Any, columns: Any, **kwargs: Any) -> None:
+        sent[entity] = len(indexes[0].as_arrow_array())
+        original(self, entity, indexes, columns, **kwargs)
+
+    monkeypatch.setattr(rr.RecordingStream, "send_columns", spy)
+    assert view.main(["--bag", str(run_dir / "bag"), "--robot", "1", "--save",
+                      str(tmp_path / "bag.rrd")]) == 0
+    trace = bag_view.load_bag(run_dir / "bag", 1).trace
+    readings, commands = len(trace.times), len(trace.command_times)
+    assert readings > 0 and commands > 0
+    assert sent == {**{f"/series/robot_1/sensors/{j}_{c}": readings
+                       for j in range(4) for c in ("blue", "red")},
+                    "/series/robot_1/wheels/left": commands,
+                    "/series/robot_1/wheels/right": commands}
 
 
 def test_main_at_and_robot_and_run(run_dir: Path, tmp_path: Path,

@@ -14,6 +14,7 @@ from colcos_experiments import cli, cluster, sweep
 from colcos_experiments.errors import SweepError
 from colcos_experiments.experiments import Point, custom_points
 from colcos_interfaces_py import world as world_config
+from sockets import listening
 
 SEED = 606  # no other test sweeps at this seed
 
@@ -69,55 +70,13 @@ def test_the_ros_engine_refuses_a_cluster() -> None:
     assert sweep.cluster_spec(None, "ros") is None
 
 
-def _sockets_of(pids: set[int]) -> set[str]:
-    inodes = set()
-    for pid in pids:
-        try:
-            for fd in os.listdir(f"/proc/{pid}/fd"):
-                link = os.readlink(f"/proc/{pid}/fd/{fd}")
-                if link.startswith("socket:["):
-                    inodes.add(link[8:-1])
-        except OSError:
-            continue
-    return inodes
-
-
-def _descendants(root: int) -> set[int]:
-    parent = {}
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                stat = Path(f"/proc/{entry}/stat").read_text()
-            except OSError:
-                continue
-            parent[int(entry)] = int(stat.rsplit(")", 1)[1].split()[1])
-    found, frontier = {root}, [root]
-    while frontier:
-        pid = frontier.pop()
-        kids = [p for p, pp in parent.items() if pp == pid and p not in found]
-        found.update(kids)
-        frontier += kids
-    return found
-
-
-def _listening(inodes: set[str]) -> list[str]:
-    """Local addresses (hex, as /proc/net shows them) of listening TCP sockets in ``inodes``."""
-    out = []
-    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
-        for line in Path(table).read_text().splitlines()[1:]:
-            fields = line.split()
-            if fields[3] == "0A" and fields[9] in inodes:  # 0A: LISTEN
-                out.append(fields[1].split(":")[0])
-    return out
-
-
 def test_a_local_cluster_listens_only_on_loopback() -> None:
     with cluster.client(cluster.parse("local:2")) as c:
         assert len(c.scheduler_info()["workers"]) == 2
-        addresses = _listening(_sockets_of(_descendants(os.getpid())))
+        found = listening(os.getpid())
     # scheduler, its HTTP server, and per worker its nanny, itself and its HTTP server
-    assert len(addresses) >= 7
-    assert set(addresses) == {"0100007F"}  # 127.0.0.1
+    assert len(found) >= 7
+    assert {host for host, _ in found} == {"127.0.0.1"}
 
 
 def test_a_local_cluster_gives_the_rows_of_local_workers(

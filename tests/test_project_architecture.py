@@ -16,7 +16,8 @@ SRC = ROOT / "src"
 ROS_MESSAGES = ("rclpy", "builtin_interfaces", "geometry_msgs", "sensor_msgs", "std_msgs",
                 "std_srvs", "rosgraph_msgs", "diagnostic_msgs", "rcl_interfaces")
 NODE_ONLY = ("rclpy",)
-LAB_ONLY = ("dask", "distributed", "optuna")  # the lab's heavy dependencies: no node loads them
+# The lab's heavy dependencies (cluster, calibration, viewers): no node loads them.
+LAB_ONLY = ("dask", "distributed", "optuna", "rerun", "foxglove")
 
 
 @dataclass(frozen=True)

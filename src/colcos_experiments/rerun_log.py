@@ -1,0 +1,133 @@
+"""A run, logged for Rerun's viewer from the scene model: a ``sim_time`` timeline to scrub.
+
+Entities, all in the screen's pixel frame so that they lie on the image (row 0 the arena's
+far edge):
+
+- ``/arena/screen``: the screen image, logged whenever it changes (JPEG);
+- ``/arena/goals``: the goals, blue while free, green once held, labelled with the holder;
+- ``/arena/robots``: every robot's body (radius to scale, coloured by state, labelled),
+  ``/arena/headings`` their headings, ``/arena/sensors`` the colour sensors, and
+  ``/arena/trails/robot_i`` the trails;
+- ``/series/released``: how many robots have released; ``/log``: every state change.
+
+A bag adds one robot's four colour sensors (blue and red levels) and wheel commands as time
+series (``/series/robot_i/...``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from colcos_experiments.run_view import RunView, screen_key
+from colcos_experiments.scene import MOVING, RELEASED, STOPPED, UNRESPONSIVE, scene_at
+from colcos_interfaces_py.screen import arena_to_screen
+
+if TYPE_CHECKING:
+    from colcos_experiments.bag_view import SensorTrace
+
+APPLICATION = "colcos"
+TIMELINE = "sim_time"
+JPEG_QUALITY = 90
+STATE_RGB = {MOVING: (255, 255, 255), STOPPED: (255, 230, 0), RELEASED: (0, 220, 0),
+             UNRESPONSIVE: (140, 140, 140)}
+FREE_GOAL_RGB, HELD_GOAL_RGB = (0, 200, 255), (0, 220, 0)
+INSTALL = "pip install 'colcos[view]' (Rerun's SDK and viewer)"
+
+
+def _rerun() -> Any:
+    try:
+        import rerun
+    except ImportError as err:
+        raise ImportError(f"colcos-view needs rerun-sdk: {INSTALL}") from err
+    return rerun
+
+
+def blueprint(robot: int | None) -> Any:
+    """The layout: the arena beside the time series and the state log (explicit, since the
+    default layout hides sibling entities)."""
+    import rerun.blueprint as rrb
+
+    series = [rrb.TimeSeriesView(origin="/series/released", name="released")]
+    if robot is not None:
+        series += [rrb.TimeSeriesView(origin=f"/series/robot_{robot}/{part}",
+                                      name=f"robot_{robot} {part}")
+                   for part in ("sensors", "wheels")]
+    return rrb.Blueprint(rrb.Horizontal(
+        rrb.Spatial2DView(origin="/arena", name="arena"),
+        rrb.Vertical(*series, rrb.TextLogView(origin="/log", name="states")),
+        column_shares=[3, 2]))
+
+
+def log_run(view: RunView, rrd: Path, trace: SensorTrace | None = None) -> int:
+    """Write the run to ``rrd``; returns the number of trajectory rows logged."""
+    rr = _rerun()
+    rec = rr.RecordingStream(APPLICATION)
+    rec.save(str(rrd), default_blueprint=blueprint(None if trace is None
+                                                   else _robot_number(trace.robot)))
+    arena = view.arena
+    metre_px = arena.pixels_x / arena.width_m
+    shown: tuple[int, bytes, int] | None = None
+    states: list[str | None] = []
+    for index, t in enumerate(view.path.times):
+        rec.set_time(TIMELINE, duration=float(t))
+        key = screen_key(view, index)
+        scene = scene_at(view, index, image=key != shown)
+        if scene.image is not None:
+            rec.log("/arena/screen", rr.Image(scene.image).compress(jpeg_quality=JPEG_QUALITY))
+            shown = key
+        robots = scene.robots
+        centres = arena_to_screen(np.array([r.pose[:2] for r in robots]), arena)
+        colours = [STATE_RGB[r.state] for r in robots]
+        rec.log("/arena/robots", rr.Points2D(
+            centres, radii=scene.robot_radius_m * metre_px, colors=colours,
+            labels=[r.name for r in robots], show_labels=True))
+        heading = np.array([[np.cos(r.pose[2]), -np.sin(r.pose[2])] for r in robots])
+        rec.log("/arena/headings", rr.Arrows2D(
+            origins=centres, vectors=heading * 1.6 * scene.robot_radius_m * metre_px,
+            colors=colours))
+        rec.log("/arena/sensors", rr.Points2D(
+            arena_to_screen(np.concatenate([r.sensors for r in robots]), arena), radii=1.5,
+            colors=(0, 0, 0)))
+        for r in robots:
+            rec.log(f"/arena/trails/{r.name}", rr.LineStrips2D(
+                [arena_to_screen(r.trail, arena)], colors=STATE_RGB[r.state]))
+        rec.log("/arena/goals", rr.Points2D(
+            arena_to_screen(np.array([g.position for g in scene.goals]).reshape(-1, 2), arena),
+            radii=(scene.robot_radius_m + 0.005) * metre_px,
+            colors=[HELD_GOAL_RGB if g.occupant else FREE_GOAL_RGB for g in scene.goals],
+            labels=[g.occupant or f"goal {k}" for k, g in enumerate(scene.goals)]))
+        rec.log("/series/released", rr.Scalars(float(scene.released)))
+        for r, before in zip(robots, states or [None] * len(robots)):  # None: the first row
+            if r.state != before:
+                rec.log("/log", rr.TextLog(f"{r.name}: {r.state}", level="INFO"))
+        states = [r.state for r in robots]
+    if trace is not None:
+        _log_trace(rec, rr, trace)
+    rec.flush()
+    rec.disconnect()
+    return len(view.path.times)
+
+
+def _robot_number(name: str) -> int:
+    return int(name.rsplit("_", 1)[1])
+
+
+def _log_trace(rec: Any, rr: Any, trace: SensorTrace) -> None:
+    """One robot's colour sensors (blue and red levels) and wheel commands, as columns."""
+    base = f"/series/robot_{_robot_number(trace.robot)}"
+    times = rr.TimeColumn(TIMELINE, duration=trace.times)
+    for j in range(trace.levels.shape[1]):
+        for channel, name in ((2, "blue"), (0, "red")):
+            rec.send_columns(f"{base}/sensors/{j}_{name}", indexes=[times],
+                             columns=rr.Scalars.columns(scalars=trace.levels[:, j, channel]))
+    stamps = rr.TimeColumn(TIMELINE, duration=trace.command_times)
+    for k, side in enumerate(("left", "right")):
+        rec.send_columns(f"{base}/wheels/{side}", indexes=[stamps],
+                         columns=rr.Scalars.columns(scalars=trace.commands[:, k]))
+
+
+__all__: Sequence[str] = ("INSTALL", "blueprint", "log_run")

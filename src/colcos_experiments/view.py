@@ -1,0 +1,167 @@
+"""colcos-view: scrub a finished run in Rerun's web viewer, offline, in a browser.
+
+    colcos-view RUN_DIR [--host 127.0.0.1] [--port 9090] [--grpc-port 9876]
+    colcos-view --bag BAG_DIR [--run RUN_DIR] [--robot I] [...]
+    colcos-view RUN_DIR --save run.rrd        # a file for Rerun's desktop viewer; no server
+
+It logs the run (``colcos_experiments.rerun_log``: the screen, goals, robots with their
+states, sensors and trails, the released count and a log of state changes; from a bag also
+one robot's sensors and wheel commands) on a ``sim_time`` timeline, then serves it with the
+``rerun`` command of the rerun-sdk wheel: its web viewer over HTTP and its gRPC proxy, both
+bound to ``--host`` (127.0.0.1 unless given), and prints the URL to open. Ctrl-C stops it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.parse
+from pathlib import Path
+from types import FrameType
+
+from colcos_experiments.bag_view import READ_ERRORS, load_bag
+from colcos_experiments.rerun_log import INSTALL, log_run
+from colcos_experiments.run_view import load_run
+
+HOST = "127.0.0.1"
+WEB_PORT, GRPC_PORT = 9090, 9876  # Rerun's own defaults
+READY_TIMEOUT_S = 30.0
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="colcos-view", description=__doc__.splitlines()[0])
+    p.add_argument("run_dir", type=Path, nargs="?", help="run directory (result.json, "
+                   "trajectory.csv)")
+    p.add_argument("--bag", type=Path, help="view this bag instead (the recorded screen, "
+                   "poses, one robot's sensors and commands)")
+    p.add_argument("--run", type=Path, help="with --bag: the run directory with its "
+                   "result.json (default: the bag's parent directory)")
+    p.add_argument("--robot", type=int, default=1, metavar="I",
+                   help="with --bag: whose sensors and commands to show (default 1)")
+    p.add_argument("--save", type=Path, metavar="FILE.rrd", help="write the recording to "
+                   "this file and exit (for Rerun's desktop viewer: rerun FILE.rrd)")
+    p.add_argument("--host", default=HOST, help=f"address the servers bind to (default {HOST}"
+                   "; another address makes the run visible to that network)")
+    p.add_argument("--port", type=int, default=WEB_PORT, help="the web viewer's HTTP port "
+                   f"(default {WEB_PORT})")
+    p.add_argument("--grpc-port", type=int, default=GRPC_PORT, help="the gRPC port the "
+                   f"viewer reads the recording from (default {GRPC_PORT})")
+    return p
+
+
+def viewer_url(host: str, web_port: int, grpc_port: int) -> str:
+    """The address that opens the web viewer on the served recording."""
+    shown = f"[{host}]" if ":" in host else host
+    source = urllib.parse.quote(f"rerun+http://{shown}:{grpc_port}/proxy", safe="")
+    return f"http://{shown}:{web_port}/?url={source}"
+
+
+def rerun_binary() -> Path | None:
+    """The rerun executable of the rerun-sdk wheel (``rerun_cli/rerun``), not the ``rerun``
+    script, which runs it as a child that outlives the script when the script is killed."""
+    spec = importlib.util.find_spec("rerun_cli")
+    if spec is None or spec.origin is None:
+        return None
+    binary = Path(spec.origin).parent / "rerun"
+    return binary if binary.is_file() else None
+
+
+def serve_command(rrd: Path, host: str, web_port: int, grpc_port: int,
+                  binary: Path) -> list[str]:
+    """The command that serves ``rrd`` to web viewers on ``host`` only."""
+    return [str(binary), "--serve-web", str(rrd), "--bind", host, "--web-viewer-port",
+            str(web_port), "--port", str(grpc_port)]
+
+
+def _wait_listening(host: str, port: int, server: subprocess.Popen[bytes]) -> bool:
+    deadline = time.monotonic() + READY_TIMEOUT_S
+    while time.monotonic() < deadline and server.poll() is None:
+        try:
+            with socket.create_connection((host, port), timeout=0.5):
+                return True
+        except OSError:
+            time.sleep(0.2)
+    return False
+
+
+def _on_sigterm(signum: int, frame: FrameType | None) -> None:
+    raise KeyboardInterrupt
+
+
+def serve(rrd: Path, host: str, web_port: int, grpc_port: int, binary: Path) -> int:
+    """Serve ``rrd`` until Ctrl-C or SIGTERM; the exit status."""
+    log = rrd.with_suffix(".log")
+    with open(log, "wb") as out:
+        server = subprocess.Popen(serve_command(rrd, host, web_port, grpc_port, binary),
+                                  stdout=out, stderr=subprocess.STDOUT)
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        if not _wait_listening(host, web_port, server):
+            server.terminate()
+            server.wait(timeout=10)
+            tail = log.read_text(errors="replace").strip().splitlines()[-3:]
+            print(f"colcos-view: the rerun server did not listen on {host}:{web_port}: "
+                  + " / ".join(tail), file=sys.stderr)
+            return 1
+        print(f"open {viewer_url(host, web_port, grpc_port)}", flush=True)
+        print("colcos-view: serving; Ctrl-C stops", file=sys.stderr, flush=True)
+        server.wait()
+        return 0 if server.returncode == 0 else 1
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        if server.poll() is None:
+            server.terminate()
+            try:
+                server.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                server.kill()
+                server.wait()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if (args.run_dir is None) == (args.bag is None):
+        parser.error("give a run directory or --bag BAG_DIR (one of them)")
+    if args.bag is None and (args.run is not None or args.robot != 1):
+        parser.error("--run and --robot go with --bag")
+    for flag, port in (("--port", args.port), ("--grpc-port", args.grpc_port)):
+        if not 1 <= port <= 65535:
+            parser.error(f"{flag} {port}: expected a TCP port, 1 to 65535")
+    try:
+        if args.bag is None:
+            view, trace = load_run(args.run_dir), None
+        else:
+            run = load_bag(args.bag, args.robot, args.run)
+            view, trace = run.view, run.trace
+    except READ_ERRORS as err:
+        print(f"colcos-view: {err}", file=sys.stderr)
+        return 2
+    with tempfile.TemporaryDirectory(prefix="colcos-view-") as tmp:
+        rrd = args.save or Path(tmp) / "run.rrd"
+        try:
+            rows = log_run(view, rrd, trace)
+        except ImportError as err:
+            print(f"colcos-view: {err}", file=sys.stderr)
+            return 2
+        print(f"colcos-view: logged {rows} rows of {view.title} to {rrd}", file=sys.stderr)
+        if args.save is not None:
+            print(f"wrote {rrd}")
+            return 0
+        binary = rerun_binary()
+        if binary is None:
+            print(f"colcos-view: no rerun executable (rerun_cli): {INSTALL}", file=sys.stderr)
+            return 2
+        return serve(rrd, args.host, args.port, args.grpc_port, binary)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
