@@ -25,18 +25,18 @@ enqueue:                        # candidate 0: the defaults, the study's baselin
     controller.max_turn_rate_rad_s: 3.0
     controller.guide_threshold: 40.0
     controller.stop_threshold: 235.0
-    controller.wander_turn_max_rad: 1.0472
+    controller.wander_turn_max_rad: 1.0471975511965976  # pi / 3
     controller.wander_interval_s: 8.0
     controller.avoid_range_m: 0.03
-    controller.avoid_turn_min_rad: 1.5708
+    controller.avoid_turn_min_rad: 1.5707963267948966  # pi / 2
     controller.avoid_turn_max_rad: 2.356
     controller.avoid_straight_s: 0.3
     attractive.peak: 1.0
     repellent.peak: 1.3
-candidates: 32
-trials_per_point: 12
+candidates: 20
+trials_per_point: 8
 seed: 4242                      # sampler seed; the trials' base seed too (trial_seed)
-sampler: {kind: tpe, startup_candidates: 12}
+sampler: {kind: tpe, startup_candidates: 8}
 constraints:                    # the paper's trends; each must hold for a feasible candidate
   single_pheromone_max: 0.2     # Fig. 9: attractive only, S_r <= 0.2
   both_pheromones_min: 0.9      # Fig. 9: both pheromones, S_r >= 0.9
@@ -46,4 +46,4 @@ constraints:                    # the paper's trends; each must hold for a feasi
   t_f_rise_sigma_max: 0.0       # Fig. 10d: mean T_f falls with sigma_A
 objectives:
   - {kind: median_t_f, experiment: swarm-size, params: {robots: 6}}
-finalists: {count: 3, trials_per_point: 100, trial_seed: 4243}
+finalists: {count: 2, trials_per_point: 100, trial_seed: 4243}

@@ -68,10 +68,8 @@ def score(spec: Spec, params: dict[str, Any], trials: int, seed: int, workers: i
     """Run the spec's points on the candidate's world; its score and the trial rows."""
     world = spec.world(params)
     points = spec.points(world)
-    if cluster is not None:
-        raise SweepError(f"--cluster {cluster!r}: run_points runs on local workers only")
     rows = run_points(points, trials, seed, workers, "batch", out, progress,
-                      done_rows=done_rows, on_rows=on_rows)
+                      done_rows=done_rows, on_rows=on_rows, cluster=cluster)
     summaries = [{"experiment": p.experiment, "params": p.params,
                   **summarise(rows[i * trials:(i + 1) * trials])} for i, p in enumerate(points)]
     scored = Scored(summaries, measures(summaries), violations(summaries, spec.constraints),
@@ -126,12 +124,8 @@ def run_study(spec: Spec, study: optuna.Study, out: Path, workers: int,
         params = {p.key: suggest(trial, p) for p in spec.params}
         start = time.monotonic()
         try:
-            scored, _ = score(spec, params, spec.trials_per_point, spec.trial_seed, workers,
-                              out, cluster)
+            spec.world(params)
         except SweepError as err:
-            if cluster is not None:
-                study.tell(trial, state=TrialState.FAIL)
-                raise
             trial.set_user_attr("invalid", str(err))
             study.tell(trial, state=TrialState.FAIL)
             refused += 1
@@ -141,10 +135,13 @@ def run_study(spec: Spec, study: optuna.Study, out: Path, workers: int,
                 raise SweepError(f"{refused} candidates in a row were refused by the world; "
                                  f"narrow the params' ranges (last: {err})") from err
             continue
+        refused = 0
+        try:
+            scored, _ = score(spec, params, spec.trials_per_point, spec.trial_seed, workers,
+                              out, cluster)
         except BaseException:
             study.tell(trial, state=TrialState.FAIL)
             raise
-        refused = 0
         for key, value in (("summaries", scored.summaries), ("measures", scored.measures),
                            ("wall_s", round(time.monotonic() - start, 2))):
             trial.set_user_attr(key, value)

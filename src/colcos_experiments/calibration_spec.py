@@ -73,11 +73,10 @@ class Spec:
     finalists: Finalists
 
     def world(self, params: dict[str, Any]) -> WorldConfig:
-        """The candidate's world: the base with ``params`` set."""
-        try:
-            return world_config.with_overrides(self.base, params)
-        except (ConfigError, ValueError) as err:
-            raise SweepError(f"candidate {params}: {err}") from err
+        """The candidate's world: the base with ``params`` set, in whichever order passes
+        the checks across keys (a minimum raised above the base's maximum is set after
+        that maximum)."""
+        return _with(self.base, params, f"candidate {params}")
 
     def points(self, world: WorldConfig) -> list[Point]:
         """The points every candidate is scored on, built on ``world``."""
@@ -85,6 +84,25 @@ class Spec:
         if self.grid_spec is not None:
             points += custom_points(self.grid_spec, world)
         return points
+
+
+def _with(base: WorldConfig, params: dict[str, Any], where: str) -> WorldConfig:
+    """``base`` with every key of ``params`` set, one at a time, each pass setting those the
+    world accepts until all are set; SweepError when a pass sets none."""
+    config, left = base, dict(params)
+    while left:
+        tried = len(left)
+        refused: dict[str, Exception] = {}
+        for key, value in list(left.items()):
+            try:
+                config = world_config.with_overrides(config, {key: value})
+                del left[key]
+            except (ConfigError, ValueError) as err:
+                refused[key] = err
+        if len(refused) == tried:
+            key = next(iter(refused))
+            raise SweepError(f"{where}: {refused[key]}") from refused[key]
+    return config
 
 
 def _fail(where: str, value: Any, expected: str) -> SweepError:
@@ -116,7 +134,7 @@ def _mapping(value: Any, where: str, keys: tuple[str, ...] | None = None) -> dic
     return value
 
 
-def _param(key: str, data: Any, base: WorldConfig) -> Param:
+def _param(key: str, data: Any) -> Param:
     where = f"params.{key}"
     data = _mapping(data, where, ("type", "low", "high", "log", "step", "choices"))
     kind = data.get("type")
@@ -129,7 +147,6 @@ def _param(key: str, data: Any, base: WorldConfig) -> Param:
             raise _fail(f"{where}.choices", choices, "a non-empty list of numbers, strings "
                         "or booleans")
         param = Param(key, kind, choices=tuple(choices))
-        values: list[Any] = list(choices)
     else:
         low, high = (_number(data.get(k), f"{where}.{k}") for k in ("low", "high"))
         if kind == "int" and not all(float(v).is_integer() for v in (low, high)):
@@ -143,13 +160,14 @@ def _param(key: str, data: Any, base: WorldConfig) -> Param:
         if step is not None and (_number(step, f"{where}.step") <= 0 or log):
             raise _fail(f"{where}.step", step, "a number > 0, and no step with log: true")
         param = Param(key, kind, low, high, log, None if step is None else float(step))
-        values = [int(low), int(high)] if kind == "int" else [low, high]
-    for value in values:
-        try:
-            world_config.with_overrides(base, {key: value})
-        except (ConfigError, ValueError) as err:
-            raise _fail(where, value, f"a value the world accepts ({err})") from err
     return param
+
+
+def _ends(value: Param, high: bool) -> Any:
+    if value.kind == "categorical":
+        return value.choices[-1 if high else 0]
+    end = value.high if high else value.low
+    return int(end) if value.kind == "int" else end
 
 
 def _objective(item: Any, i: int, points: list[Point], root: Path) -> Objective:
@@ -239,7 +257,16 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> Spec:
     params = _mapping(data.get("params"), "params")
     if not params:
         raise _fail("params", data.get("params"), "a mapping of world keys to ranges")
-    spec_params = tuple(_param(str(k), v, base) for k, v in params.items())
+    spec_params = tuple(_param(str(k), v) for k, v in params.items())
+    for high in (False, True):  # every open key at its low (high) end: keys and ranges
+        ends = {p.key: _ends(p, high) for p in spec_params}
+        try:
+            _with(base, ends, "")
+        except SweepError as err:
+            key = next((k for k in ends if k in str(err)), None)
+            raise _fail(f"params.{key}" if key else "params", "high" if high else "low",
+                        f"ranges whose ends the world accepts, all at once "
+                        f"({str(err).removeprefix(': ')})") from err
     seed = _int(data, "seed", "", 1, 0)
     sampler = _mapping(data.get("sampler"), "sampler", ("kind", "startup_candidates"))
     if sampler.get("kind", "tpe") not in SAMPLERS:
