@@ -240,6 +240,40 @@ def test_an_interrupted_sweep_keeps_its_trials_and_resume_finishes_it(tmp_path):
         json.loads((whole / "summary.json").read_text())["points"]
 
 
+def test_an_interrupted_sweep_stops_its_workers_at_once(tmp_path):
+    import signal
+    import subprocess
+    import time
+    from pathlib import Path
+
+    from sockets import descendants
+    from support import BIN
+
+    spec = tmp_path / "spec.yaml"  # without repellent nearly every trial runs to T_out
+    spec.write_text("name: stop\nbase: {repellent.enabled: false, robots.count: 6}\n"
+                    "grid: {trial.t_out_s: [60, 900, 901]}\n")
+    out = tmp_path / "out"
+    proc = subprocess.Popen([str(BIN / "colcos-sweep"), "custom", "--spec", str(spec),
+                             "--trials", "100", "--seed", "23", "--workers", "2",
+                             "--no-figures", "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    lines = out / "trials.csv"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None and not (
+            lines.exists() and len(lines.read_text().splitlines()) >= 101):  # the 60 s world
+        time.sleep(0.05)
+    workers = descendants(proc.pid) - {proc.pid}
+    assert len(workers) == 2  # each with a batch of 100 trials of 900 s (4,500 steps) to go
+    signalled = time.monotonic()
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    stopped_in = time.monotonic() - signalled
+    assert proc.returncode == 130, err
+    assert len(lines.read_text().splitlines()) == 101  # the long batches were cut short
+    assert [pid for pid in workers if Path(f"/proc/{pid}").exists()] == []
+    assert stopped_in < 10  # terminated, not waited for (a batch takes minutes here)
+
+
 def test_resume_refuses_settings_and_a_directory_without_a_sweep(tmp_path, capsys):
     assert cli.main(["paper", "--resume", str(tmp_path)]) == 2
     assert "takes the sweep's settings from sweep.json; give none of them (got: an " \

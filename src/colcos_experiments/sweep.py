@@ -6,12 +6,12 @@ import csv
 import json
 import multiprocessing
 import os
+import signal
 import subprocess
 import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -226,16 +226,27 @@ def run_points(points: Sequence[Point], trials: int, seed: int, workers: int,
             for w, chunk in tasks:
                 done(w, batch_outcomes(worlds[w], chunk))
         else:
-            ctx = multiprocessing.get_context("fork")
-            pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+            pool = multiprocessing.get_context("fork").Pool(workers, initializer=_worker_signals)
             try:
-                futures = {pool.submit(batch_outcomes, worlds[w], chunk): w
-                           for w, chunk in tasks}
-                for future in as_completed(futures):
-                    done(futures[future], future.result())
-            finally:  # an interruption does not wait for the batches still running
-                pool.shutdown(wait=False, cancel_futures=True)
+                jobs = [(t, worlds[w], chunk) for t, (w, chunk) in enumerate(tasks)]
+                for t, got in pool.imap_unordered(_batch_task, jobs):
+                    done(tasks[t][0], got)
+                pool.close()
+            finally:  # an interruption stops the batches still running
+                pool.terminate()
+                pool.join()
     return [found[(i, s)] for i in range(len(points)) for s in seeds]
+
+
+def _worker_signals() -> None:
+    """A worker leaves Ctrl-C to the sweep, which stops it (SIGTERM) when interrupted."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _batch_task(task: tuple[int, WorldConfig, list[int]]) -> tuple[int, list[dict[str, Any]]]:
+    t, config, seeds = task
+    return t, batch_outcomes(config, seeds)
 
 
 def cluster_spec(cluster: str | None, engine_name: str) -> dask_cluster.ClusterSpec | None:
