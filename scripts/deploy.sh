@@ -188,8 +188,9 @@ if $discovery_server; then
 fi
 if $record; then
     # Recorder first, then the robots (they wait for the arena): the recorder holds every
-    # robot's wheel_cmd before the arena exists, and the arena starts the trial only once
-    # the recorder listens to all its topics (--wait-for-listener), so nothing is missed.
+    # robot's wheel_cmd before the arena exists, the arena starts the trial only once the
+    # recorder listens to all its topics, and in lockstep a step is over only once the
+    # recorder has every message of it (--wait-for-recorder), so nothing is missed.
     # Through a discovery server a plain client learns only the topics it has endpoints
     # on; the recorder must see them all (a super client).
     super_client=()
@@ -200,7 +201,7 @@ if $record; then
     recorder=$!
     start_robots
     wait_recorder
-    arena_args+=(--wait-for-listener colcos_bag_recorder)
+    arena_args+=(--wait-for-recorder)
 fi
 colcos-arena "${arena_args[@]}" > "$out/logs/arena.log" 2>&1 &
 arena=$!
@@ -213,8 +214,11 @@ $record || start_robots
 # Wait for the arena; a robot dying first is reported (the arena marks it unresponsive).
 wait "$arena"
 rc=$?
+# The robots go first: one without readings for a while sends a zero command (holding
+# still), which is no message of the trial and must not reach the bag.
+for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null; done
 wait "$follower" 2>/dev/null
-stop_recorder  # first: stop_all waits for every child
+stop_recorder  # before stop_all, which waits for every child
 stop_all
 if [ "$rc" -ne 0 ]; then
     echo "deploy.sh: the arena exited with status $rc (see $out/logs/arena.log)" >&2

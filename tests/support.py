@@ -5,6 +5,7 @@ Tests import these from here (``from support import BIN``); conftest.py holds th
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import itertools
 import os
@@ -12,6 +13,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -113,3 +115,17 @@ def clean_stale_shm(names: set[str]) -> None:
         if lock_is_free(SHM / f"{name}_el"):
             for stale in (name, f"{name}_el", f"sem.{name}_mutex"):
                 (SHM / stale).unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def cpu_hogs(count: int | None = None) -> Iterator[list[subprocess.Popen[bytes]]]:
+    """``count`` busy loops (default: one per core) for the duration of the block."""
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"],
+                             start_new_session=True)
+            for _ in range((os.cpu_count() or 1) if count is None else count)]
+    try:
+        yield hogs
+    finally:
+        for hog in hogs:
+            kill_group(hog, signal.SIGKILL)
+            hog.wait()

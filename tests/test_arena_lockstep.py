@@ -1,4 +1,5 @@
-"""The arena's lockstep protocol without ROS: waiting, resends, deadlines, loss and rejoin.
+"""The arena's lockstep protocol without ROS: waiting, resends, deadlines, loss and rejoin,
+and the recorder as a member of the barrier.
 
 Wall times are multiples of 1/8 s, exact in binary, so the deadlines' edges are exact.
 """
@@ -8,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from colcos_arena.node.lockstep import _RESEND_S, Deadline, Fit, Lockstep, Loss
+from colcos_arena.node.recording import RecorderBarrier, Request, Wait
 from colcos_interfaces_py.world import Timing
 
 DT_NS = 200_000_000
@@ -160,3 +162,47 @@ def test_rig_mode_stamps_are_the_robots_own() -> None:
     steps.silent(1.0, ALL)  # both lost at 3 * DT_NS
     assert steps.rejoin(0, 0, 1.125) is True
     assert steps.heard_at.tolist() == [1.125, 0.0]
+
+
+# --- the recorder in the barrier (colcos_arena.node.recording) --------------------------
+TOPICS = ("/clock", "/robot_1/colour_sensors", "/robot_1/wheel_cmd")
+
+
+def barrier(**kwargs: float) -> RecorderBarrier:
+    return RecorderBarrier(TOPICS, **{"timeout_s": 0.5, **kwargs})
+
+
+def test_a_step_waits_for_the_recorder_to_confirm_every_count() -> None:
+    gate = barrier()
+    for topic in ("/clock", "/robot_1/colour_sensors", "/robot_1/wheel_cmd",
+                  "/robot_1/colour_sensors"):  # a resent reading counts twice
+        gate.count(topic)
+    request = gate.ask(0.0)
+    assert request == Request((("/clock", 1), ("/robot_1/colour_sensors", 2),
+                               ("/robot_1/wheel_cmd", 1)), 4)
+    assert gate.waiting
+    assert gate.confirm(3) is False and gate.waiting  # an older request's answer
+    assert gate.confirm(4) is True and not gate.waiting
+    assert gate.ask(0.125) is None  # nothing new since: nothing to wait for
+    gate.count("/clock")
+    assert gate.ask(0.25) == Request((("/clock", 2), ("/robot_1/colour_sensors", 2),
+                                      ("/robot_1/wheel_cmd", 1)), 5)
+    assert gate.confirm(9) is True  # a newer request's answer answers this one too
+
+
+def test_an_unconfirmed_request_is_sent_again_then_the_recorder_is_lost_until_it_answers() -> None:
+    gate = barrier(resend_s=0.25)
+    gate.count("/clock")
+    gate.ask(1.0)
+    assert [gate.check(t) for t in (1.125, 1.25, 1.375, 1.5)] == [
+        Wait.WAIT, Wait.RESEND, Wait.WAIT, Wait.RESEND]
+    assert gate.check(1.625) is Wait.LOSE
+    assert (gate.lost, gate.losses, gate.waiting) == (True, 1, False)
+    gate.count("/clock")
+    assert gate.ask(2.0) is None  # lost: steps go on without it
+    assert gate.check(2.0) is Wait.WAIT
+    assert gate.confirm(1) is False and gate.lost is False  # it answers again
+    gate.count("/clock")
+    assert gate.ask(2.5) == Request((("/clock", 3), ("/robot_1/colour_sensors", 0),
+                                     ("/robot_1/wheel_cmd", 0)), 3)
+    assert gate.confirm(3) is True

@@ -24,6 +24,12 @@ ARENA_NODE = "arena"
 ROBOT_NODE = "robot"
 BAG_RECORDER_NODE = "colcos_bag_recorder"  # colcos-bag record
 
+# The recorder in the lockstep barrier (colcos-arena --wait-for-recorder): the arena's
+# counts of one step's messages, and the recorder's confirmation that it has them. Hidden
+# names (a part starting with "_"): `colcos-bag record --all` leaves them out.
+STEP_SENT = "/arena/_step_sent"
+STEP_RECORDED = f"/{BAG_RECORDER_NODE}/_step_recorded"
+
 # Rig drivers (colcos_rig). Each publishes its status on the node's private topic, so a
 # renamed node (``-r __node:=serial_bridge_2``) gets its own (``/serial_bridge_2/status``).
 TRACKER_NODE = "tracker"

@@ -112,3 +112,7 @@ POSE = SENSOR
 CLOCK = SENSOR
 STATUS = Qos(history="keep_last", depth=1, reliability="reliable",
              durability="transient_local", liveliness="system_default")
+# The recorder's part in the lockstep barrier: one request and one answer a step, each sent
+# again until answered, so a shallow reliable queue is enough.
+STEP_BARRIER = Qos(history="keep_last", depth=10, reliability="reliable",
+                   durability="volatile", liveliness="system_default")

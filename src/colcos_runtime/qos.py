@@ -60,6 +60,7 @@ COMMAND_QOS = to_rclpy(contract.COMMAND)
 POSE_QOS = to_rclpy(contract.POSE)
 CLOCK_QOS = to_rclpy(contract.CLOCK)
 STATUS_QOS = to_rclpy(contract.STATUS)
+STEP_BARRIER_QOS = to_rclpy(contract.STEP_BARRIER)
 
 # The per-robot, per-step endpoints of arena and robot are created without rclpy's default
 # QoS-event handlers (an incompatible-QoS or incompatible-type warning): every handler is a

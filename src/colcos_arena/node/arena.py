@@ -19,12 +19,14 @@ from rclpy.node import Node
 from rclpy.task import Future
 from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
+from std_msgs.msg import UInt64
 from std_srvs.srv import Trigger
 
 from colcos_arena import trajectory
 from colcos_arena.node import publish, records, rig, startup, status
 from colcos_arena.node.endpoints import Endpoints
 from colcos_arena.node.lockstep import Fit, Lockstep
+from colcos_arena.node.recording import RecorderBarrier, Wait
 from colcos_arena.tracked import TrackedSimulation
 from colcos_arena.trial import Simulation
 from colcos_interfaces_py import codec, names
@@ -32,6 +34,7 @@ from colcos_interfaces_py import world as world_config
 from colcos_interfaces_py.errors import MessageFormatError
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_interfaces_py.world import ArenaMode, Timing, WorldConfig
+from colcos_runtime import step_barrier
 from colcos_runtime.parameters import (
     Knob,
     declare_knobs,
@@ -60,10 +63,15 @@ _WATCHDOG_S = 0.02
 
 
 class ArenaNode(Node):
-    """The arena of one trial, lockstep or real-time."""
+    """The arena of one trial, lockstep or real-time.
+
+    ``wait_for``: nodes that must listen to every topic we publish before the trial starts;
+    ``wait_for_recorder``: in lockstep, a step is over only once the recorder has every
+    message of it (``colcos_arena.node.recording``).
+    """
 
     def __init__(self, config: WorldConfig, out_dir: Path,
-                 wait_for: tuple[str, ...] = ()) -> None:
+                 wait_for: tuple[str, ...] = (), wait_for_recorder: bool = False) -> None:
         super().__init__(names.ARENA_NODE)
         self.config = world_config.with_overrides(config, declare_knobs(self, config, KNOBS))
         self.out_dir = Path(self.declare_parameter("out_dir", str(out_dir), ParameterDescriptor(
@@ -80,10 +88,22 @@ class ArenaNode(Node):
         n = self.config.robots.count
         self.robots = [names.robot_name(i + 1) for i in range(n)]
         self.tracked = rig.TrackedPoses(n)
+        gated = wait_for_recorder and self.lockstep
         self.endpoints = Endpoints(self, self.robots, rig=self.rig,
                                    on_wheel_cmd=self._on_wheel_cmd,
                                    on_tracked_pose=self._on_tracked_pose,
-                                   on_release=self._on_release)
+                                   on_release=self._on_release,
+                                   on_step_recorded=self._on_step_recorded if gated else None)
+        self.recorder: RecorderBarrier | None = None
+        if gated:
+            self.recorder = RecorderBarrier(self.endpoints.step_topics(),
+                                            timeout_s=trial.response_timeout_s)
+            self.endpoints.on_send = self.recorder.count
+        elif wait_for_recorder:
+            self.get_logger().info("real time waits for no one, the recorder neither: it "
+                                   "counts what it missed (colcos-bag info)")
+        if wait_for_recorder and names.BAG_RECORDER_NODE not in wait_for:
+            wait_for = (*wait_for, names.BAG_RECORDER_NODE)
         self.out = publish.StepPublisher(self.endpoints, self.spec, clock=self.lockstep,
                                          readings=not self.rig)
 
@@ -152,6 +172,8 @@ class ArenaNode(Node):
         self.answers.published(stamp, self.sim.responsive[0], time.monotonic())
 
     def _on_wheel_cmd(self, i: int, msg: JointState) -> None:
+        if self.recorder is not None:
+            self.recorder.count(self.endpoints.cmd_subs[i].topic_name)
         try:
             stamp, left, right = codec.decode_wheel_cmd(msg)
         except MessageFormatError as err:
@@ -193,7 +215,50 @@ class ArenaNode(Node):
 
     def _answer(self, i: int) -> None:
         if self.answers.answer(i) and not self.finished.done():
+            self._step_answered()
+
+    def _step_answered(self) -> None:
+        """Every robot answered (or was lost): the step is over, once the recorder (if
+        waited for) has confirmed that it has every message of it."""
+        if not self._ask_recorder():
             self._finish_step()
+
+    def _ask_recorder(self) -> bool:
+        """Send the recorder this step's counts; True if the step now waits for it."""
+        if self.recorder is None or self.endpoints.step_sent_pub is None:
+            return False
+        request = self.recorder.ask(time.monotonic())
+        if request is None:
+            return False
+        self.endpoints.step_sent_pub.publish(step_barrier.request(request.counts,
+                                                                  self.answers.stamp))
+        return True
+
+    def _on_step_recorded(self, msg: UInt64) -> None:
+        assert self.recorder is not None
+        was_lost = self.recorder.lost
+        if self.recorder.confirm(int(msg.data)) and self.running and not self.finished.done():
+            self._finish_step()
+        if was_lost:
+            self.get_logger().warning(f"the recorder confirms again at t = "
+                                      f"{self.answers.stamp / 1e9:.3f} s: waited for again")
+
+    def _check_recorder(self, now: float) -> bool:
+        """While a request is out: send it again or give up on the recorder; True if the
+        recorder was given up on (the step may go on)."""
+        assert self.recorder is not None and self.recorder.request is not None
+        request = self.recorder.request
+        wait = self.recorder.check(now)
+        if wait is Wait.RESEND and self.endpoints.step_sent_pub is not None:
+            self.endpoints.step_sent_pub.publish(step_barrier.request(request.counts,
+                                                                      self.answers.stamp))
+        elif wait is Wait.LOSE:
+            self.get_logger().error(
+                f"the recorder did not confirm t = {self.answers.stamp / 1e9:.3f} s within "
+                f"{self.recorder.timeout_s} s: no longer waited for (the bag may miss "
+                "messages)")
+            return True
+        return False
 
     def _reject(self, kind: str, what: str) -> None:
         """Count a rejected message by kind; log the first of each kind."""
@@ -211,7 +276,12 @@ class ArenaNode(Node):
         """
         if not self.running or self.finished.done():
             return
-        deadline = self.answers.check(time.monotonic())
+        now = time.monotonic()
+        if self.recorder is not None and self.recorder.waiting:
+            if self._check_recorder(now):
+                self._finish_step()
+            return
+        deadline = self.answers.check(now)
         for i in deadline.resend:
             self.out.resend(i)
         for loss in deadline.lose:
@@ -220,7 +290,7 @@ class ArenaNode(Node):
                 f"s within {loss.limit_s} s: marked unresponsive")
             self._lose(loss.robot)
         if deadline.complete:
-            self._finish_step()
+            self._step_answered()
 
     def _lose(self, i: int) -> None:
         """Mark robot i unresponsive at this step and hold it still."""
@@ -295,7 +365,7 @@ class ArenaNode(Node):
                                late_commands=self.late_commands,
                                rejected=sum(self.rejected.values()),
                                lost=lost if self.rig else None)
-        self.endpoints.status_pub.publish(publish.status_array(
+        self.endpoints.send(self.endpoints.status_pub, publish.status_array(
             values, warn=status.warns(sim, lost), hardware_id=self.config.trial.mode.value,
             stamp=self.answers.stamp))
         if self.progress_due.due(sim.time_s, force):
@@ -321,9 +391,17 @@ class ArenaNode(Node):
         self.finished.set_result(code)
 
     def linger(self, executor: Executor, seconds: float) -> None:
-        """Keep serving (late release calls are refused: the trial is over) for a moment."""
+        """Keep serving (late release calls are refused: the trial is over) for a moment,
+        and until the recorder (if waited for) confirms the trial's last messages."""
         deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
+        if self.running:
+            self._ask_recorder()
+        while True:
+            now = time.monotonic()
+            if self.recorder is not None and self.recorder.waiting:
+                self._check_recorder(now)
+            elif now >= deadline:
+                return
             executor.spin_once(timeout_sec=0.05)
 
     def interrupt(self) -> None:

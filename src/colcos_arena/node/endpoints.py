@@ -12,8 +12,10 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
+from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, JointState, LaserScan
+from std_msgs.msg import UInt64
 from std_srvs.srv import Trigger
 
 from colcos_arena.node import startup
@@ -23,21 +25,26 @@ from colcos_runtime import qos
 OnWheelCmd = Callable[[int, JointState], None]
 OnTrackedPose = Callable[[int, PoseStamped], None]
 OnRelease = Callable[[int, Trigger.Request, Trigger.Response], Trigger.Response]
+OnStepRecorded = Callable[[UInt64], None]
 
 
 class Endpoints:
     """Every endpoint of the arena ``node`` for ``robots``; the callbacks get the robot's index.
 
     Rig mode (``rig``): no readings or pose publishers (the robots and the tracker publish
-    those), a tracked_pose subscription per robot instead.
+    those), a tracked_pose subscription per robot instead. ``on_step_recorded``: the
+    recorder is in the lockstep barrier (the request publisher and the answer subscription,
+    ``colcos_arena.node.recording``).
     """
 
     def __init__(self, node: Node, robots: Sequence[str], *, rig: bool,
                  on_wheel_cmd: OnWheelCmd, on_tracked_pose: OnTrackedPose,
-                 on_release: OnRelease) -> None:
+                 on_release: OnRelease, on_step_recorded: OnStepRecorded | None = None
+                 ) -> None:
         self.node = node
         self.robots = list(robots)
         self.rig = rig
+        self.on_send: Callable[[str], None] | None = None  # told the topic of every send
         self.clock_pub = node.create_publisher(Clock, names.CLOCK, qos.CLOCK_QOS)
         self.image_pub = node.create_publisher(Image, names.PHEROMONE_IMAGE,
                                                qos.PHEROMONE_IMAGE_QOS)
@@ -59,6 +66,28 @@ class Endpoints:
         self.release_srvs = [node.create_service(
             Trigger, names.robot_topic(r, names.RELEASE_PHEROMONE), partial(on_release, i))
             for i, r in enumerate(robots)]
+        self.step_sent_pub: Publisher | None = None
+        self.step_recorded_sub: Subscription | None = None
+        if on_step_recorded is not None:
+            self.step_sent_pub = node.create_publisher(DiagnosticArray, names.STEP_SENT,
+                                                       qos.STEP_BARRIER_QOS)
+            self.step_recorded_sub = node.create_subscription(
+                UInt64, names.STEP_RECORDED, on_step_recorded, qos.STEP_BARRIER_QOS)
+
+    def send(self, pub: Publisher, msg: Any) -> None:
+        """Publish ``msg`` on ``pub`` (one of the topics of :meth:`step_topics`)."""
+        pub.publish(msg)
+        if self.on_send is not None:
+            self.on_send(pub.topic_name)
+
+    def step_topics(self) -> list[str]:
+        """The topics of a lockstep step: what we publish, and every robot's wheel_cmd."""
+        return [p.topic_name for p in self._step_publishers()] + [
+            s.topic_name for s in self.cmd_subs]
+
+    def _step_publishers(self) -> list[Publisher]:
+        return [self.clock_pub, self.image_pub, self.status_pub, *self.pose_pubs,
+                *self.colour_pubs, *self.prox_pubs]
 
     def _robot_publishers(self, kind: Any, topic: str, robots: list[str],
                           profile: QoSProfile = qos.SENSOR_QOS) -> list[Publisher]:
@@ -85,9 +114,9 @@ class Endpoints:
     def unmatched(self, wait_for: Collection[str]) -> list[str]:
         """Topics we publish with a listener not matched yet, or without every ``wait_for``
         node among their listeners."""
+        extra = [] if self.step_sent_pub is None else [self.step_sent_pub]
         return startup.unmatched_topics([self._topic(p) for p in (
-            self.clock_pub, self.image_pub, self.status_pub, *self.pose_pubs,
-            *self.colour_pubs, *self.prox_pubs)], wait_for)
+            *self._step_publishers(), *extra)], wait_for)
 
     def _commanders(self, i: int) -> set[startup.Participant]:
         return {(e.node_name, e.node_namespace) for e in

@@ -19,6 +19,7 @@ from rclpy.utilities import remove_ros_args
 from colcos_arena import placement, result
 from colcos_arena.node.arena import ArenaNode
 from colcos_arena.trial import Simulation
+from colcos_interfaces_py import names
 from colcos_interfaces_py import world as world_config
 from colcos_interfaces_py.world import WorldConfig
 from colcos_interfaces_py.errors import ConfigError, InterfaceError
@@ -48,6 +49,11 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--wait-for-listener", action="append", default=[], metavar="NODE",
                         help="do not start the trial before node NODE (e.g. a recorder) "
                         "subscribes to every topic the arena publishes (repeatable)")
+    parser.add_argument("--wait-for-recorder", action="store_true",
+                        help=f"a recorder ({names.BAG_RECORDER_NODE}) takes part: the trial "
+                        "starts once it listens to every topic the arena publishes, and in "
+                        "lockstep a step is over only once it has every message of the step "
+                        "(deploy.sh --record)")
     return parser.parse_args(argv)
 
 
@@ -97,7 +103,8 @@ def main(argv: list[str] | None = None) -> int:
     code = 1
     interrupted = False
     try:
-        node = ArenaNode(config, args.out, tuple(args.wait_for_listener))
+        node = ArenaNode(config, args.out, tuple(args.wait_for_listener),
+                         wait_for_recorder=args.wait_for_recorder)
         executor = rosmain.executor_for(node)
         executor.spin_until_future_complete(node.finished)
         interrupted = not node.finished.done()  # the context was shut down by a signal

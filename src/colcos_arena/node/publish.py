@@ -38,10 +38,10 @@ class StepPublisher:
         (ns)."""
         out = self.endpoints
         if self.clock:
-            out.clock_pub.publish(Clock(clock=codec.time_msg(stamp)))
+            out.send(out.clock_pub, Clock(clock=codec.time_msg(stamp)))
         if self.image_version != sim.field_version:
             self.image_version = sim.field_version
-            out.image_pub.publish(codec.encode_rgb_image(sim.image(0), stamp))
+            out.send(out.image_pub, codec.encode_rgb_image(sim.image(0), stamp))
         if not self.readings:
             return
         # Unresponsive robots get readings too (not waited for): a restarted process that
@@ -50,17 +50,17 @@ class StepPublisher:
         for i, robot in enumerate(out.robots):
             if out.pose_pubs[i].get_subscription_count():  # volatile: no one gets it
                 x, y, heading = sim.poses[0, i]
-                out.pose_pubs[i].publish(codec.encode_pose(x, y, heading, stamp))
+                out.send(out.pose_pubs[i], codec.encode_pose(x, y, heading, stamp))
             self.sent[i] = (codec.encode_colour_sensors(raw[0, i], stamp, robot),
                             codec.encode_proximity(ranges[0, i], stamp, robot, self.spec))
-            out.colour_pubs[i].publish(self.sent[i][0])
-            out.prox_pubs[i].publish(self.sent[i][1])
+            out.send(out.colour_pubs[i], self.sent[i][0])
+            out.send(out.prox_pubs[i], self.sent[i][1])
 
     def resend(self, i: int) -> None:
         """Robot i's readings of this step, again."""
         colour, proximity = self.sent[i]
-        self.endpoints.colour_pubs[i].publish(colour)
-        self.endpoints.prox_pubs[i].publish(proximity)
+        self.endpoints.send(self.endpoints.colour_pubs[i], colour)
+        self.endpoints.send(self.endpoints.prox_pubs[i], proximity)
 
 
 def status_array(values: dict[str, str], *, warn: bool, hardware_id: str,
