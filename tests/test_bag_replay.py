@@ -283,8 +283,8 @@ def test_recorder_logs_a_clock_tick_the_time_source_has_not_taken_yet(ros_env, t
         talk = bytes(JAZZY.serialize_cdr(JAZZY.types["std_msgs/msg/String"](data="hi"),
                                          "std_msgs/msg/String"))
         for tick in (7 * 10**9, 7 * 10**9 + 5, 3 * 10**9):  # also back (a looped bag)
-            node._callback("/clock")(clock_cdr(tick))
-            node._callback("/talk")(talk)
+            node._callback("/clock")(clock_cdr(tick), {})
+            node._callback("/talk")(talk, {})
     finally:
         writer.close()
         node.destroy_node()

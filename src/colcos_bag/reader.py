@@ -17,7 +17,7 @@ inside ``msg``.
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +26,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from rosbags.typesys import Stores, get_typestore
 
-from colcos_bag import definitions
+from colcos_bag import definitions, losses
 from colcos_bag.errors import BagFormatError, NotABagError
 from colcos_bag.metadata_qos import load_profiles
 from colcos_interfaces_py.qos import Qos
@@ -57,6 +57,9 @@ class BagInfo:
     message_count: int
     topics: tuple[TopicInfo, ...]
     ros_distro: str
+    # Per topic, messages published and not recorded (colcos_bag.losses; None: not
+    # countable); empty for a bag without these counts (another recorder, a recovered bag).
+    missed: dict[str, int | None] = field(default_factory=dict)
 
     @property
     def end_ns(self) -> int:
@@ -129,7 +132,8 @@ def bag_info(bag: Path | str) -> BagInfo:
                        start_ns=int(info["starting_time"]["nanoseconds_since_epoch"]),
                        duration_ns=int(info["duration"]["nanoseconds"]),
                        message_count=int(info["message_count"]), topics=topics,
-                       ros_distro=str(info.get("ros_distro") or ""))
+                       ros_distro=str(info.get("ros_distro") or ""),
+                       missed=losses.from_custom_data(info.get("custom_data")))
     except (KeyError, TypeError, ValueError) as err:
         raise BagFormatError(f"metadata.yaml of {str(bag)!r} lacks or mistypes {err!r}") from err
 

@@ -13,15 +13,22 @@ best-effort depth-1 /clock reader), but never earlier than the latest /clock mes
 recording subscription has taken, and a recorded /clock message is logged at its own time:
 two readers of one /clock sample take it at different moments, so a message published
 right after a tick would otherwise at times be logged with the tick before.
+
+The recorder takes part in the arena's lockstep barrier when the arena asks it to
+(``colcos-arena --wait-for-recorder``): each request on ``names.STEP_SENT`` lists, per topic,
+how many messages the arena sent or took; once the bag holds at least that many of every
+listed topic the recorder records (others are not its business), it answers on
+``names.STEP_RECORDED``. A newer request stands for the older ones (the counts only grow).
 """
 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from rclpy.clock import Clock
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock_type import ClockType
 from rclpy.context import Context
 from rclpy.node import Node
@@ -30,11 +37,14 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import UInt64
 
+from colcos_bag.losses import SequenceTally, custom_data
 from colcos_bag.selection import TopicSelection
 from colcos_bag.writer import BagWriter
 from colcos_interfaces_py import names
 from colcos_runtime import qos as rosqos
+from colcos_runtime import step_barrier
 
 RECORDER_NODE = names.BAG_RECORDER_NODE
 QUEUE_DEPTH = 1000
@@ -64,10 +74,19 @@ class RecorderNode(Node):
         self.matched: set[str] = set()  # subscriptions matched with every publisher
         self.matched_file = matched_file
         self.types: dict[str, str] = {}
+        self.tallies: dict[str, SequenceTally] = {}  # what each topic missed (losses.py)
         self.skipped: set[str] = set()
         self.clock = self.get_clock()
         self.use_sim_time = use_sim_time
         self.last_clock_ns = 0  # the latest recorded /clock message's time (sim time)
+        # The arena's pending step request: its total, and the recorded topics still short
+        # of their count (topic: count).
+        self.step_total: int | None = None
+        self.step_short: dict[str, int] = {}
+        self.step_pub = self.create_publisher(UInt64, names.STEP_RECORDED,
+                                              rosqos.STEP_BARRIER_QOS)
+        self.step_sub = self.create_subscription(DiagnosticArray, names.STEP_SENT,
+                                                 self._on_step_sent, rosqos.STEP_BARRIER_QOS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.discovery_timer = self.create_timer(discovery_period_s, self.discover, clock=steady)
         self.flush_timer = self.create_timer(flush_period_s, self.writer.flush, clock=steady)
@@ -101,9 +120,41 @@ class RecorderNode(Node):
                                           "installed")
                 continue
             self.types[name] = types[0]
+            # rclpy passes a two-argument callback the MessageInfo too (its annotation
+            # names only the one-argument form).
             self.subs[name] = self.create_subscription(
-                cls, name, self._callback(name), self._request_qos(name), raw=True)
+                cls, name, self._callback(name),  # type: ignore[arg-type]
+                self._request_qos(name), raw=True)
             self.get_logger().info(f"recording {name} [{types[0]}]")
+
+    def _on_step_sent(self, msg: DiagnosticArray) -> None:
+        """The arena asks whether the bag has every message it counts (module docstring)."""
+        try:
+            counts = step_barrier.request_counts(msg)
+        except ValueError as err:
+            self.get_logger().warning(f"ignoring a step request: {err}",
+                                      throttle_duration_sec=5.0)
+            return
+        self.step_total = sum(counts.values())
+        self.step_short.clear()  # the same dict: each topic's callback holds it
+        self.step_short.update((topic, count) for topic, count in counts.items()
+                               if self._records(topic) and self._taken(topic) < count)
+        if not self.step_short:
+            self._confirm_step()
+
+    def _records(self, topic: str) -> bool:
+        """The topic is one we record, or will once it is discovered."""
+        return topic in self.subs or (self.selection.wants(topic)
+                                      and topic not in self.skipped)
+
+    def _taken(self, topic: str) -> int:
+        record = self.writer.topics.get(topic)
+        return 0 if record is None else record.message_count
+
+    def _confirm_step(self) -> None:
+        if self.step_total is not None:
+            self.step_pub.publish(step_barrier.confirmation(self.step_total))
+            self.step_total = None
 
     def _write_matched(self) -> None:
         """Rewrite ``matched_file`` (atomically): every topic whose publishers all match one
@@ -129,20 +180,29 @@ class RecorderNode(Node):
         now = self.clock.now().nanoseconds
         return max(now, self.last_clock_ns) if self.use_sim_time else now
 
-    def _callback(self, topic: str) -> Callable[[bytes], None]:
+    def _callback(self, topic: str) -> Callable[[bytes, Mapping[str, object]], None]:
+        """The subscription callback of ``topic``: it takes rclpy's MessageInfo too."""
         write = self.writer.write
         sim_clock = (self.use_sim_time and topic == names.CLOCK
                      and self.types[topic] == "rosgraph_msgs/msg/Clock")
+        short = self.step_short
+        tally = self.tallies.setdefault(topic, SequenceTally())
 
-        def on_message(data: bytes) -> None:
+        def on_message(data: bytes, info: Mapping[str, object]) -> None:
             if topic not in self.writer.topics:
                 self._add_topic(topic)
+            sequence = info.get("publication_sequence_number")
+            tally.take(sequence if isinstance(sequence, int) else None)
             if sim_clock:
                 tick = deserialize_message(data, ClockMsg).clock
                 self.last_clock_ns = tick.sec * 1_000_000_000 + tick.nanosec
                 write(topic, self.last_clock_ns, data)
             else:
                 write(topic, self.log_time_ns(), data)
+            if short and topic in short and self._taken(topic) >= short[topic]:
+                del short[topic]
+                if not short:
+                    self._confirm_step()
         return on_message
 
     def _add_topic(self, topic: str) -> None:
@@ -152,12 +212,17 @@ class RecorderNode(Node):
         self.writer.add_topic(topic, self.types[topic],
                               [rosqos.from_rclpy(i.qos_profile) for i in infos],
                               hashes.pop() if len(hashes) == 1 else None)
+        if len(infos) > 1 and topic in self.tallies:  # their numbers interleave
+            self.tallies[topic].countable = False
 
     def finish(self) -> None:
-        """Declare the subscribed topics that stayed silent (they appear with 0 messages)."""
+        """Declare the subscribed topics that stayed silent (they appear with 0 messages),
+        and write what each topic missed into the bag's metadata (``colcos_bag.losses``)."""
         for topic in self.subs:
             if topic not in self.writer.topics:
                 self._add_topic(topic)
+        self.writer.custom_data.update(custom_data(
+            {topic: tally.count for topic, tally in self.tallies.items()}))
 
     def report(self) -> None:
         summary = self.writer.summary

@@ -32,15 +32,24 @@ def format_info(info: BagInfo) -> str:
         f"Start:             {_time(info.start_ns)}",
         f"End:               {_time(info.end_ns)}",
         f"Messages:          {info.message_count}",
-        f"Topic information: {len(info.topics)} topics",
     ]
+    if info.missed:
+        counted = [c for c in info.missed.values() if c is not None]
+        unknown = len(info.missed) - len(counted)
+        lines.append(f"Missed messages:   {sum(counted)} (publisher sequence gaps"
+                     + (f"; {unknown} topics not countable)" if unknown else ")"))
+    lines.append(f"Topic information: {len(info.topics)} topics")
     width = max((len(t.name) for t in info.topics), default=0)
     type_width = max((len(t.type) for t in info.topics), default=0)
     for topic in info.topics:
         qos = topic.offered_qos[0] if topic.offered_qos else None
         offered = (f"{qos.reliability}/{qos.durability}" if qos else "no publisher seen")
+        missed = ""
+        if topic.name in info.missed:
+            count = info.missed[topic.name]
+            missed = f" | Missed: {'unknown' if count is None else count}"
         lines.append(f"  Topic: {topic.name:<{width}} | Type: {topic.type:<{type_width}} | "
-                     f"Count: {topic.message_count:>7} | Serialization Format: "
+                     f"Count: {topic.message_count:>7}{missed} | Serialization Format: "
                      f"{topic.serialization_format} | QoS: {offered}")
     return "\n".join(lines)
 

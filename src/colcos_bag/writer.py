@@ -82,7 +82,7 @@ class BagfileInformation(TypedDict):
     compression_mode: str
     relative_file_paths: list[str]
     files: list[FileEntry]
-    custom_data: None
+    custom_data: dict[str, str] | None
     ros_distro: str
 
 
@@ -138,8 +138,10 @@ def storage_name(bag: Path) -> str:
     return f"{bag.name}_0.mcap"
 
 
-def metadata_dict(summary: Summary, files: Sequence[str]) -> Metadata:
-    """The content of metadata.yaml (rosbag2 version 9, one storage file)."""
+def metadata_dict(summary: Summary, files: Sequence[str],
+                  custom_data: dict[str, str] | None = None) -> Metadata:
+    """The content of metadata.yaml (rosbag2 version 9, one storage file); ``custom_data``:
+    rosbag2's free mapping of strings (None: none)."""
     start = summary.start_ns or 0
     duration = (summary.end_ns or 0) - start
     return {"rosbag2_bagfile_information": {
@@ -155,17 +157,18 @@ def metadata_dict(summary: Summary, files: Sequence[str]) -> Metadata:
         "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": start},
                    "duration": {"nanoseconds": duration},
                    "message_count": summary.message_count} for name in files],
-        "custom_data": None,
+        "custom_data": dict(custom_data) if custom_data else None,
         "ros_distro": ROS_DISTRO,
     }}
 
 
-def write_metadata(bag: Path, summary: Summary, files: Sequence[str]) -> Path:
+def write_metadata(bag: Path, summary: Summary, files: Sequence[str],
+                   custom_data: dict[str, str] | None = None) -> Path:
     """Write metadata.yaml atomically (temporary file, then rename)."""
     path = bag / "metadata.yaml"
     tmp = bag / "metadata.yaml.tmp"
-    tmp.write_text(yaml.safe_dump(metadata_dict(summary, files), sort_keys=False),
-                   encoding="utf-8")
+    tmp.write_text(yaml.safe_dump(metadata_dict(summary, files, custom_data),
+                                  sort_keys=False), encoding="utf-8")
     os.replace(tmp, path)
     return path
 
@@ -256,6 +259,7 @@ class BagWriter:
         self.path.mkdir(parents=True)
         self.file_name = storage_name(self.path)
         self.summary = Summary()
+        self.custom_data: dict[str, str] = {}  # metadata.yaml's custom_data, written at close
         self._seq = 0
         self.storage: McapStorage | None = McapStorage(
             WriteThrough(self.path / self.file_name), chunk_bytes)
@@ -300,8 +304,8 @@ class BagWriter:
         """Finish the MCAP file (summary, indexes) and write metadata.yaml; idempotent."""
         if self.storage is not None:
             storage, self.storage = self.storage, None
-            meta = metadata_dict(self.summary, [self.file_name])
+            meta = metadata_dict(self.summary, [self.file_name], self.custom_data)
             storage.close(yaml.safe_dump(meta["rosbag2_bagfile_information"],
                                          sort_keys=False))
-            write_metadata(self.path, self.summary, [self.file_name])
+            write_metadata(self.path, self.summary, [self.file_name], self.custom_data)
         return self.path / "metadata.yaml"
