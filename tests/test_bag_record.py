@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from support import BIN, ROOT, Processes
+from support import BIN, ROOT, Processes, cpu_hogs
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
@@ -20,20 +20,20 @@ from rosprobe import _Participant
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from colcos_bag import definitions, reader
+from colcos_bag import definitions, losses, reader
 from colcos_bag.errors import BagError
 from colcos_interfaces_py.qos import INFINITE, Qos
 from colcos_bag.metadata_qos import dump_profiles, load_profiles, playback_profile
 from colcos_bag.recover import recover
 from colcos_bag.writer import BagWriter
-from colcos_interfaces_py import names
+from colcos_interfaces_py import codec, names
 from colcos_runtime import qos
 
 JAZZY = get_typestore(Stores.ROS2_JAZZY)
 SHORT_WORLD = {"robots": {"count": 2}, "trial": {"t_out_s": 6.0, "seed": 3}}
 PLAIN_MODULES = ["colcos_bag.definitions", "colcos_bag.metadata_qos", "colcos_bag.writer",
                  "colcos_bag.reader", "colcos_bag.recover", "colcos_bag.selection",
-                 "colcos_bag.report"]
+                 "colcos_bag.report", "colcos_bag.losses"]
 
 
 def joint_state(stamp_ns: int, left: float) -> bytes:
@@ -102,6 +102,9 @@ def test_qos_profiles_round_trip_as_rosbag2_writes_them():
           "liveliness": 1}
     assert load_profiles([v8]) == offered
     assert playback_profile(offered) == Qos(depth=10, durability="transient_local")
+    # Reliable and volatile: keep-all, nothing unacknowledged is dropped.
+    assert playback_profile((Qos(history="unknown", depth=0),)) == Qos(history="keep_all")
+    assert playback_profile(()) == Qos(history="keep_all")
 
 
 def test_writer_reader_round_trip_and_third_party_readers(tmp_path):
@@ -166,6 +169,43 @@ def assert_third_party_readers_agree(bag: Path) -> int:
         if stored.type == "sensor_msgs/msg/JointState":
             assert list(m.ros_msg.velocity) == list(ours[raws.index(stored)][2].velocity)
     return len(raws)
+
+
+def test_sequence_gaps_count_what_was_missed():
+    tally = losses.SequenceTally()
+    for seq in (1, 2, 5, 6, 10):  # 3, 4 and 7-9 missed
+        tally.take(seq)
+    assert (tally.received, tally.count, tally.writers) == (5, 5, 1)
+    for seq in (1, 3):  # a restarted publisher numbers from 1 again; 2 missed
+        tally.take(seq)
+    assert (tally.received, tally.count, tally.writers) == (7, 6, 2)
+    tally.take(None)  # a middleware without sequence numbers
+    assert tally.count is None
+
+
+def test_missed_counts_are_rosbag2_custom_data_and_colcos_bag_info_shows_them(tmp_path):
+    from colcos_bag.report import format_info
+
+    bag = tmp_path / "bag"
+    writer = BagWriter(bag)
+    writer.add_topic("/a", "sensor_msgs/msg/JointState", [Qos()])
+    writer.add_topic("/b", "sensor_msgs/msg/JointState", [Qos()])
+    writer.write("/a", 1, joint_state(1, 1.0))
+    writer.custom_data.update(losses.custom_data({"/a": 3, "/b": None}))
+    writer.close()
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    # rosbag2 reads custom_data as a mapping of strings.
+    assert meta["custom_data"] == {"colcos_bag.missed_messages:/a": "3",
+                                   "colcos_bag.missed_messages:/b": "unknown"}
+    info = reader.bag_info(bag)
+    assert info.missed == {"/a": 3, "/b": None}
+    text = format_info(info)
+    assert "Missed messages:   3 (publisher sequence gaps; 1 topics not countable)" in text
+    assert "| Count:       1 | Missed: 3 |" in text and "| Missed: unknown |" in text
+    (bag / "metadata.yaml").write_text(yaml.safe_dump({"rosbag2_bagfile_information": {
+        **meta, "custom_data": {"colcos_bag.missed_messages:/a": "-1"}}}))
+    with pytest.raises(BagError, match="count -1 must be >= 0"):
+        reader.bag_info(bag)
 
 
 def test_recover_keeps_every_complete_chunk(tmp_path):
@@ -284,6 +324,89 @@ def test_sigkill_then_recover_loses_at_most_the_last_flush_period(udp_only, proc
     assert f"recovered {len(kept)} messages" in done.stdout
 
 
+_BURST = """
+import sys, time, rclpy
+from pathlib import Path
+from rclpy.qos import QoSProfile
+from std_msgs.msg import String
+from colcos_runtime import rosmain
+rosmain.init(None)
+node = rclpy.create_node("burst_talker")
+pub = node.create_publisher(String, "/talk", QoSProfile(depth=1))  # reliable, keep last 1
+while pub.get_subscription_count() < 1:
+    time.sleep(0.01)
+time.sleep(0.5)
+def slowly(k0):
+    for k in range(k0, k0 + 5):
+        pub.publish(String(data=f"msg {k}"))
+        time.sleep(0.05)
+slowly(0)
+print("first", flush=True)
+while not Path(sys.argv[1]).exists():  # the recorder is stopped now
+    time.sleep(0.01)
+for k in range(5, 305):  # 6 MB it cannot take: the one-deep queue keeps only the last
+    pub.publish(String(data=f"msg {k} " + "x" * 20_000))
+print("burst", flush=True)
+while not Path(sys.argv[2]).exists():  # the recorder runs again
+    time.sleep(0.01)
+time.sleep(1.0)
+slowly(305)
+print("published", flush=True)
+time.sleep(30)
+"""
+
+
+def test_a_recording_counts_what_it_missed_from_the_publishers_sequence(procs, tmp_path):
+    """A recorder that cannot keep up (here stopped with SIGSTOP during a burst into a
+    keep-last-1 publisher) writes, per topic, how many messages it missed: received plus
+    missed is what was published."""
+    bag = tmp_path / "bag"
+    rec = procs.start("rec", [str(BIN / "colcos-bag"), "record", "-o", str(bag), "/talk"])
+    stopped, resumed = tmp_path / "stopped", tmp_path / "resumed"
+    talker = procs.start("talker", [sys.executable, "-c", _BURST, str(stopped), str(resumed)])
+    wait_for(talker.log_path, "first", 30.0)
+    time.sleep(0.3)
+    rec.send_signal(signal.SIGSTOP)
+    try:
+        stopped.touch()
+        wait_for(talker.log_path, "burst", 30.0)
+    finally:
+        rec.send_signal(signal.SIGCONT)
+    resumed.touch()
+    wait_for(talker.log_path, "published", 30.0)
+    time.sleep(0.5)
+    rec.send_signal(signal.SIGINT)
+    assert rec.wait(timeout=10) == 0, rec.log_path.read_text()
+    got = [int(text.split()[1]) for text in talk_messages(bag)]
+    info = reader.bag_info(bag)
+    print(f"burst of 300 into a stopped recorder: received {len(got)} of 310, "
+          f"missed {info.missed}")
+    assert got[:5] == list(range(5)) and got[-5:] == list(range(305, 310))
+    assert got == sorted(got) and len(got) < 310
+    assert info.missed == {"/talk": 310 - len(got)}
+    assert f"Missed messages:   {310 - len(got)} (publisher sequence gaps)" in (
+        rec.log_path.read_text())
+
+
+def test_a_real_time_recording_says_what_it_missed(udp_only, procs, tmp_path):
+    world = tmp_path / "world.yaml"
+    world.write_text(yaml.safe_dump(SHORT_WORLD))
+    out = tmp_path / "run"
+    done = procs.run([str(ROOT / "scripts" / "deploy.sh"), "--out", str(out), "--no-plot",
+                      "--record", "--config", str(world), "--timing", "realtime"], 120.0)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "the recorder neither" in (out / "logs" / "arena.log").read_text()
+    info = reader.bag_info(out / "bag")
+    assert set(info.missed) == {t.name for t in info.topics} and len(info.topics) >= 11
+    assert all(isinstance(count, int) and count >= 0 for count in info.missed.values())
+    shown = subprocess.run([str(BIN / "colcos-bag"), "info", str(out / "bag")],
+                           capture_output=True, text=True, check=True).stdout
+    assert f"Missed messages:   {sum(info.missed.values())} (publisher sequence gaps)" in shown
+    assert shown.count("| Missed: ") == len(info.topics)
+    print(f"real time, 2 robots: missed {sum(info.missed.values())} of "
+          f"{info.message_count + sum(info.missed.values())} messages")
+
+
 def deploy(procs: Processes, out: Path, *args: str, timeout: float = 120.0) -> dict:
     done = procs.run([str(ROOT / "scripts" / "deploy.sh"), "--out", str(out), "--no-plot",
                       "--record", *args], timeout)
@@ -294,6 +417,9 @@ def deploy(procs: Processes, out: Path, *args: str, timeout: float = 120.0) -> d
         f"{unresponsive} marked unresponsive: see docs/bag.md, 'Known problem' (the arena's "
         "start-up barrier counts the recorder as a robot)\n"
         + (out / "logs" / "arena.log").read_text())
+    arena_log = (out / "logs" / "arena.log").read_text()
+    if record["timing"] == "lockstep":  # the recorder was in the barrier all along
+        assert "the recorder did not confirm" not in arena_log, arena_log
     return record
 
 
@@ -315,20 +441,42 @@ def assert_complete(bag: Path, record: dict) -> None:
     readings = sum(counts.get(k, 0) for k in expected if k.endswith(("colour_sensors",
                                                                      "proximity")))
     assert readings == 2 * steps * len(record["robots"]) + 2 * resent
+    dt_ns = round(record["control_period_s"] * 1e9)
     for robot in (r["name"] for r in record["robots"]):
         for kind in ("colour_sensors", "proximity"):
             topic = f"/{robot}/{kind}"
             stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
                       for *_, m in reader.read_messages(bag, [topic])]
-            assert sorted(set(stamps)) == [k * round(record["control_period_s"] * 1e9)
-                                           for k in range(steps)], topic
+            assert sorted(set(stamps)) == [k * dt_ns for k in range(steps)], topic
             counts[topic] = len(set(stamps))
-    assert {k: counts.get(k) for k in expected} == expected
+        # One answer per step; besides, a robot without readings for hold_after_s (a
+        # step that took that long) sends one zero command stamped 1 ns after its last
+        # reading: no answer to any reading, but a message it sent.
+        topic = f"/{robot}/wheel_cmd"
+        commands = [(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, list(m.velocity))
+                    for *_, m in reader.read_messages(bag, [topic])]
+        answers = sorted(stamp for stamp, _ in commands if stamp % dt_ns == 0)
+        assert answers == [k * dt_ns for k in range(steps)], topic
+        assert all(stamp % dt_ns == 1 and velocity == [0.0, 0.0]
+                   for stamp, velocity in commands if stamp % dt_ns), (topic, commands)
+        counts[topic] = len(answers)
+    wrong = {k: counts.get(k) for k in expected if counts.get(k) != expected[k]}
+    assert wrong == {}, f"{steps} steps; {wrong}"
+    # The publishers' sequence numbers show no gap on any topic.
+    assert info.missed == dict.fromkeys(counts, 0)
     assert counts["/arena/pheromone_image"] >= 1 and counts["/arena/status"] >= 2
     types = {t.name: t.type for t in info.topics}
     assert types["/clock"] == "rosgraph_msgs/msg/Clock"
     assert types["/arena/status"] == "diagnostic_msgs/msg/DiagnosticArray"
     assert info.topic("/arena/pheromone_image").offered_qos[0].durability == "transient_local"
+
+
+def answers(commands: list[bytes], dt_ns: int) -> list[bytes]:
+    """The wheel commands (CDR) stamped with a step: the answers to readings."""
+    from rclpy.serialization import deserialize_message
+
+    return [raw for raw in commands
+            if codec.stamp_ns(deserialize_message(raw, JointState).header.stamp) % dt_ns == 0]
 
 
 def test_recorded_deployment_is_complete_readable_and_replays_into_a_fresh_robot(
@@ -344,7 +492,9 @@ def test_recorded_deployment_is_complete_readable_and_replays_into_a_fresh_robot
     clocks = [m.clock.sec * 10**9 + m.clock.nanosec
               for t, _, _, m in reader.read_messages(bag, ["/clock"])]
     assert clocks == [k * dt_ns for k in range(expected_steps(record))]
-    recorded = [r.data for r in reader.read_raw(bag, ["/robot_1/wheel_cmd"])]
+    # The answers to the readings (not a zero command of a robot left without readings
+    # for hold_after_s, which the bag may hold too).
+    recorded = answers([r.data for r in reader.read_raw(bag, ["/robot_1/wheel_cmd"])], dt_ns)
 
     # Replay robot_1's sensors into a fresh robot_1 (same seed): the same commands.
     sink = CommandSink("robot_1", int(ros_env["ROS_DOMAIN_ID"]))
@@ -354,12 +504,13 @@ def test_recorded_deployment_is_complete_readable_and_replays_into_a_fresh_robot
         player = procs.start("play", [str(BIN / "colcos-bag"), "play", str(bag), "--topics",
                                       "/robot_1/colour_sensors", "/robot_1/proximity",
                                       "--wait-for-subscribers", "30"])
-        assert sink.spin_until(lambda: len(sink.raw) >= len(recorded), 60.0), (
-            f"{len(sink.raw)} of {len(recorded)} commands\nplayer:\n"
+        assert sink.spin_until(lambda: len(answers(sink.raw, dt_ns)) >= len(recorded),
+                               60.0), (
+            f"{len(answers(sink.raw, dt_ns))} of {len(recorded)} commands\nplayer:\n"
             f"{player.log_path.read_text()}\nrobot:\n{robot.log_path.read_text()}")
         assert player.wait(timeout=30) == 0
         assert sink.spin_until(lambda: False, 0.3) is False  # nothing more arrives
-        assert sink.raw == recorded
+        assert answers(sink.raw, dt_ns) == recorded
     finally:
         sink.close()
 
@@ -382,14 +533,19 @@ def test_a_recorded_start_waits_on_the_recorders_matched_file_not_its_log(
     assert_complete(out / "bag", json.loads((out / "result.json").read_text()))
 
 
-def test_twelve_robots_at_full_speed_every_message_is_recorded(udp_only, procs, tmp_path):
+@pytest.mark.parametrize("load", ["idle", "both cores busy"])
+def test_twelve_robots_at_full_speed_every_message_is_recorded(udp_only, procs, tmp_path,
+                                                               load):
+    """In lockstep the recorder is in the step barrier: the bag holds every message of
+    every step, also while a busy loop runs on every core."""
     world = tmp_path / "world.yaml"
     world.write_text(yaml.safe_dump({"robots": {"count": 12}, "trial": {"t_out_s": 4.0}}))
     out = tmp_path / "run"
-    record = deploy(procs, out, "--config", str(world), timeout=150.0)
+    with cpu_hogs(0 if load == "idle" else None):
+        record = deploy(procs, out, "--config", str(world), timeout=300.0)
     assert len(record["robots"]) == 12
     assert_complete(out / "bag", record)
-    print(f"N = 12: {expected_steps(record)} steps, "
+    print(f"N = 12 ({load}): {expected_steps(record)} steps, "
           f"{reader.bag_info(out / 'bag').message_count} messages, real-time factor "
           f"{record['real_time_factor']}")
 

@@ -45,11 +45,15 @@ def playback_profile(offered: Sequence[Qos]) -> Qos:
     """The profile a player offers for a topic: the recorded publishers' (as rosbag2 does).
 
     Reliability and durability follow the recorded publishers when they all agree, else
-    reliable/volatile; history is keep_last with the recorded depth (10 when the
-    middleware reported none, as DDS discovery does not carry it).
+    reliable/volatile. A reliable volatile topic is played keep-all: a sample leaves the
+    player's queue only once every matched subscriber has acknowledged it, so one that is
+    slow, or that matched the player after the player matched it, is sent every sample
+    (a keep-last queue drops the oldest unacknowledged one when full). Otherwise history is
+    keep_last with the recorded depth (10 when the middleware reported none, as DDS
+    discovery does not carry it): a transient-local queue is what late joiners get.
     """
     if not offered:
-        return Qos()
+        return Qos(history="keep_all")
     first = offered[0]
     same = all((p.reliability, p.durability) == (first.reliability, first.durability)
                for p in offered)
@@ -60,7 +64,9 @@ def playback_profile(offered: Sequence[Qos]) -> Qos:
     if durability not in ("volatile", "transient_local"):
         durability = "volatile"
     depth = max((p.depth for p in offered if p.history == "keep_last"), default=0)
-    return Qos(history="keep_last", depth=depth if depth > 0 else 10,
+    lossless = (reliability, durability) == ("reliable", "volatile")
+    return Qos(history="keep_all" if lossless else "keep_last",
+               depth=depth if depth > 0 else 10,
                reliability=reliability, durability=durability,
                deadline=first.deadline if same else INFINITE,
                lifespan=first.lifespan if same else INFINITE)

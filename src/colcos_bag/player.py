@@ -28,16 +28,15 @@ from colcos_bag.recorder import message_class
 
 PLAYER_NODE = "colcos_bag_player"
 CLOCK_TOPIC = "/clock"
-CLOCK_DEPTH = 10
 # After every played topic has a subscriber: time for the subscribers' side of discovery.
-# The player can see a subscriber before that subscriber has matched the player's writer,
-# and a volatile sample sent in between is lost to it (a replayed robot then misses its
-# first readings).
+# The player can see a subscriber before that subscriber has matched the player's writer;
+# a reliable keep-all queue re-sends it what was sent in between once it has, and this
+# second lets the playback start with every subscriber matched.
 SETTLE_S = 1.0
 # At the end, how long to wait for every subscriber to acknowledge every reliable sample: a
-# subscriber the player matched but which had not matched the player yet gets the lost
-# samples re-sent once it has, but only while the player's publishers exist (a listener
-# would miss the last messages of a short bag as the player exits).
+# subscriber the player matched but which had not matched the player yet gets the samples
+# re-sent once it has, but only while the player's publishers exist (a listener would
+# miss the last messages of a short bag as the player exits).
 DRAIN_S = 5.0
 
 
@@ -72,10 +71,10 @@ class PlayerNode(Node):
             t.name: self.create_publisher(message_class(t.type), t.name,
                                           rosqos.to_rclpy(playback_profile(t.offered_qos)))
             for t in chosen}
-        # Depth 10 as the played topics: a subscriber that the publisher has matched but
-        # that has not matched it yet gets the first ticks again once it has.
+        # Keep-all as the played reliable topics: a subscriber that the publisher has
+        # matched but that has not matched it yet gets the first ticks once it has.
         self.clock_pub = (self.create_publisher(Clock, CLOCK_TOPIC, rosqos.to_rclpy(
-            Qos(depth=CLOCK_DEPTH))) if options.clock_hz is not None else None)
+            Qos(history="keep_all"))) if options.clock_hz is not None else None)
         self.published = 0
         self.to_play = sum(t.message_count for t in chosen)
         for topic in chosen:
