@@ -9,13 +9,12 @@ import cv2
 import numpy as np
 import pytest
 
-from colcos_arena import result, trajectory
 from colcos_arena.trajectory import Trajectory
-from colcos_experiments import engine, plot, scene, video
+from colcos_experiments import plot, scene, video
 from colcos_experiments.run_view import RobotEvents, RunView, load_run
 from colcos_interfaces_py.screen import arena_to_screen
-from colcos_interfaces_py.settings import replace_path
-from colcos_interfaces_py.world import WorldConfig, load
+from colcos_interfaces_py.world import load
+from engine_runs import engine_run_dir
 
 
 # --- the scene model ------------------------------------------------------------------------
@@ -111,18 +110,10 @@ def test_bad_rates_are_refused_by_value(speedup: float, fps: float, message: str
 # --- a video of a real trial --------------------------------------------------------------
 
 @pytest.fixture(scope="module")
-def config() -> WorldConfig:
-    cfg = load(None, {"robots.count": 2, "arena.pixels_x": 384, "arena.pixels_y": 216})
-    return replace_path(cfg, "trial.t_out_s", 120.0, "world")
-
-
-@pytest.fixture(scope="module")
-def run_dir(tmp_path_factory: pytest.TempPathFactory, config: WorldConfig) -> Path:
-    run = engine.run(config, [6], record=True)
-    assert run.trajectory is not None and run.sim.success[0]
-    out = tmp_path_factory.mktemp("run")
-    result.write(result.trial_record(run.sim, 0), out)
-    trajectory.write(trajectory.from_batch(run.trajectory, run.sim.release_step, config.dt), out)
+def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = engine_run_dir(tmp_path_factory.mktemp("run"), {
+        "robots.count": 2, "arena.pixels_x": 384, "arena.pixels_y": 216}, 120.0, 6)
+    assert load_run(out).path.released[-1].all()  # a success: both released at the end
     return out
 
 

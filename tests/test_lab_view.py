@@ -15,12 +15,10 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from colcos_arena import result, trajectory
-from colcos_experiments import engine, rerun_log, scene, view
+from colcos_experiments import rerun_log, scene, view
 from colcos_experiments.run_view import load_run, screen_key
 from colcos_interfaces_py.screen import arena_to_screen
-from colcos_interfaces_py.settings import replace_path
-from colcos_interfaces_py.world import load
+from engine_runs import engine_run_dir
 from sockets import listening
 from support import BIN
 
@@ -32,14 +30,8 @@ def _rgba(rgb: tuple[int, int, int]) -> int:
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    cfg = load(None, {"robots.count": 3, "arena.pixels_x": 286, "arena.pixels_y": 160})
-    cfg = replace_path(cfg, "trial.t_out_s", 200.0, "world")
-    run = engine.run(cfg, [8], record=True)
-    assert run.trajectory is not None
-    out = tmp_path_factory.mktemp("run")
-    result.write(result.trial_record(run.sim, 0), out)
-    trajectory.write(trajectory.from_batch(run.trajectory, run.sim.release_step, cfg.dt), out)
-    return out
+    return engine_run_dir(tmp_path_factory.mktemp("run"), {
+        "robots.count": 3, "arena.pixels_x": 286, "arena.pixels_y": 160}, 200.0, 8)
 
 
 @pytest.fixture(scope="module")

@@ -15,12 +15,10 @@ import numpy as np
 import pytest
 
 from browser import CHROMIUM, poll_screenshots
-from colcos_arena import result, trajectory
-from colcos_experiments import engine, rerun_log, scene, view
+from engine_runs import engine_run_dir
+from colcos_experiments import rerun_log, scene, view
 from colcos_experiments.run_view import load_run
 from colcos_interfaces_py.screen import arena_to_screen
-from colcos_interfaces_py.settings import replace_path
-from colcos_interfaces_py.world import load
 from support import BIN
 
 if not CHROMIUM.is_file():
@@ -35,15 +33,8 @@ PIXELS = (286, 160)
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Three robots for 40 s (seed 2): two released, one goal still free."""
-    cfg = load(None, {"robots.count": 3, "arena.pixels_x": PIXELS[0],
-                      "arena.pixels_y": PIXELS[1]})
-    cfg = replace_path(cfg, "trial.t_out_s", 40.0, "world")
-    run = engine.run(cfg, [2], record=True)
-    assert run.trajectory is not None
-    out = tmp_path_factory.mktemp("run")
-    result.write(result.trial_record(run.sim, 0), out)
-    trajectory.write(trajectory.from_batch(run.trajectory, run.sim.release_step, cfg.dt), out)
-    return out
+    return engine_run_dir(tmp_path_factory.mktemp("run"), {
+        "robots.count": 3, "arena.pixels_x": PIXELS[0], "arena.pixels_y": PIXELS[1]}, 40.0, 2)
 
 
 def _free_port() -> int:

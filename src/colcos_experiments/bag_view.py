@@ -7,7 +7,9 @@ the world (arena, pheromones, goals, release times) from the run's ``result.json
 
 from __future__ import annotations
 
+import argparse
 import re
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,7 +18,14 @@ import numpy as np
 from colcos_arena.trajectory import Trajectory
 from colcos_bag.errors import BagError
 from colcos_bag.reader import bag_info, read_messages
-from colcos_experiments.run_view import RunView, Screens, read_record, run_title, view_of
+from colcos_experiments.run_view import (
+    RunView,
+    Screens,
+    load_run,
+    read_record,
+    run_title,
+    view_of,
+)
 from colcos_interfaces_py import codec, names
 from colcos_interfaces_py.errors import MessageFormatError
 from colcos_interfaces_py.spec import DEFAULT_SPEC, SENSOR_COUNT
@@ -133,3 +142,36 @@ def load_bag(bag: Path, robot: int = 1, run_dir: Path | None = None) -> BagRun:
         np.array([commands[s] for s in sorted(commands)], dtype=np.float64).reshape(-1, 2),
         rel, malformed)
     return BagRun(view, trace, dropped)
+
+
+def add_source_arguments(parser: argparse.ArgumentParser, bag_help: str,
+                         robot_help: str) -> None:
+    """A run directory, or ``--bag`` with ``--run`` and ``--robot``: what a tool shows."""
+    parser.add_argument("run_dir", type=Path, nargs="?",
+                        help="run directory (result.json, trajectory.csv)")
+    parser.add_argument("--bag", type=Path, help=bag_help)
+    parser.add_argument("--run", type=Path, help="with --bag: the run directory with its "
+                        "result.json (default: the bag's parent directory)")
+    parser.add_argument("--robot", type=int, default=1, metavar="I", help=robot_help)
+
+
+def load_source(parser: argparse.ArgumentParser, args: argparse.Namespace
+                ) -> tuple[RunView, BagRun | None]:
+    """The view of the run (and the bag read, if ``--bag``) that ``args`` name; usage errors
+    exit through ``parser``; what a bag had to leave out is said on stderr.
+
+    Raises:
+        READ_ERRORS: the run directory or bag cannot be read.
+    """
+    if (args.run_dir is None) == (args.bag is None):
+        parser.error("give a run directory or --bag BAG_DIR (one of them)")
+    if args.bag is None and (args.run is not None or args.robot != 1):
+        parser.error("--run and --robot go with --bag")
+    if args.bag is None:
+        return load_run(args.run_dir), None
+    run = load_bag(args.bag, args.robot, args.run)
+    for count, what in ((run.dropped_stamps, "pose stamps without every robot's pose"),
+                        (run.trace.malformed, "malformed readings or commands")):
+        if count:
+            print(f"{parser.prog}: {args.bag}: left out {count} {what}", file=sys.stderr)
+    return run.view, run

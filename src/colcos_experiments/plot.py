@@ -27,9 +27,8 @@ import sys
 from pathlib import Path
 
 from colcos_experiments import video
-from colcos_experiments.bag_view import READ_ERRORS, load_bag
+from colcos_experiments.bag_view import READ_ERRORS, add_source_arguments, load_source
 from colcos_experiments.run_figures import draw_heatmap, draw_sensor_traces, draw_trajectories
-from colcos_experiments.run_view import load_run
 
 BAG_FIGURES = "bag-plots"  # default output folder of --bag, inside the run directory
 VIDEO = "trial.mp4"
@@ -37,14 +36,9 @@ VIDEO = "trial.mp4"
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="colcos-plot", description=__doc__.splitlines()[0])
-    parser.add_argument("run_dir", type=Path, nargs="?",
-                        help="run directory (result.json, trajectory.csv)")
-    parser.add_argument("--bag", type=Path, help="draw from this bag instead (paths, screen "
-                        "images, one robot's sensors and commands)")
-    parser.add_argument("--run", type=Path, help="with --bag: the run directory with its "
-                        "result.json (default: the bag's parent directory)")
-    parser.add_argument("--robot", type=int, default=1, metavar="I",
-                        help="with --bag: whose sensor traces to draw (default 1)")
+    add_source_arguments(parser, "draw from this bag instead (paths, screen images, one "
+                         "robot's sensors and commands)",
+                         "with --bag: whose sensor traces to draw (default 1)")
     parser.add_argument("-o", "--out", type=Path, help="where to write the PNGs (default: the "
                         f"run directory; with --bag: RUN_DIR/{BAG_FIGURES})")
     parser.add_argument("--at", type=float, help="heat map time in s (default: the end)")
@@ -63,33 +57,21 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
-    if (args.run_dir is None) == (args.bag is None):
-        parser.error("give a run directory or --bag BAG_DIR (one of them)")
-    if args.bag is None and (args.run is not None or args.robot != 1):
-        parser.error("--run and --robot go with --bag")
     try:
         video.frame_times(0.0, 0.0, args.speedup, args.fps)
         video.video_size_check(args.video_width)
     except video.VideoError as err:
         parser.error(str(err))
     try:
-        if args.bag is None:
-            view = load_run(args.run_dir)
-            out = args.out or args.run_dir
-        else:
-            run = load_bag(args.bag, args.robot, args.run)
-            view = run.view
-            out = args.out or (args.run or args.bag.absolute().parent) / BAG_FIGURES
-            for count, what in ((run.dropped_stamps, "pose stamps without every robot's pose"),
-                                (run.trace.malformed, "malformed readings or commands")):
-                if count:
-                    print(f"colcos-plot: {args.bag}: left out {count} {what}", file=sys.stderr)
+        view, run = load_source(parser, args)
     except READ_ERRORS as err:
         print(f"colcos-plot: {err}", file=sys.stderr)
         return 2
+    out = args.out or (args.run_dir if run is None
+                       else (args.run or args.bag.absolute().parent) / BAG_FIGURES)
     out.mkdir(parents=True, exist_ok=True)
     written = [draw_trajectories(view, out), draw_heatmap(view, out, args.at)]
-    if args.bag is not None:
+    if run is not None:
         written.append(draw_sensor_traces(run.trace, view.title, out))
     if args.video:
         try:

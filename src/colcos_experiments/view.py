@@ -25,9 +25,8 @@ import urllib.parse
 from pathlib import Path
 from types import FrameType
 
-from colcos_experiments.bag_view import READ_ERRORS, load_bag
+from colcos_experiments.bag_view import READ_ERRORS, add_source_arguments, load_source
 from colcos_experiments.rerun_log import INSTALL, log_run
-from colcos_experiments.run_view import load_run
 
 HOST = "127.0.0.1"
 WEB_PORT, GRPC_PORT = 9090, 9876  # Rerun's own defaults
@@ -36,14 +35,9 @@ READY_TIMEOUT_S = 30.0
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="colcos-view", description=__doc__.splitlines()[0])
-    p.add_argument("run_dir", type=Path, nargs="?", help="run directory (result.json, "
-                   "trajectory.csv)")
-    p.add_argument("--bag", type=Path, help="view this bag instead (the recorded screen, "
-                   "poses, one robot's sensors and commands)")
-    p.add_argument("--run", type=Path, help="with --bag: the run directory with its "
-                   "result.json (default: the bag's parent directory)")
-    p.add_argument("--robot", type=int, default=1, metavar="I",
-                   help="with --bag: whose sensors and commands to show (default 1)")
+    add_source_arguments(p, "view this bag instead (the recorded screen, poses, one robot's "
+                         "sensors and commands)",
+                         "with --bag: whose sensors and commands to show (default 1)")
     p.add_argument("--save", type=Path, metavar="FILE.rrd", help="write the recording to "
                    "this file and exit (for Rerun's desktop viewer: rerun FILE.rrd)")
     p.add_argument("--host", default=HOST, help=f"address the servers bind to (default {HOST}"
@@ -129,22 +123,15 @@ def serve(rrd: Path, host: str, web_port: int, grpc_port: int, binary: Path) -> 
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
-    if (args.run_dir is None) == (args.bag is None):
-        parser.error("give a run directory or --bag BAG_DIR (one of them)")
-    if args.bag is None and (args.run is not None or args.robot != 1):
-        parser.error("--run and --robot go with --bag")
     for flag, port in (("--port", args.port), ("--grpc-port", args.grpc_port)):
         if not 1 <= port <= 65535:
             parser.error(f"{flag} {port}: expected a TCP port, 1 to 65535")
     try:
-        if args.bag is None:
-            view, trace = load_run(args.run_dir), None
-        else:
-            run = load_bag(args.bag, args.robot, args.run)
-            view, trace = run.view, run.trace
+        view, run = load_source(parser, args)
     except READ_ERRORS as err:
         print(f"colcos-view: {err}", file=sys.stderr)
         return 2
+    trace = None if run is None else run.trace
     with tempfile.TemporaryDirectory(prefix="colcos-view-") as tmp:
         rrd = args.save or Path(tmp) / "run.rrd"
         try:
