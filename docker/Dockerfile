@@ -1,6 +1,6 @@
 # colcos in a container: the same scripts as on a host (docker/compose.yaml runs the arena
-# and each robot in its own container). NOT exercised by CI here (no Docker engine on these
-# machines); tests/test_project_docker_files.py checks that it agrees with the scripts.
+# and each robot in its own container). CI builds and runs it with podman (docker/check.sh;
+# docs/docker.md); without a registry, docker/build-base.sh makes the base image.
 FROM python:3.11-slim-bookworm
 RUN apt-get update && apt-get install -y --no-install-recommends procps iproute2 \
     && rm -rf /var/lib/apt/lists/*

@@ -1,7 +1,7 @@
 # The arena and N robots as separate containers (here N = 6, the paper's deployment), each
 # running the same script as on a host (scripts/arena.sh, scripts/robot.sh INDEX SEED).
-# NOT exercised by CI here (no Docker engine on these machines); tests/test_project_docker_files.py
-# checks only that it agrees with the scripts and the world config. Usage, from the repo root:
+# CI runs this file as it is with podman-compose (docker/check.sh; docs/docker.md) and
+# compares the result with the same deployment on a host. Usage, from the repo root:
 #   docker compose -f docker/compose.yaml up --build --abort-on-container-exit
 # The arena writes result.json (and trajectory.csv) into ./runs/latest on the host.
 # Another N: set robots.count=N on the arena and list robot_1 ... robot_N (one service each:
