@@ -1,4 +1,8 @@
-"""docker/: the Dockerfile and compose.yaml agree with the scripts (no Docker engine here)."""
+"""docker/: the Dockerfile and compose.yaml agree with the scripts, and the tools that build
+and run them (build-base.sh, check.sh, run by .ci/run) agree with the files.
+
+docker/check.sh itself builds the images and runs the deployments with podman (CI).
+"""
 
 from __future__ import annotations
 
@@ -88,3 +92,33 @@ def test_environment_agrees_with_the_scripts():
         assert env["FASTDDS_BUILTIN_TRANSPORTS"] == "UDPv4"
         assert set(env) == {"ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE",
                             "FASTDDS_BUILTIN_TRANSPORTS"}
+
+
+def test_the_base_image_is_tagged_as_the_dockerfile_base():
+    base = next(args for op, args in dockerfile() if op == "FROM")
+    build_base = (DOCKER / "build-base.sh").read_text(encoding="utf-8")
+    # A short name on Docker Hub: docker.io/library/NAME.
+    assert f"python=docker.io/library/{base}\n" in build_base
+
+
+def test_tools_answer_help_and_refuse_unknown_options():
+    for tool in ("build-base.sh", "check.sh"):
+        script = DOCKER / tool
+        assert script.stat().st_mode & 0o111, f"{script} is not executable"
+        shown = subprocess.run([str(script), "--help"], capture_output=True, text=True)
+        assert shown.returncode == 0 and shown.stdout.startswith(f"usage: docker/{tool}")
+        refused = subprocess.run([str(script), "--colour"], capture_output=True, text=True)
+        assert refused.returncode == 2
+        assert refused.stderr == f"{tool}: unknown option '--colour' (see --help)\n"
+    assert "77 podman cannot run here" in subprocess.run(
+        [str(DOCKER / "check.sh"), "--help"], capture_output=True, text=True).stdout
+    refused = subprocess.run([str(DOCKER / "check.sh"), "--no-build"], capture_output=True,
+                             text=True)
+    assert refused.returncode == 2 and "--no-build needs --dir DIR" in refused.stderr
+
+
+def test_ci_runs_the_container_check_after_the_tests():
+    lines = [line.strip() for line in (ROOT / ".ci" / "run").read_text().splitlines()]
+    assert lines.index("./test.sh -q") < lines.index("docker/check.sh || rc=$?")
+    # Podman unavailable (77): a failure under CI=true, a skip elsewhere.
+    assert 'if [ "$rc" = 77 ]; then' in lines and 'if [ "${CI:-}" = true ]; then' in lines
