@@ -90,6 +90,7 @@ arena_args=(--config "$out/world.yaml" --out "$out")
 robot_args=(--config "$out/world.yaml")
 rm -f "$out/result.json"  # never summarise an earlier run's result
 pids=()
+robot_pids=()
 follower=""
 recorder=""
 # The recorder gets 10 s to close its bag (colcos-bag recover DIR/bag if killed).
@@ -141,6 +142,7 @@ start_robots() {
         colcos-robot "${robot_args[@]}" --ros-args -r "__ns:=/robot_${i}" -p "seed:=${seed}" \
             > "$out/logs/robot_${i}.log" 2>&1 &
         pids+=("$!")
+        robot_pids+=("$!")
     done
 }
 # Wait until the recorder has matched every robot's wheel_cmd (its --matched-file lists
@@ -212,11 +214,13 @@ follower=$!
 $record || start_robots
 
 # Wait for the arena; a robot dying first is reported (the arena marks it unresponsive).
+# The robots go as soon as the trial is over (its result.json is there, or the arena has
+# exited): one without readings for a while sends a zero command (holding still), which is
+# no message of the trial and must not reach the bag while the arena and the recorder finish.
+while kill -0 "$arena" 2>/dev/null && [ ! -f "$out/result.json" ]; do sleep 0.1; done
+for pid in "${robot_pids[@]}"; do kill -TERM "$pid" 2>/dev/null; done
 wait "$arena"
 rc=$?
-# The robots go first: one without readings for a while sends a zero command (holding
-# still), which is no message of the trial and must not reach the bag.
-for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null; done
 wait "$follower" 2>/dev/null
 stop_recorder  # before stop_all, which waits for every child
 stop_all
