@@ -113,10 +113,15 @@ class Endpoints:
 
     def unmatched(self, wait_for: Collection[str]) -> list[str]:
         """Topics we publish with a listener not matched yet, or without every ``wait_for``
-        node among their listeners."""
+        node among their listeners; and, with the recorder in the lockstep barrier, its
+        answer topic until our subscription has matched a publisher of it."""
         extra = [] if self.step_sent_pub is None else [self.step_sent_pub]
-        return startup.unmatched_topics([self._topic(p) for p in (
+        topics = startup.unmatched_topics([self._topic(p) for p in (
             *self._step_publishers(), *extra)], wait_for)
+        if (self.step_recorded_sub is not None
+                and self.step_recorded_sub.get_publisher_count() < 1):
+            topics.append(self.step_recorded_sub.topic_name)
+        return topics
 
     def _commanders(self, i: int) -> set[startup.Participant]:
         return {(e.node_name, e.node_namespace) for e in
