@@ -71,10 +71,17 @@ def test_the_last_row_shows_every_robot_where_the_run_left_it(
     final = scene.scene_at(run, len(run.path.times) - 1, image=False)
     assert _values(robots[-1].colors) == [_rgba(rerun_log.STATE_RGB[r.state])
                                           for r in final.robots]
-    assert _values(robots[-1].labels) == ["robot_1", "robot_2", "robot_3"]
+    names = [v for e, v in calls if e == "/arena/labels/robots"][-1]
+    assert _values(names.labels) == ["robot_1", "robot_2", "robot_3"]
+    radius = _values(robots[-1].radii)[0]  # one radius for every robot
+    below = np.array(_values(robots[-1].positions)) + [0.0, rerun_log.ROBOT_LABEL_BELOW
+                                                        * radius]
+    np.testing.assert_allclose(np.array(_values(names.positions)), below, rtol=1e-6)
+    goal_names = [v for e, v in calls if e == "/arena/labels/goals"][-1]
+    assert _values(goal_names.labels) == [f"goal {k}" for k in range(len(final.goals))]
     goals = [v for e, v in calls if e == "/arena/goals"][-1]
-    assert _values(goals.labels) == [g.occupant or f"goal {k}"
-                                     for k, g in enumerate(final.goals)]
+    assert _values(goals.colors) == [_rgba(rerun_log.HELD_GOAL_RGB if g.occupant
+                                           else rerun_log.FREE_GOAL_RGB) for g in final.goals]
     released = [v for e, v in calls if e == "/series/released"]
     assert _values(released[0].scalars) == [0.0]
     assert _values(released[-1].scalars) == [float(final.released)]
@@ -111,7 +118,8 @@ def test_the_recording_file_verifies_and_holds_every_entity(
     assert "1 file verified without error" in done.stdout + done.stderr
     assert {e for e, _ in calls if e.startswith("/")} == {  # the rest: the layout
         "/arena/screen", "/arena/robots", "/arena/headings", "/arena/sensors",
-        "/arena/goals", "/series/released", "/log",
+        "/arena/goals", "/arena/labels/robots", "/arena/labels/goals", "/series/released",
+        "/log",
         "/arena/trails/robot_1", "/arena/trails/robot_2", "/arena/trails/robot_3"}
 
 

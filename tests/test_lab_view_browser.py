@@ -19,6 +19,7 @@ from engine_runs import engine_run_dir
 from colcos_experiments import rerun_log, scene, view
 from colcos_experiments.run_view import load_run
 from colcos_interfaces_py.screen import arena_to_screen
+from colcos_interfaces_py.world import ArenaConfig
 from support import BIN
 
 if not CHROMIUM.is_file():
@@ -54,13 +55,30 @@ def _arena_rect(shot: np.ndarray) -> tuple[int, int, int, int] | None:
     return (x, y, w, h) if area > 20_000 else None
 
 
-def _green(pixel: np.ndarray) -> bool:
-    r, g, b = (int(v) for v in pixel)
-    return g > 150 and r < 120 and b < 120
+def _disc(shot: np.ndarray, x: int, y: int, radius: int) -> np.ndarray:
+    """The pixels ``[K, 3]`` within ``radius`` of (x, y)."""
+    yy, xx = np.mgrid[-radius:radius + 1, -radius:radius + 1]
+    inside = xx ** 2 + yy ** 2 <= radius ** 2
+    return shot[y - radius:y + radius + 1, x - radius:x + radius + 1][inside].astype(int)
+
+
+def _green(pixels: np.ndarray) -> bool:
+    """Most of the pixels are the released colour (a label may cover the rest)."""
+    r, g, b = pixels.T
+    return bool(((g > 150) & (r < 120) & (b < 120)).mean() > 0.4)
+
+
+def _white(pixels: np.ndarray) -> bool:
+    return bool((pixels.min(axis=1) > 190).mean() > 0.4)
+
+
+def _marker_px(rect: tuple[int, int, int, int]) -> int:
+    """Half a robot's drawn radius (0.02 m) in screenshot pixels, at least 2."""
+    return max(2, int(0.01 * rect[2] / ArenaConfig().width_m))
 
 
 def test_the_browser_shows_the_screen_goals_and_robots_where_the_run_left_them(
-        run_dir: Path) -> None:
+        run_dir: Path, tmp_path: Path) -> None:
     run = load_run(run_dir)
     final = scene.scene_at(run, len(run.path.times) - 1, image=False)
     states = [r.state for r in final.robots]
@@ -77,7 +95,7 @@ def test_the_browser_shows_the_screen_goals_and_robots_where_the_run_left_them(
         if rect is None or abs(rect[2] / rect[3] - PIXELS[0] / PIXELS[1]) > 0.05:
             return False
         x, y = to_shot(final.robots[states.index(scene.RELEASED)].pose[:2], rect)
-        return _green(np.median(shot[y - 1:y + 2, x - 1:x + 2].reshape(-1, 3), axis=0))
+        return _green(_disc(shot, x, y, _marker_px(rect)))
 
     web, grpc, devtools = _free_port(), _free_port(), _free_port()
     proc = subprocess.Popen([str(BIN / "colcos-view"), str(run_dir), "--port", str(web),
@@ -91,17 +109,18 @@ def test_the_browser_shows_the_screen_goals_and_robots_where_the_run_left_them(
     finally:
         os.killpg(proc.pid, signal.SIGTERM)
         proc.wait(timeout=20)
+    cv2.imwrite(str(tmp_path / "screenshot.png"), shot[:, :, ::-1])  # to look at on failure
     rect = _arena_rect(shot)
     assert rect is not None, "no arena image in the screenshot"
     assert drawn(shot), "the released robot's green marker is not where it stands"
     metre = rect[2] / run.arena.width_m  # screenshot pixels per metre
     for robot in final.robots:
         x, y = to_shot(robot.pose[:2], rect)
-        centre = np.median(shot[y - 1:y + 2, x - 1:x + 2].reshape(-1, 3), axis=0)
+        body = _disc(shot, x, y, _marker_px(rect))
         if robot.state == scene.RELEASED:
-            assert _green(centre), (robot.name, centre)
+            assert _green(body), (robot.name, body.mean(axis=0))
         else:
-            assert centre.min() > 190, (robot.name, centre)  # moving: white
+            assert _white(body), (robot.name, body.mean(axis=0))  # moving: white
     # The free goal's attractive pheromone: blue around its marker (4 cm out, 8 directions).
     gx, gy = to_shot(free[0].position, rect)
     ring = [shot[int(round(gy + 0.04 * metre * np.sin(a))), int(round(gx + 0.04 * metre

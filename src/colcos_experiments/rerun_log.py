@@ -4,10 +4,11 @@ Entities, all in the screen's pixel frame so that they lie on the image (row 0 t
 far edge):
 
 - ``/arena/screen``: the screen image, logged whenever it changes (JPEG);
-- ``/arena/goals``: the goals, blue while free, green once held, labelled with the holder;
-- ``/arena/robots``: every robot's body (radius to scale, coloured by state, labelled),
+- ``/arena/goals``: the goals, blue while free, green once held;
+- ``/arena/robots``: every robot's body (radius to scale, coloured by state),
   ``/arena/headings`` their headings, ``/arena/sensors`` the colour sensors, and
-  ``/arena/trails/robot_i`` the trails;
+  ``/arena/trails/robot_i`` the trails; ``/arena/labels/robots`` the robots' names below
+  them and ``/arena/labels/goals`` the goals' names above them;
 - ``/series/released``: how many robots have released; ``/log``: every state change.
 
 A bag adds one robot's four colour sensors (blue and red levels) and wheel commands as time
@@ -32,6 +33,9 @@ if TYPE_CHECKING:
 APPLICATION = "colcos"
 TIMELINE = "sim_time"
 JPEG_QUALITY = 90
+# Robot radii from a marker's centre to its label's anchor, which the viewer draws the label's
+# box below: a robot's name below it, a goal's name above it, neither box on a marker.
+ROBOT_LABEL_BELOW, GOAL_LABEL_ABOVE = 2.5, 5.0
 STATE_RGB = {MOVING: (255, 255, 255), STOPPED: (255, 230, 0), RELEASED: (0, 220, 0),
              UNRESPONSIVE: (140, 140, 140)}
 FREE_GOAL_RGB, HELD_GOAL_RGB = (0, 200, 255), (0, 220, 0)
@@ -82,8 +86,11 @@ def log_run(view: RunView, rrd: Path, trace: SensorTrace | None = None) -> int:
         robots = scene.robots
         centres = arena_to_screen(np.array([r.pose[:2] for r in robots]), arena)
         colours = [STATE_RGB[r.state] for r in robots]
-        rec.log("/arena/robots", rr.Points2D(
-            centres, radii=scene.robot_radius_m * metre_px, colors=colours,
+        radius_px = scene.robot_radius_m * metre_px
+        rec.log("/arena/robots", rr.Points2D(centres, radii=radius_px, colors=colours))
+        # Names beside the markers, not on them: the viewer draws a label's box at its point.
+        rec.log("/arena/labels/robots", rr.Points2D(
+            centres + [0.0, ROBOT_LABEL_BELOW * radius_px], radii=0.5, colors=colours,
             labels=[r.name for r in robots], show_labels=True))
         heading = np.array([[np.cos(r.pose[2]), -np.sin(r.pose[2])] for r in robots])
         rec.log("/arena/headings", rr.Arrows2D(
@@ -95,11 +102,15 @@ def log_run(view: RunView, rrd: Path, trace: SensorTrace | None = None) -> int:
         for r in robots:
             rec.log(f"/arena/trails/{r.name}", rr.LineStrips2D(
                 [arena_to_screen(r.trail, arena)], colors=STATE_RGB[r.state]))
+        goals = arena_to_screen(np.array([g.position for g in scene.goals]).reshape(-1, 2),
+                                arena)
+        goal_colours = [HELD_GOAL_RGB if g.occupant else FREE_GOAL_RGB for g in scene.goals]
         rec.log("/arena/goals", rr.Points2D(
-            arena_to_screen(np.array([g.position for g in scene.goals]).reshape(-1, 2), arena),
-            radii=(scene.robot_radius_m + 0.005) * metre_px,
-            colors=[HELD_GOAL_RGB if g.occupant else FREE_GOAL_RGB for g in scene.goals],
-            labels=[g.occupant or f"goal {k}" for k, g in enumerate(scene.goals)]))
+            goals, radii=(scene.robot_radius_m + 0.005) * metre_px, colors=goal_colours))
+        rec.log("/arena/labels/goals", rr.Points2D(
+            goals - [0.0, GOAL_LABEL_ABOVE * radius_px], radii=0.5, colors=goal_colours,
+            labels=[f"goal {k}" for k in range(len(scene.goals))],
+            show_labels=True))
         rec.log("/series/released", rr.Scalars(float(scene.released)))
         for r, before in zip(robots, states or [None] * len(robots)):  # None: the first row
             if r.state != before:
