@@ -89,6 +89,7 @@ mv "$world" "$out/world.yaml" || exit 1
 arena_args=(--config "$out/world.yaml" --out "$out")
 robot_args=(--config "$out/world.yaml")
 rm -f "$out/result.json"  # never summarise an earlier run's result
+rm -f "$out/logs/recorder-matched.txt"  # nor wait on an earlier recorder's matches
 pids=()
 robot_pids=()
 follower=""

@@ -521,14 +521,19 @@ def test_a_recorded_start_waits_on_the_recorders_matched_file_not_its_log(
     world = tmp_path / "world.yaml"
     world.write_text(yaml.safe_dump(SHORT_WORLD))
     out = tmp_path / "run"
+    robots = SHORT_WORLD["robots"]["count"]
+    # A run directory used before: an earlier recorder's matched file must not pass for ours.
+    (out / "logs").mkdir(parents=True)
+    (out / "logs" / "recorder-matched.txt").write_text("".join(
+        f"/robot_{i}/wheel_cmd\n" for i in range(1, robots + 1)) + "/stale\n")
     procs.env["RCUTILS_CONSOLE_OUTPUT_FORMAT"] = log_format
     done = procs.run([str(ROOT / "scripts" / "deploy.sh"), "--out", str(out), "--no-plot",
                       "--record", "--config", str(world)], 120.0)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "going on" not in done.stderr and "trial starts" in done.stdout, done.stderr
     matched = (out / "logs" / "recorder-matched.txt").read_text().splitlines()
+    assert "/stale" not in matched
     assert matched == sorted(matched) and len(set(matched)) == len(matched)
-    robots = SHORT_WORLD["robots"]["count"]
     assert {f"/robot_{i}/wheel_cmd" for i in range(1, robots + 1)} <= set(matched)
     assert_complete(out / "bag", json.loads((out / "result.json").read_text()))
 
