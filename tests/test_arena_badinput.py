@@ -174,9 +174,14 @@ def test_malformed_and_misstamped_wheel_commands_are_counted_and_stop_the_robot(
 def _call(part: _Participant, srv_type: type, name: str, request: object) -> object:
     client = part.node.create_client(srv_type, name)
     assert client.wait_for_service(timeout_sec=20.0), f"{name} not served"
-    future = client.call_async(request)
-    assert part.spin_until(future.done, 10.0), f"{name} not answered"
-    return future.result()
+    # The request topic can match before the reply topic does (a loaded machine): a reply
+    # sent before the server has matched our reader is lost, so ask again.
+    for _ in range(3):
+        future = client.call_async(request)
+        if part.spin_until(future.done, 10.0):
+            return future.result()
+        client.remove_pending_request(future)
+    raise AssertionError(f"{name} not answered in 3 tries of 10 s")
 
 
 NUMERIC = (ParameterType.PARAMETER_INTEGER, ParameterType.PARAMETER_DOUBLE)
