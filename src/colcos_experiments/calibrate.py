@@ -12,14 +12,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
 import time
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from types import FrameType
 from typing import Any
 
 import numpy as np
@@ -30,6 +28,7 @@ from colcos_experiments import calibration_report, calibration_spec
 from colcos_experiments.calibration_score import measures, violations
 from colcos_experiments.calibration_spec import Param, Spec
 from colcos_experiments.errors import SweepError
+from colcos_experiments.interrupt import INTERRUPTED, sigterm_as_ctrl_c
 from colcos_experiments.stats import summarise
 from colcos_experiments.sweep import (
     Progress,
@@ -46,7 +45,6 @@ STUDY_DB = "study.db"
 SETTINGS = "calibration.json"  # in DIR: the spec and the settings --resume must match
 _SAMPLER_KEY = 3  # SeedSequence spawn key of the sampler streams (trials use 2)
 _MAX_INVALID = 100  # candidates in a row whose world is refused before the study stops
-_INTERRUPTED = 130
 
 
 @dataclass(frozen=True)
@@ -229,10 +227,6 @@ def _prepare(args: argparse.Namespace) -> Spec:
     return spec
 
 
-def _on_sigterm(signum: int, frame: FrameType | None) -> None:
-    raise KeyboardInterrupt  # as Ctrl-C: the finished candidates stay in the study
-
-
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -245,22 +239,20 @@ def main(argv: list[str] | None = None) -> int:
     print(f"colcos-calibrate: {spec.name}, {spec.candidates} candidates x "
           f"{len(spec.points(spec.base))} points x {spec.trials_per_point} trials, "
           f"{args.workers} workers -> {args.out}", file=sys.stderr)
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    try:
-        study = open_study(spec, args.out)
-        run_study(spec, study, args.out, args.workers, args.cluster,
-                  lambda line: print(line, file=sys.stderr, flush=True))
-        finals = [run_finalist(spec, t, args.out, args.workers, args.cluster) for t in
-                  calibration_report.ranked(complete(study))[:spec.finalists.count]]
-    except InterfaceError as err:
-        print(f"colcos-calibrate: {err}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print(f"\ncolcos-calibrate: interrupted; colcos-calibrate {args.spec} --out {args.out} "
-              "--resume continues the study", file=sys.stderr)
-        return _INTERRUPTED
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    with sigterm_as_ctrl_c():
+        try:
+            study = open_study(spec, args.out)
+            run_study(spec, study, args.out, args.workers, args.cluster,
+                      lambda line: print(line, file=sys.stderr, flush=True))
+            finals = [run_finalist(spec, t, args.out, args.workers, args.cluster) for t in
+                      calibration_report.ranked(complete(study))[:spec.finalists.count]]
+        except InterfaceError as err:
+            print(f"colcos-calibrate: {err}", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            print(f"\ncolcos-calibrate: interrupted; colcos-calibrate {args.spec} --out {args.out} "
+                  "--resume continues the study", file=sys.stderr)
+            return INTERRUPTED
     written = calibration_report.write(spec, study, finals, args.out)
     print("wrote " + ", ".join(str(p) for p in written))
     return 0

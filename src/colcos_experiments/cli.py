@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
 import time
 from pathlib import Path
-from types import FrameType
 
 from colcos_experiments import figures
 from colcos_experiments.errors import SweepError
+from colcos_experiments.interrupt import INTERRUPTED, sigterm_as_ctrl_c
 from colcos_experiments.experiments import EXPERIMENTS, Point, custom_points, paper_points
 from colcos_experiments.sweep import (
     Progress,
@@ -26,7 +25,6 @@ from colcos_interfaces_py import world as world_config
 from colcos_interfaces_py.errors import InterfaceError
 
 SETTINGS = "sweep.json"  # in the output directory: what --resume runs again
-_INTERRUPTED = 130
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -90,10 +88,6 @@ def _resumed(args: argparse.Namespace) -> None:
     args.out = args.resume
 
 
-def _on_sigterm(signum: int, frame: FrameType | None) -> None:
-    raise KeyboardInterrupt  # as Ctrl-C: the finished trials stay in trials.csv
-
-
 def _points(args: argparse.Namespace) -> list[Point]:
     base = world_config.load(args.config)
     if args.experiment == "custom":
@@ -144,21 +138,21 @@ def main(argv: list[str] | None = None) -> int:
     if done:
         bar.add(len(done))
     start = time.monotonic()
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    try:
-        rows = run_points(points, args.trials, args.seed, args.workers, args.engine, out,
-                          bar.add, done_rows=done, on_rows=log.append, cluster=args.cluster)
-    except InterfaceError as err:
-        print(f"\ncolcos-sweep: {err}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print(f"\ncolcos-sweep: interrupted with {bar.done} of {total} trials in "
-              f"{out / 'trials.csv'}; colcos-sweep --resume {out} runs the rest",
-              file=sys.stderr)
-        return _INTERRUPTED
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-        log.close()
+    with sigterm_as_ctrl_c():
+        try:
+            rows = run_points(points, args.trials, args.seed, args.workers, args.engine,
+                              out, bar.add, done_rows=done, on_rows=log.append,
+                              cluster=args.cluster)
+        except InterfaceError as err:
+            print(f"\ncolcos-sweep: {err}", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            print(f"\ncolcos-sweep: interrupted with {bar.done} of {total} trials in "
+                  f"{out / 'trials.csv'}; colcos-sweep --resume {out} runs the rest",
+                  file=sys.stderr)
+            return INTERRUPTED
+        finally:
+            log.close()
     meta = {"experiment": args.experiment, "trials_per_point": args.trials,
             "seed": args.seed, "engine": args.engine,
             "wall_time_s": round(time.monotonic() - start, 2)}

@@ -1,9 +1,10 @@
 """Sweep batches on a Dask distributed cluster: an existing scheduler or a local one.
 
-``--cluster tcp://HOST:PORT`` connects to a running ``dask scheduler``; ``--cluster local:W``
-starts a ``LocalCluster`` of W single-threaded worker processes, every server of it bound to
-127.0.0.1 on a free port, closed when the sweep ends. A task is one call of a function on one batch; a
-worker lost mid-batch costs that batch only, which the scheduler runs again elsewhere.
+``--cluster tcp://HOST:PORT`` connects to a running ``dask scheduler``;
+``--cluster local:W`` starts a ``LocalCluster`` of W single-threaded worker processes, every
+server of it bound to 127.0.0.1 on a free port, closed when the sweep ends. A task is one
+call of a function on one batch; a worker lost mid-batch costs that batch only, which the
+scheduler runs again elsewhere.
 """
 
 from __future__ import annotations

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
-import signal
 import socket
 import subprocess
 import sys
@@ -23,8 +22,8 @@ import tempfile
 import time
 import urllib.parse
 from pathlib import Path
-from types import FrameType
 
+from colcos_experiments.interrupt import sigterm_as_ctrl_c
 from colcos_experiments.bag_view import READ_ERRORS, add_source_arguments, load_source
 from colcos_experiments.rerun_log import INSTALL, log_run
 
@@ -84,40 +83,35 @@ def _wait_listening(host: str, port: int, server: subprocess.Popen[bytes]) -> bo
     return False
 
 
-def _on_sigterm(signum: int, frame: FrameType | None) -> None:
-    raise KeyboardInterrupt
-
-
 def serve(rrd: Path, host: str, web_port: int, grpc_port: int, binary: Path) -> int:
     """Serve ``rrd`` until Ctrl-C or SIGTERM; the exit status."""
     log = rrd.with_suffix(".log")
     with open(log, "wb") as out:
         server = subprocess.Popen(serve_command(rrd, host, web_port, grpc_port, binary),
                                   stdout=out, stderr=subprocess.STDOUT)
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    try:
-        if not _wait_listening(host, web_port, server):
-            server.terminate()
-            server.wait(timeout=10)
-            tail = log.read_text(errors="replace").strip().splitlines()[-3:]
-            print(f"colcos-view: the rerun server did not listen on {host}:{web_port}: "
-                  + " / ".join(tail), file=sys.stderr)
-            return 1
-        print(f"open {viewer_url(host, web_port, grpc_port)}", flush=True)
-        print("colcos-view: serving; Ctrl-C stops", file=sys.stderr, flush=True)
-        server.wait()
-        return 0 if server.returncode == 0 else 1
-    except KeyboardInterrupt:
-        return 0
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-        if server.poll() is None:
-            server.terminate()
-            try:
-                server.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                server.kill()
-                server.wait()
+    with sigterm_as_ctrl_c():
+        try:
+            if not _wait_listening(host, web_port, server):
+                server.terminate()
+                server.wait(timeout=10)
+                tail = log.read_text(errors="replace").strip().splitlines()[-3:]
+                print(f"colcos-view: the rerun server did not listen on {host}:{web_port}: "
+                      + " / ".join(tail), file=sys.stderr)
+                return 1
+            print(f"open {viewer_url(host, web_port, grpc_port)}", flush=True)
+            print("colcos-view: serving; Ctrl-C stops", file=sys.stderr, flush=True)
+            server.wait()
+            return 0 if server.returncode == 0 else 1
+        except KeyboardInterrupt:
+            return 0
+        finally:
+            if server.poll() is None:
+                server.terminate()
+                try:
+                    server.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    server.kill()
+                    server.wait()
 
 
 def main(argv: list[str] | None = None) -> int:
