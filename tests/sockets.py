@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ipaddress
 import os
+import socket
 from pathlib import Path
 
 
@@ -58,3 +59,10 @@ def listening(root: int) -> list[tuple[str, int]]:
                 host, port = fields[1].split(":")
                 out.append((_address(host), int(port, 16)))
     return sorted(out)
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 now (for a server the test starts next)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import time
 import urllib.request
@@ -19,7 +18,7 @@ from colcos_experiments import rerun_log, scene, view
 from colcos_experiments.run_view import load_run, screen_key
 from colcos_interfaces_py.screen import arena_to_screen
 from engine_runs import engine_run_dir
-from sockets import listening
+from sockets import free_port, listening
 from support import BIN
 
 
@@ -164,14 +163,8 @@ def test_a_directory_without_a_run_is_named(tmp_path: Path,
                                        "directory?)\n")
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 def test_the_server_listens_on_loopback_only_and_serves_the_viewer(run_dir: Path) -> None:
-    web, grpc = _free_port(), _free_port()
+    web, grpc = free_port(), free_port()
     proc = subprocess.Popen([str(BIN / "colcos-view"), str(run_dir), "--port", str(web),
                              "--grpc-port", str(grpc)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 from pathlib import Path
 
@@ -16,6 +15,7 @@ import pytest
 
 from browser import CHROMIUM, poll_screenshots
 from engine_runs import engine_run_dir
+from sockets import free_port
 from colcos_experiments import rerun_log, scene, view
 from colcos_experiments.run_view import load_run
 from colcos_interfaces_py.screen import arena_to_screen
@@ -36,12 +36,6 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Three robots for 40 s (seed 2): two released, one goal still free."""
     return engine_run_dir(tmp_path_factory.mktemp("run"), {
         "robots.count": 3, "arena.pixels_x": PIXELS[0], "arena.pixels_y": PIXELS[1]}, 40.0, 2)
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _arena_rect(shot: np.ndarray) -> tuple[int, int, int, int] | None:
@@ -97,7 +91,7 @@ def test_the_browser_shows_the_screen_goals_and_robots_where_the_run_left_them(
         x, y = to_shot(final.robots[states.index(scene.RELEASED)].pose[:2], rect)
         return _green(_disc(shot, x, y, _marker_px(rect)))
 
-    web, grpc, devtools = _free_port(), _free_port(), _free_port()
+    web, grpc, devtools = free_port(), free_port(), free_port()
     proc = subprocess.Popen([str(BIN / "colcos-view"), str(run_dir), "--port", str(web),
                              "--grpc-port", str(grpc)], stdout=subprocess.PIPE,
                             stderr=subprocess.DEVNULL, text=True, start_new_session=True)
