@@ -48,7 +48,8 @@ def test_status_values_of_a_waiting_trial() -> None:
                          rejected=0) == {
         "state": "waiting", "sim_time_s": "0.000", "step": "0", "robots_done": "0/2",
         "goals_occupied": "0/2", "unresponsive": "0", "real_time_factor": "0.00",
-        "late_commands": "0", "rejected_messages": "0"}
+        "late_commands": "0", "rejected_messages": "0", "done_robots": "",
+        "assigned_goals": "", "unresponsive_robots": ""}
     assert status.warns(sim) is False
 
 
@@ -61,10 +62,24 @@ def test_status_values_of_a_running_trial_with_a_lost_robot_and_rig_keys() -> No
     assert values == {
         "state": "running", "sim_time_s": "0.200", "step": "1", "robots_done": "0/2",
         "goals_occupied": "0/2", "unresponsive": "1", "real_time_factor": "12.35",
-        "late_commands": "3", "rejected_messages": "7", "lost": "robot_1"}
+        "late_commands": "3", "rejected_messages": "7", "done_robots": "",
+        "assigned_goals": "", "unresponsive_robots": "robot_2", "lost": "robot_1"}
     assert status.warns(sim) is True
     assert status.values(sim, running=True, real_time_factor=0.0, late_commands=0,
                          rejected=0, lost=[])["lost"] == ""
+
+
+def test_status_names_the_done_robots_and_the_goal_each_holds() -> None:
+    sim = simulation(**{"robots.count": 3})
+    sim.poses[0, 2, :2] = sim.goals[0, 1]  # robot_3 on goal 1; robot_1 on no goal
+    sim.poses[0, 0, :2] = sim.goals[0].mean(axis=0) + [0.0, 0.3]
+    assert sim.release(0, 2) == (True, "released")
+    assert sim.release(0, 0) == (True, "released")
+    values = status.values(sim, running=True, real_time_factor=1.0, late_commands=0,
+                           rejected=0)
+    assert (values["robots_done"], values["goals_occupied"], values["done_robots"],
+            values["assigned_goals"], values["unresponsive_robots"]) == (
+        "2/3", "1/2", "robot_1, robot_3", "robot_3:1", "")
 
 
 def test_a_lost_tracked_pose_alone_warns() -> None:

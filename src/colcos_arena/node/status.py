@@ -5,7 +5,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+
 from colcos_arena.trial import Simulation
+from colcos_interfaces_py import names
 
 
 class Periodic:
@@ -37,8 +40,14 @@ def state(sim: Simulation, running: bool) -> str:
 def values(sim: Simulation, *, running: bool, real_time_factor: float, late_commands: int,
            rejected: int, lost: Sequence[str] | None = None) -> dict[str, str]:
     """The status key-values of trial 0; ``lost``: rig mode's robots without a tracked pose
-    (None outside rig mode: no ``lost`` key)."""
+    (None outside rig mode: no ``lost`` key).
+
+    Besides the counts, which robots are done (released, or stopped in the ablation), the
+    goal each of them holds (``robot_2:0``: robot_2 on goal 0, as result.json numbers goals)
+    and which are unresponsive, so that a live view can draw each robot's state."""
     n = sim.poses.shape[1]
+    assigned = sim.assigned()[0]
+    done = np.flatnonzero(sim.done[0])
     out = {
         "state": state(sim, running), "sim_time_s": f"{sim.time_s:.3f}",
         "step": str(sim.step), "robots_done": f"{int(sim.done[0].sum())}/{n}",
@@ -46,6 +55,10 @@ def values(sim: Simulation, *, running: bool, real_time_factor: float, late_comm
         "unresponsive": str(int((~sim.responsive[0]).sum())),
         "real_time_factor": f"{real_time_factor:.2f}", "late_commands": str(late_commands),
         "rejected_messages": str(rejected),
+        "done_robots": _names(done),
+        "assigned_goals": ", ".join(f"{names.robot_name(int(i) + 1)}:{int(assigned[i])}"
+                                    for i in done if assigned[i] >= 0),
+        "unresponsive_robots": _names(np.flatnonzero(~sim.responsive[0])),
     }
     if lost is not None:
         out["lost"] = ", ".join(lost)
@@ -53,6 +66,10 @@ def values(sim: Simulation, *, running: bool, real_time_factor: float, late_comm
         out["success"] = str(bool(sim.success[0])).lower()
         out["reason"] = sim.verdict(0).reason
     return out
+
+
+def _names(indices: np.ndarray) -> str:
+    return ", ".join(names.robot_name(int(i) + 1) for i in indices)
 
 
 def warns(sim: Simulation, lost: Sequence[str] = ()) -> bool:
