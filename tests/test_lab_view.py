@@ -68,7 +68,7 @@ def test_the_last_row_shows_every_robot_where_the_run_left_it(
                                arena_to_screen(run.path.poses[-1, :, :2], run.arena),
                                rtol=1e-6)
     final = scene.scene_at(run, len(run.path.times) - 1, image=False)
-    assert _values(robots[-1].colors) == [_rgba(rerun_log.STATE_RGB[r.state])
+    assert _values(robots[-1].colors) == [_rgba(scene.STATE_RGB[r.state])
                                           for r in final.robots]
     names = [v for e, v in calls if e == "/arena/labels/robots"][-1]
     assert _values(names.labels) == ["robot_1", "robot_2", "robot_3"]
@@ -79,8 +79,8 @@ def test_the_last_row_shows_every_robot_where_the_run_left_it(
     goal_names = [v for e, v in calls if e == "/arena/labels/goals"][-1]
     assert _values(goal_names.labels) == [f"goal {k}" for k in range(len(final.goals))]
     goals = [v for e, v in calls if e == "/arena/goals"][-1]
-    assert _values(goals.colors) == [_rgba(rerun_log.HELD_GOAL_RGB if g.occupant
-                                           else rerun_log.FREE_GOAL_RGB) for g in final.goals]
+    assert _values(goals.colors) == [_rgba(scene.HELD_GOAL_RGB if g.occupant
+                                           else scene.FREE_GOAL_RGB) for g in final.goals]
     released = [v for e, v in calls if e == "/series/released"]
     assert _values(released[0].scalars) == [0.0]
     assert _values(released[-1].scalars) == [float(final.released)]

@@ -123,4 +123,4 @@ def test_the_browser_shows_the_screen_goals_and_robots_where_the_run_left_them(
     r, g, b = np.median(np.array(ring, dtype=float), axis=0)
     assert b > 120 and b > r + 60 and b > g + 60, (r, g, b)
     marker = np.median(shot[gy - 1:gy + 2, gx - 1:gx + 2].reshape(-1, 3), axis=0)
-    assert np.abs(marker - rerun_log.FREE_GOAL_RGB).max() < 40, marker  # the free goal's marker
+    assert np.abs(marker - scene.FREE_GOAL_RGB).max() < 40, marker  # the free goal's marker

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from colcos_experiments.run_view import RunView, screen_key
-from colcos_experiments.scene import MOVING, RELEASED, STOPPED, UNRESPONSIVE, scene_at
+from colcos_experiments.scene import FREE_GOAL_RGB, HELD_GOAL_RGB, STATE_RGB, scene_at
 from colcos_interfaces_py.screen import arena_to_screen
 
 if TYPE_CHECKING:
@@ -36,9 +36,6 @@ JPEG_QUALITY = 90
 # Robot radii from a marker's centre to its label's anchor, which the viewer draws the label's
 # box below: a robot's name below it, a goal's name above it, neither box on a marker.
 ROBOT_LABEL_BELOW, GOAL_LABEL_ABOVE = 2.5, 5.0
-STATE_RGB = {MOVING: (255, 255, 255), STOPPED: (255, 230, 0), RELEASED: (0, 220, 0),
-             UNRESPONSIVE: (140, 140, 140)}
-FREE_GOAL_RGB, HELD_GOAL_RGB = (0, 200, 255), (0, 220, 0)
 INSTALL = "pip install 'colcos[view]' (Rerun's SDK and viewer)"
 
 

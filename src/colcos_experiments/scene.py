@@ -4,7 +4,7 @@ Built from a run as its figures see it (``run_view.RunView``: a run directory or
 the run's result.json): the arena's outline, the goals with their occupants, every robot's
 body, heading, sensor points, trail and state, the sim time, the released count and the
 screen image. Every drawn view (the video, the figures' overlays) takes its things from here,
-so they agree.
+so they agree. A running deployment's scene comes from its messages (``LiveScene``).
 
 A robot's state at time t comes from its events in result.json: ``unresponsive`` from when
 the arena marked it so until it rejoined, ``released`` from its release, ``stopped`` from the
@@ -24,7 +24,13 @@ from colcos_interfaces_py.spec import DEFAULT_SPEC, RobotSpec
 from colcos_interfaces_py.world import ArenaConfig
 
 MOVING, STOPPED, RELEASED, UNRESPONSIVE = "moving", "stopped", "released", "unresponsive"
-STATES = (MOVING, STOPPED, RELEASED, UNRESPONSIVE)
+LOST = "lost"  # rig mode: no tracked pose (a live view only: result.json has no such event)
+STATES = (MOVING, STOPPED, RELEASED, UNRESPONSIVE, LOST)
+# Every view's colours (RGB): a robot's by its state, a goal's free or held (the screen is
+# blue and red on black).
+STATE_RGB = {MOVING: (255, 255, 255), STOPPED: (255, 230, 0), RELEASED: (0, 220, 0),
+             UNRESPONSIVE: (140, 140, 140), LOST: (255, 0, 255)}
+FREE_GOAL_RGB, HELD_GOAL_RGB = (0, 200, 255), (0, 220, 0)
 TRAIL_S = 20.0  # how far back a robot's trail reaches (sim time)
 
 
@@ -107,3 +113,89 @@ def scene_at(view: RunView, index: int, spec: RobotSpec = DEFAULT_SPEC, image: b
                                                          _occupants(view, scene_robots)))
     return Scene(t, view.arena, goals, scene_robots, spec.radius_m,
                  screen_at(view, index) if image else None)
+
+
+def _robot_list(value: str) -> list[str]:
+    return [name.strip() for name in value.split(",") if name.strip()]
+
+
+class LiveScene:
+    """The scene of a running deployment, from its messages as they arrive (no ROS here: a
+    viewer decodes them and hands over the values).
+
+    Each robot's trail keeps its poses of the last ``trail_s``; its state comes from
+    ``/arena/status`` (``done_robots``, ``unresponsive_robots``, rig mode's ``lost``) and its
+    wheel commands: ``released`` when done with the repellent on, ``stopped`` when done in the
+    ablation or when its last command is zero, ``unresponsive`` or ``lost`` as the arena says,
+    ``moving`` otherwise. Goals come from the world (``goals``); ``assigned_goals`` says who
+    holds which.
+    """
+
+    def __init__(self, arena: ArenaConfig, goals: np.ndarray, *, repellent: bool = True,
+                 spec: RobotSpec = DEFAULT_SPEC, trail_s: float = TRAIL_S) -> None:
+        self.arena = arena
+        self.goals = np.asarray(goals, dtype=np.float64).reshape(-1, 2)
+        self.repellent = repellent
+        self.spec = spec
+        self.trail_s = trail_s
+        self.time_s = 0.0
+        self.poses: dict[str, np.ndarray] = {}
+        self.trails: dict[str, list[tuple[float, float, float]]] = {}
+        self.still: set[str] = set()  # robots whose last wheel command is zero
+        self.status: dict[str, str] = {}
+        self.image: np.ndarray | None = None
+
+    def pose(self, robot: str, time_s: float, pose: tuple[float, float, float]) -> None:
+        """A tracked pose of ``robot`` at ``time_s``."""
+        self.time_s = max(self.time_s, time_s)
+        self.poses[robot] = np.array(pose, dtype=np.float64)
+        trail = self.trails.setdefault(robot, [])
+        trail.append((time_s, pose[0], pose[1]))
+        while trail and trail[0][0] < self.time_s - self.trail_s - 1e-9:
+            trail.pop(0)
+
+    def command(self, robot: str, left_rad_s: float, right_rad_s: float) -> None:
+        """A wheel command of ``robot``."""
+        if left_rad_s == 0.0 and right_rad_s == 0.0:
+            self.still.add(robot)
+        else:
+            self.still.discard(robot)
+
+    def set_status(self, values: dict[str, str]) -> None:
+        """The key-values of ``/arena/status``."""
+        self.status = dict(values)
+
+    def set_image(self, image: np.ndarray) -> None:
+        """The screen image (``[H, W, 3]`` uint8)."""
+        self.image = image
+
+    def state(self, robot: str) -> str:
+        if robot in _robot_list(self.status.get("unresponsive_robots", "")):
+            return UNRESPONSIVE
+        if robot in _robot_list(self.status.get("lost", "")):
+            return LOST
+        if robot in _robot_list(self.status.get("done_robots", "")):
+            return RELEASED if self.repellent else STOPPED
+        return STOPPED if robot in self.still else MOVING
+
+    def scene(self) -> Scene:
+        """What to draw now."""
+        robots = []
+        for name in sorted(self.poses, key=_robot_order):
+            pose = self.poses[name]
+            trail = np.array([p[1:] for p in self.trails[name]], dtype=np.float64)
+            robots.append(RobotScene(name, pose.copy(), sensor_points(pose, self.spec),
+                                     trail.reshape(-1, 2), self.state(name)))
+        holders: dict[int, str] = {}
+        for entry in _robot_list(self.status.get("assigned_goals", "")):
+            name, _, goal = entry.rpartition(":")
+            if goal.isdigit() and int(goal) < len(self.goals):
+                holders.setdefault(int(goal), name)
+        goals = tuple(GoalScene(g.copy(), holders.get(k)) for k, g in enumerate(self.goals))
+        return Scene(self.time_s, self.arena, goals, tuple(robots), self.spec.radius_m,
+                     self.image)
+
+
+def _robot_order(name: str) -> tuple[int, str]:
+    digits = name.rpartition("_")[2]
+    return (int(digits) if digits.isdigit() else 0, name)

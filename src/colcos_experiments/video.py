@@ -17,17 +17,16 @@ import cv2
 import numpy as np
 
 from colcos_experiments.run_view import RunView, screen_key
-from colcos_experiments.scene import MOVING, RELEASED, STOPPED, UNRESPONSIVE, Scene, scene_at
+from colcos_experiments.scene import FREE_GOAL_RGB, STATE_RGB, Scene, scene_at
 from colcos_interfaces_py.screen import arena_to_screen
 
 SPEEDUP = 10.0  # sim seconds per video second
 FPS = 30.0
 WIDTH_PX = 960  # video width; the height keeps the screen's aspect
 FOURCC = "mp4v"  # MPEG-4 part 2: written by opencv-python-headless's bundled FFmpeg
-# BGR colours of the robots' states (the screen is blue and red on black).
-STATE_BGR = {MOVING: (255, 255, 255), STOPPED: (0, 230, 255), RELEASED: (0, 220, 0),
-             UNRESPONSIVE: (140, 140, 140)}
-GOAL_BGR = (255, 200, 0)
+# The scene's colours in OpenCV's order (BGR).
+STATE_BGR = {state: rgb[::-1] for state, rgb in STATE_RGB.items()}
+GOAL_BGR = FREE_GOAL_RGB[::-1]
 
 
 class VideoError(RuntimeError):
