@@ -33,7 +33,7 @@ from rclpy.clock_type import ClockType
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -166,14 +166,9 @@ class RecorderNode(Node):
         tmp.replace(self.matched_file)
 
     def _request_qos(self, topic: str) -> QoSProfile:
-        offers = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
-        reliable = all(o.reliability == ReliabilityPolicy.RELIABLE for o in offers)
-        latched = bool(offers) and all(o.durability == DurabilityPolicy.TRANSIENT_LOCAL
-                                       for o in offers)
-        return QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=QUEUE_DEPTH,
-            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        return rosqos.following([info.qos_profile
+                                 for info in self.get_publishers_info_by_topic(topic)],
+                                QUEUE_DEPTH)
 
     def log_time_ns(self) -> int:
         """The log time of a message received now (see the module docstring)."""

@@ -3,6 +3,8 @@ converted to and from rclpy's ``QoSProfile``, and the graph's profiles as rclpy 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
@@ -52,6 +54,19 @@ def to_rclpy(qos: Qos) -> QoSProfile:
         liveliness=LivelinessPolicy[qos.liveliness.upper()],
         liveliness_lease_duration=_ros_duration(qos.liveliness_lease_duration),
         avoid_ros_namespace_conventions=qos.avoid_ros_namespace_conventions)
+
+
+def following(offers: Sequence[QoSProfile], depth: int) -> QoSProfile:
+    """A subscription that matches every publisher offering ``offers``, as rosbag2's
+    recorder asks: reliable and transient local only when every offer is; reliable and
+    volatile while there is no publisher yet; keep last ``depth``."""
+    reliable = all(o.reliability == ReliabilityPolicy.RELIABLE for o in offers)
+    latched = bool(offers) and all(o.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                                   for o in offers)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
 PHEROMONE_IMAGE_QOS = to_rclpy(contract.PHEROMONE_IMAGE)
