@@ -16,7 +16,7 @@ import pytest
 from browser import CHROMIUM, poll_screenshots
 from engine_runs import engine_run_dir
 from sockets import free_port
-from colcos_experiments import rerun_log, scene, view
+from colcos_experiments import scene, view
 from colcos_experiments.run_view import load_run
 from colcos_interfaces_py.screen import arena_to_screen
 from colcos_interfaces_py.world import ArenaConfig

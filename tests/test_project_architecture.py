@@ -16,7 +16,8 @@ SRC = ROOT / "src"
 ROS_MESSAGES = ("rclpy", "builtin_interfaces", "geometry_msgs", "sensor_msgs", "std_msgs",
                 "std_srvs", "rosgraph_msgs", "diagnostic_msgs", "rcl_interfaces")
 NODE_ONLY = ("rclpy",)
-# The lab's heavy dependencies (cluster, calibration, viewers): no node loads them.
+# The lab's and the viewers' heavy dependencies (cluster, calibration, viewers' SDKs): no
+# arena, robot, driver or bag process loads them.
 LAB_ONLY = ("dask", "distributed", "optuna", "rerun", "foxglove")
 
 
@@ -45,10 +46,12 @@ PARTS = (
     Part("lab", ("colcos_experiments",), ("world", "brain", "contract", "bag"), NODE_ONLY),
     Part("bag", ("colcos_bag",), ("contract", "runtime"), LAB_ONLY),
     Part("rig", ("colcos_rig",), ("contract", "runtime"), LAB_ONLY),
+    Part("viewer", ("colcos_view",), ("lab", "world", "contract", "runtime", "bag"),
+         ("dask", "distributed", "optuna")),
 )
 BY_NAME = {p.name: p for p in PARTS}
 # Narrower rules inside a part: only these modules of it may import that package.
-ONLY = {"colcos_bag": ("colcos_experiments.bag_view",)}
+ONLY = {"colcos_bag": ("colcos_experiments.bag_view", "colcos_view.bridge")}
 
 
 def part_of(module: str) -> Part | None:
@@ -143,7 +146,7 @@ def test_every_part_owns_modules() -> None:
     ("colcos_arena.sensors", "from sensor_msgs.msg import Image\n",
      ["src/x.py:1: world imports sensor_msgs.msg, which it never may"]),
     ("colcos_experiments.sweep", "from colcos_bag.reader import read_messages\n",
-     ["src/x.py:1: only colcos_experiments.bag_view may import colcos_bag"]),
+     ["src/x.py:1: only colcos_experiments.bag_view, colcos_view.bridge may import colcos_bag"]),
     ("colcos_robot.node", "from colcos_experiments import engine\n",
      ["src/x.py:1: robot node (colcos_robot.node) imports lab (colcos_experiments.engine); "
       "robot node may import brain, contract, runtime"]),

@@ -30,6 +30,14 @@ BAG_RECORDER_NODE = "colcos_bag_recorder"  # colcos-bag record
 STEP_SENT = "/arena/_step_sent"
 STEP_RECORDED = f"/{BAG_RECORDER_NODE}/_step_recorded"
 
+# The viewers (colcos_view): their nodes, and the channels colcos-foxglove derives from the
+# scene model beside the graph's own topics (Foxglove channels, not ROS topics).
+FOXGLOVE_NODE = "foxglove_bridge"
+LIVE_VIEW_NODE = "colcos_view"
+SCENE_CHANNEL = "/colcos/scene"
+TF_CHANNEL = "/colcos/tf"
+SCREEN_JPEG_CHANNEL = "/colcos/pheromone_image/compressed"
+
 # Rig drivers (colcos_rig). Each publishes its status on the node's private topic, so a
 # renamed node (``-r __node:=serial_bridge_2``) gets its own (``/serial_bridge_2/status``).
 TRACKER_NODE = "tracker"

@@ -1,0 +1,278 @@
+"""``colcos-foxglove``'s node: the ROS graph on a Foxglove WebSocket server.
+
+Like foxglove_bridge, every topic of the graph (``graph.changes``) is advertised as a channel
+with its ``ros2msg`` schema while it exists, and forwarded as raw CDR; the node subscribes to
+a topic (QoS following its publishers) only while some client subscribes to its channel.
+Beside them, channels derived from the scene model (``names.SCENE_CHANNEL``: a
+``SceneUpdate``; ``names.TF_CHANNEL``: the robots' ``FrameTransforms``;
+``names.SCREEN_JPEG_CHANNEL``: a downscaled JPEG of the screen), at most ``scene_rate_hz``
+a second of wall time, computed only while watched.
+
+The server's callbacks come from its own threads: they queue what happened and trigger a
+guard condition, and the node's thread does the ROS work. With ``/clock`` on the graph,
+messages are logged at the latest sim time, else at the wall time; the server broadcasts
+that time (Foxglove's clock) 20 times a second.
+"""
+
+from __future__ import annotations
+
+import queue
+import time
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import foxglove
+from foxglove.channels import CompressedImageChannel, FrameTransformsChannel, SceneUpdateChannel
+from foxglove.websocket import Capability, ChannelView, Client, ClientChannel
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
+from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rclpy.serialization import deserialize_message
+from rclpy.subscription import Subscription
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from colcos_bag.definitions import full_definition
+from colcos_bag.recorder import message_class
+from colcos_interfaces_py import codec, names
+from colcos_runtime import qos as rosqos
+from colcos_view import foxglove_scene, graph
+from colcos_view.feed import SceneFeed, live_scene
+
+DEPTH = 10
+DERIVED = (names.SCENE_CHANNEL, names.TF_CHANNEL, names.SCREEN_JPEG_CHANNEL)
+
+
+@dataclass(frozen=True)
+class BridgeOptions:
+    """What ``colcos-foxglove`` was asked for (its flags)."""
+
+    host: str = "127.0.0.1"
+    port: int = 8765
+    backlog: int = 16  # messages queued per client before the oldest is dropped
+    allow_publish: bool = False
+    show_hidden: bool = False
+    world: Path | None = None
+    scene_rate_hz: float = 10.0
+    jpeg_width_px: int = 480
+    discovery_period_s: float = 0.5
+
+
+class _Listener(foxglove.websocket.ServerListener):
+    """Queues the server's events for the node's thread and wakes it."""
+
+    def __init__(self, events: queue.SimpleQueue[tuple[Any, ...]], wake: Any) -> None:
+        self.events = events
+        self.wake = wake
+
+    def _put(self, *event: Any) -> None:
+        self.events.put(event)
+        self.wake.trigger()
+
+    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
+        self._put("subscribe", channel.topic)
+
+    def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
+        self._put("unsubscribe", channel.topic)
+
+    def on_client_advertise(self, client: Client, channel: ClientChannel) -> None:
+        self._put("advertise", client.id, channel.id, channel.topic, channel.encoding,
+                  channel.schema_name)
+
+    def on_client_unadvertise(self, client: Client, client_channel_id: int) -> None:
+        self._put("unadvertise", client.id, client_channel_id)
+
+    def on_message_data(self, client: Client, client_channel_id: int, data: bytes) -> None:
+        self._put("data", client.id, client_channel_id, data)
+
+
+class FoxgloveBridge(Node):
+    """The bridge (module docstring)."""
+
+    def __init__(self, options: BridgeOptions) -> None:
+        super().__init__(names.FOXGLOVE_NODE)
+        self.options = options
+        self.events: queue.SimpleQueue[tuple[Any, ...]] = queue.SimpleQueue()
+        self.wake = self.create_guard_condition(self._drain)
+        capabilities = [Capability.Time] + ([Capability.ClientPublish]
+                                            if options.allow_publish else [])
+        self.server = foxglove.start_server(
+            name="colcos", host=options.host, port=options.port, capabilities=capabilities,
+            server_listener=_Listener(self.events, self.wake), supported_encodings=["cdr"],
+            message_backlog_size=options.backlog)
+        self.shown: dict[str, str] = {}  # topic: type
+        self.channels: dict[str, foxglove.Channel] = {}
+        self.subs: dict[str, Subscription] = {}
+        self.watchers: Counter[str] = Counter()  # topic: client subscriptions
+        self.client_pubs: dict[tuple[int, int], Publisher] = {}
+        self.clock_sub: Subscription | None = None
+        self.sim_ns = 0  # the latest /clock time (0: no /clock seen)
+        self.scene_channel = SceneUpdateChannel(names.SCENE_CHANNEL)
+        self.tf_channel = FrameTransformsChannel(names.TF_CHANNEL)
+        self.jpeg_channel = CompressedImageChannel(names.SCREEN_JPEG_CHANNEL)
+        self.feed = SceneFeed(self, live_scene(options.world))
+        self.images_sent = 0
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.discovery_timer = self.create_timer(options.discovery_period_s, self.discover,
+                                                 clock=steady)
+        self.time_timer = self.create_timer(
+            0.05, lambda: self.server.broadcast_time(self._log_time()), clock=steady)
+        self.scene_timer = self.create_timer(1.0 / options.scene_rate_hz, self._send_scene,
+                                             clock=steady)
+        self.get_logger().info(
+            f"Foxglove WebSocket server on ws://{options.host}:{self.server.port} "
+            f"(open it in Foxglove: Open connection > Foxglove WebSocket); "
+            f"client publishing {'on' if options.allow_publish else 'off'}")
+        if options.world is None:
+            self.get_logger().info("no --world: the scene shows no goals")
+        self.discover()
+
+    @property
+    def port(self) -> int:
+        return self.server.port
+
+    def _own_publishers(self, topic: str) -> int:
+        return sum(i.node_name == self.get_name() and i.node_namespace == self.get_namespace()
+                   for i in self.get_publishers_info_by_topic(topic))
+
+    def discover(self) -> None:
+        """Advertise the topics that appeared, unadvertise those that went."""
+        found = graph.changes(
+            self.shown, self.get_topic_names_and_types(),
+            lambda t: self.count_publishers(t) - self._own_publishers(t),
+            show_hidden=self.options.show_hidden)
+        for topic in found.gone:
+            self._unadvertise(topic)
+        for topic, typename in found.appeared.items():
+            self._advertise(topic, typename)
+        self._follow()
+
+    def _advertise(self, topic: str, typename: str) -> None:
+        try:
+            definition = full_definition(typename)
+        except (OSError, ValueError) as err:
+            self.get_logger().warning(f"not advertising {topic}: no definition of {typename} "
+                                      f"({err})", throttle_duration_sec=30.0)
+            return
+        self.shown[topic] = typename
+        self.channels[topic] = foxglove.Channel(
+            topic, schema=foxglove.Schema(name=typename, encoding="ros2msg",
+                                          data=definition.encode()),
+            message_encoding="cdr")
+        if topic == names.CLOCK and typename == "rosgraph_msgs/msg/Clock":
+            self.clock_sub = self.create_subscription(ClockMsg, topic, self._on_clock,
+                                                      rosqos.CLOCK_QOS, raw=True)
+        if self.watchers[topic] > 0:
+            self._subscribe(topic)
+
+    def _unadvertise(self, topic: str) -> None:
+        self.shown.pop(topic, None)
+        self._unsubscribe(topic)
+        channel = self.channels.pop(topic, None)
+        if channel is not None:
+            channel.close()
+        if topic == names.CLOCK and self.clock_sub is not None:
+            self.destroy_subscription(self.clock_sub)
+            self.clock_sub = None
+
+    def _subscribe(self, topic: str) -> None:
+        if topic in self.subs or topic not in self.shown:
+            return
+        channel = self.channels[topic]
+        offers = [i.qos_profile for i in self.get_publishers_info_by_topic(topic)]
+
+        def forward(data: bytes) -> None:
+            channel.log(data, log_time=self._log_time())
+        self.subs[topic] = self.create_subscription(
+            message_class(self.shown[topic]), topic, forward,
+            rosqos.following(offers, DEPTH), raw=True)
+
+    def _unsubscribe(self, topic: str) -> None:
+        sub = self.subs.pop(topic, None)
+        if sub is not None:
+            self.destroy_subscription(sub)
+
+    def _log_time(self) -> int:
+        return self.sim_ns if self.sim_ns else time.time_ns()
+
+    def _on_clock(self, data: bytes) -> None:
+        tick = deserialize_message(data, ClockMsg).clock
+        self.sim_ns = codec.stamp_ns(tick)
+
+    def _follow(self) -> None:
+        """The scene feed's subscriptions for the derived channels now watched."""
+        scene = self.watchers[names.SCENE_CHANNEL] + self.watchers[names.TF_CHANNEL] > 0
+        self.feed.follow(self.shown, scene=scene,
+                         image=self.watchers[names.SCREEN_JPEG_CHANNEL] > 0)
+
+    def _drain(self) -> None:
+        """Act on the server's queued events (in the node's thread)."""
+        while True:
+            try:
+                event = self.events.get_nowait()
+            except queue.Empty:
+                break
+            kind = event[0]
+            if kind == "subscribe":
+                self.watchers[event[1]] += 1
+                if event[1] in DERIVED:
+                    self._follow()
+                else:
+                    self._subscribe(event[1])
+            elif kind == "unsubscribe":
+                topic = event[1]
+                self.watchers[topic] = max(0, self.watchers[topic] - 1)
+                if self.watchers[topic] == 0:
+                    if topic in DERIVED:
+                        self._follow()
+                    else:
+                        self._unsubscribe(topic)
+            elif kind == "advertise":
+                self._client_advertise(*event[1:])
+            elif kind == "unadvertise":
+                pub = self.client_pubs.pop((event[1], event[2]), None)
+                if pub is not None:
+                    self.destroy_publisher(pub)
+            elif kind == "data":
+                pub = self.client_pubs.get((event[1], event[2]))
+                if pub is not None:
+                    pub.publish(event[3])
+
+    def _client_advertise(self, client: int, channel: int, topic: str, encoding: str,
+                          schema_name: str) -> None:
+        """A client's channel becomes a ROS publisher (only with ``allow_publish``; CDR)."""
+        if not self.options.allow_publish:
+            return
+        if encoding != "cdr":
+            self.get_logger().warning(f"client {client} advertised {topic} in {encoding!r}: "
+                                      "only 'cdr' is published")
+            return
+        try:
+            cls = message_class(schema_name)
+        except (ImportError, AttributeError, ValueError):
+            self.get_logger().warning(f"client {client} advertised {topic} of type "
+                                      f"{schema_name!r}, which is not installed")
+            return
+        self.client_pubs[(client, channel)] = self.create_publisher(cls, topic, DEPTH)
+
+    def _send_scene(self) -> None:
+        """The derived channels, if watched and something changed."""
+        if not self.feed.changed:
+            return
+        self.feed.changed = False
+        stamp = self.feed.stamp_ns
+        now = self.feed.scene.scene()
+        if self.watchers[names.SCENE_CHANNEL]:
+            self.scene_channel.log(foxglove_scene.scene_update(now, stamp), log_time=stamp)
+        if self.watchers[names.TF_CHANNEL]:
+            self.tf_channel.log(foxglove_scene.transforms(now, stamp), log_time=stamp)
+        if (self.watchers[names.SCREEN_JPEG_CHANNEL] and now.image is not None
+                and self.images_sent != self.feed.images):
+            self.jpeg_channel.log(foxglove_scene.jpeg(now.image, self.options.jpeg_width_px,
+                                                      stamp), log_time=stamp)
+            self.images_sent = self.feed.images
+
+    def close(self) -> None:
+        self.server.stop()

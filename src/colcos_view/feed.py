@@ -1,0 +1,114 @@
+"""A viewer node's live scene: it subscribes to the topics the scene model draws from
+(tracked poses, wheel commands, ``/arena/status``, the screen) while some view wants it,
+and keeps a :class:`~colcos_experiments.scene.LiveScene` up to date."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from rclpy.subscription import Subscription
+from sensor_msgs.msg import Image, JointState
+
+from colcos_arena import placement
+from colcos_experiments.scene import LiveScene
+from colcos_interfaces_py import codec, names, world
+from colcos_interfaces_py.errors import MessageFormatError
+from colcos_runtime import qos as rosqos
+
+DEPTH = 10
+_ROBOT_TOPIC = re.compile(rf"^/(robot_[1-9][0-9]*)/({names.TRACKED_POSE}|{names.WHEEL_CMD})$")
+
+
+def live_scene(world_file: Path | None) -> LiveScene:
+    """The live scene of the world in ``world_file`` (the run directory's world.yaml; its
+    goals are drawn), or of an unknown world (the default arena, no goals)."""
+    if world_file is None:
+        return LiveScene(world.ArenaConfig(), np.zeros((0, 2)))
+    config = world.load(world_file)
+    return LiveScene(config.arena, placement.goal_positions(config),
+                     repellent=config.repellent.enabled)
+
+
+class SceneFeed:
+    """The scene's subscriptions of ``node``; ``changed`` is set by every message taken."""
+
+    def __init__(self, node: Node, scene: LiveScene,
+                 on_image: Callable[[np.ndarray, int], None] | None = None) -> None:
+        self.node = node
+        self.scene = scene
+        self.on_image = on_image
+        self.subs: dict[str, Subscription] = {}
+        self.changed = False
+        self.stamp_ns = 0  # the latest stamp taken (sim time in lockstep)
+        self.images = 0  # screen images taken
+        self.rejected = 0
+
+    def follow(self, topics: Iterable[str], *, scene: bool, image: bool) -> None:
+        """Subscribe to those of the shown ``topics`` the scene needs (``scene``) and to the
+        screen (``image``); drop the others."""
+        wanted: dict[str, tuple[type, Callable[..., None]]] = {}
+        for topic in topics:
+            match = _ROBOT_TOPIC.match(topic)
+            if scene and match is not None:
+                robot = match.group(1)
+                if match.group(2) == names.TRACKED_POSE:
+                    wanted[topic] = (PoseStamped, self._pose(robot))
+                else:
+                    wanted[topic] = (JointState, self._command(robot))
+            elif scene and topic == names.ARENA_STATUS:
+                wanted[topic] = (DiagnosticArray, self._status)
+            elif image and topic == names.PHEROMONE_IMAGE:
+                wanted[topic] = (Image, self._image)
+        for topic in [t for t in self.subs if t not in wanted]:
+            self.node.destroy_subscription(self.subs.pop(topic))
+        for topic, (cls, callback) in wanted.items():
+            if topic not in self.subs:
+                offers = [i.qos_profile for i in self.node.get_publishers_info_by_topic(topic)]
+                self.subs[topic] = self.node.create_subscription(
+                    cls, topic, callback, rosqos.following(offers, DEPTH))
+
+    def _take(self, stamp_ns: int) -> None:
+        self.stamp_ns = max(self.stamp_ns, stamp_ns)
+        self.changed = True
+
+    def _pose(self, robot: str) -> Callable[[PoseStamped], None]:
+        def on_pose(msg: PoseStamped) -> None:
+            stamp = codec.stamp_ns(msg.header.stamp)
+            self.scene.pose(robot, stamp / 1e9, codec.decode_pose(msg))
+            self._take(stamp)
+        return on_pose
+
+    def _command(self, robot: str) -> Callable[[JointState], None]:
+        def on_command(msg: JointState) -> None:
+            try:
+                _, left, right = codec.decode_wheel_cmd(msg)
+            except MessageFormatError:
+                self.rejected += 1
+                return
+            self.scene.command(robot, left, right)
+            self.changed = True
+        return on_command
+
+    def _status(self, msg: DiagnosticArray) -> None:
+        if msg.status:
+            self.scene.set_status({kv.key: kv.value for kv in msg.status[0].values})
+            self.changed = True
+
+    def _image(self, msg: Image) -> None:
+        try:
+            pixels = codec.decode_rgb_image(msg)
+        except MessageFormatError:
+            self.rejected += 1
+            return
+        stamp = codec.stamp_ns(msg.header.stamp)
+        self.scene.set_image(pixels)
+        self.images += 1
+        self._take(stamp)
+        if self.on_image is not None:
+            self.on_image(pixels, stamp)

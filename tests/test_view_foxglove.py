@@ -1,0 +1,231 @@
+"""colcos-foxglove beside a 2-robot deployment, watched by a Foxglove WebSocket client."""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import rclpy
+import yaml
+from geometry_msgs.msg import PoseStamped
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+
+from colcos_bag.definitions import full_definition
+from colcos_experiments.scene import STATE_RGB
+from colcos_interfaces_py import codec, names
+from colcos_runtime import qos
+from foxglove_client import FoxgloveClient, protobuf_class
+from sockets import free_port, listening
+from support import BIN, Processes
+
+# Two robots 8 cm from their goals, facing them: a trial of a few seconds of sim time.
+QUICK_WORLD = {
+    "robots": {"count": 2, "poses": [[0.525, 0.40, 0.0], [0.905, 0.40, 3.14159]]},
+    "goals": {"grid": [2, 1]},
+    "trial": {"t_out_s": 60.0},
+}
+POSE_TOPIC = "/robot_1/tracked_pose"
+CONTRACT_TOPICS = {
+    names.CLOCK: "rosgraph_msgs/msg/Clock",
+    names.PHEROMONE_IMAGE: "sensor_msgs/msg/Image",
+    names.ARENA_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
+    **{f"/robot_{i}/{names.TRACKED_POSE}": "geometry_msgs/msg/PoseStamped" for i in (1, 2)},
+    **{f"/robot_{i}/{names.COLOUR_SENSORS}": "sensor_msgs/msg/Image" for i in (1, 2)},
+    **{f"/robot_{i}/{names.PROXIMITY}": "sensor_msgs/msg/LaserScan" for i in (1, 2)},
+}
+
+
+class PoseProbe:
+    """A ROS subscriber of robot_1's tracked pose in its own context, spun in a thread."""
+
+    def __init__(self, domain: int) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = Node("pose_probe", context=self.context)
+        self.poses: dict[int, PoseStamped] = {}
+        self.sub = self.node.create_subscription(
+            PoseStamped, POSE_TOPIC,
+            lambda m: self.poses.__setitem__(codec.stamp_ns(m.header.stamp), m),
+            qos.POSE_QOS)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.running = True
+        self.thread.start()
+
+    def _spin(self) -> None:
+        while self.running:
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        self.running = False
+        self.thread.join()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def start_bridge(procs: Processes, *args: str) -> tuple[object, str]:
+    port = free_port()
+    bridge = procs.start("foxglove", [str(BIN / "colcos-foxglove"), "--port", str(port),
+                                      *args])
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        if "Foxglove WebSocket server on" in bridge.log_path.read_text(errors="replace"):
+            return bridge, f"ws://127.0.0.1:{port}"
+        assert bridge.poll() is None, bridge.log_path.read_text()
+        time.sleep(0.1)
+    raise AssertionError(bridge.log_path.read_text())
+
+
+@pytest.fixture
+def client_beside_a_deployment(procs, tmp_path):
+    world = tmp_path / "world.yaml"
+    world.write_text(yaml.safe_dump(QUICK_WORLD), encoding="utf-8")
+    out = tmp_path / "run"
+    arena = procs.start("arena", [str(BIN / "colcos-arena"), "--config", str(world),
+                                  "--out", str(out)])  # waits for its robots
+    bridge, url = start_bridge(procs, "--world", str(world))
+    probe = PoseProbe(int(procs.env["ROS_DOMAIN_ID"]))
+    client = FoxgloveClient(url)
+    try:
+        yield procs, world, out, arena, bridge, client, probe
+    finally:
+        client.close()
+        probe.close()
+
+
+def test_the_bridge_forwards_the_graph_and_the_scene(client_beside_a_deployment):
+    procs, world, out, arena, bridge, client, probe = client_beside_a_deployment
+    assert client.poll(lambda: set(CONTRACT_TOPICS) <= set(client.channels), 30.0), \
+        sorted(client.channels)
+    info = client.server_info
+    assert (info["name"], "time" in info["capabilities"],
+            "clientPublish" in info["capabilities"], info["supportedEncodings"]) == (
+        "colcos", True, False, ["cdr"])
+    for topic, typename in CONTRACT_TOPICS.items():
+        channel = client.channels[topic]
+        assert (channel["encoding"], channel["schemaName"], channel["schemaEncoding"],
+                channel["schema"]) == ("cdr", typename, "ros2msg", full_definition(typename))
+    assert not any("/_" in t for t in client.channels)  # hidden topics stay hidden
+    for derived in (names.SCENE_CHANNEL, names.TF_CHANNEL, names.SCREEN_JPEG_CHANNEL):
+        assert derived in client.channels
+    assert probe.node.count_publishers(POSE_TOPIC) == 1
+    client.subscribe(POSE_TOPIC)
+    client.subscribe(names.SCENE_CHANNEL)
+    client.subscribe(names.SCREEN_JPEG_CHANNEL)
+    time.sleep(1.0)  # the bridge's subscriptions match the arena's publishers
+    for i in (1, 2):
+        procs.start(f"robot_{i}", [str(BIN / "colcos-robot"), "--config", str(world),
+                                   "--ros-args", "-r", f"__ns:=/robot_{i}"])
+    assert arena.wait(timeout=120) == 0, arena.log_path.read_text()
+    # Every forwarded pose is the CDR of a pose a ROS subscriber got, stamp for stamp.
+    assert client.poll(lambda: len(client.messages.get(POSE_TOPIC, [])) > 5, 10.0)
+    forwarded = [deserialize_message(data, PoseStamped)
+                 for _, data in client.messages[POSE_TOPIC]]
+    for msg in forwarded:
+        assert msg == probe.poses[codec.stamp_ns(msg.header.stamp)]
+    assert len({codec.stamp_ns(m.header.stamp) for m in forwarded}) == len(forwarded)
+    # The scene's robots end at the last tracked poses, released, on their goals.
+    scene_class = protobuf_class(client.channels[names.SCENE_CHANNEL])
+    last = probe.poses[max(probe.poses)]
+
+    def settled() -> bool:
+        frames = client.messages.get(names.SCENE_CHANNEL, [])
+        if not frames:
+            return False
+        robots = {e.id: e for e in scene_class.FromString(frames[-1][1]).entities}
+        return ("robot_1" in robots and robots["robot_1"].cylinders[0].pose.position.x
+                == last.pose.position.x and robots["robot_1"].texts[0].text.endswith(
+                    "released"))
+    assert client.poll(settled, 10.0)
+    update = scene_class.FromString(client.messages[names.SCENE_CHANNEL][-1][1])
+    entities = {e.id: e for e in update.entities}
+    assert set(entities) == {"arena", "goal_0", "goal_1", "robot_1", "robot_2"}
+    body = entities["robot_1"].cylinders[0]
+    assert (body.pose.position.x, body.pose.position.y) == (last.pose.position.x,
+                                                            last.pose.position.y)
+    heading = 2 * math.atan2(body.pose.orientation.z, body.pose.orientation.w)
+    assert math.isclose(math.remainder(heading - codec.decode_pose(last)[2], math.tau), 0.0,
+                        abs_tol=1e-9)
+    colour = body.color
+    assert (round(colour.r * 255), round(colour.g * 255), round(colour.b * 255)) == \
+        STATE_RGB["released"]
+    assert sorted(e.cylinders[0].color.g > 0.8 for k, e in entities.items()
+                  if k.startswith("goal_")) == [True, True]  # both goals held
+    jpegs = client.messages[names.SCREEN_JPEG_CHANNEL]
+    assert jpegs, "no JPEG of the screen"
+    image = protobuf_class(client.channels[names.SCREEN_JPEG_CHANNEL]).FromString(
+        jpegs[-1][1])
+    decoded = cv2.imdecode(np.frombuffer(image.data, np.uint8), cv2.IMREAD_COLOR)
+    assert (image.format, decoded.shape) == ("jpeg", (270, 480, 3))  # 1920 x 1080 at 480
+    # Sim time: the server's clock follows /clock.
+    assert client.times and max(client.times) > 0
+    # The deployment ends: its topics go.
+    assert client.poll(lambda: not set(CONTRACT_TOPICS) & set(client.channels), 30.0), \
+        sorted(client.channels)
+    assert set(CONTRACT_TOPICS) <= set(client.gone)
+    assert bridge.poll() is None
+    assert {host for host, _ in listening(bridge.pid)} == {"127.0.0.1"}
+
+
+def rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    raise AssertionError(f"no VmRSS for {pid}")
+
+
+FRAMES = 100  # full-HD screens: 100 x 5.9 MiB sent to a client that never reads
+BOUND_MB = 200  # the default backlog (16) holds ~95 MiB of them; 1024 grew 866 MiB here
+
+
+def test_a_client_that_never_reads_does_not_grow_the_bridge(procs):
+    bridge, url = start_bridge(procs)  # the default backlog
+    context = Context()
+    rclpy.init(context=context, domain_id=int(procs.env["ROS_DOMAIN_ID"]))
+    node = Node("screen", context=context)
+    client = None
+    try:
+        pixels = np.random.default_rng(3).integers(0, 256, (1080, 1920, 3), dtype=np.uint8)
+        first = codec.encode_rgb_image(pixels, 0)
+        pub = node.create_publisher(type(first), names.PHEROMONE_IMAGE,
+                                    qos.PHEROMONE_IMAGE_QOS)
+        pub.publish(first)
+        client = FoxgloveClient(url)
+        assert client.poll(lambda: names.PHEROMONE_IMAGE in client.channels, 30.0)
+        client.subscribe(names.PHEROMONE_IMAGE)
+        assert client.poll(lambda: bool(client.messages), 20.0)  # the bridge forwards
+        before = rss_mb(bridge.pid)
+        for k in range(1, FRAMES + 1):  # and from here on the client reads nothing
+            pub.publish(codec.encode_rgb_image(pixels, k * 1_000_000))
+            time.sleep(0.03)
+        time.sleep(2.0)
+        grown = rss_mb(bridge.pid) - before
+        assert bridge.poll() is None
+        assert grown < BOUND_MB, f"the bridge grew {grown:.0f} MiB"
+        # Meanwhile it serves others: a second client gets the next frame at once.
+        other = FoxgloveClient(url)
+        try:
+            assert other.poll(lambda: names.PHEROMONE_IMAGE in other.channels, 10.0)
+            other.subscribe(names.PHEROMONE_IMAGE)
+            time.sleep(0.5)  # its subscription reaches the server
+            pub.publish(codec.encode_rgb_image(pixels, (FRAMES + 1) * 1_000_000))
+            assert other.poll(lambda: bool(other.messages), 10.0)
+            assert [codec.stamp_ns(deserialize_message(data, type(first)).header.stamp)
+                    for _, data in other.messages[names.PHEROMONE_IMAGE]] == [
+                (FRAMES + 1) * 1_000_000]
+        finally:
+            other.close()
+    finally:
+        if client is not None:
+            client.close()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
