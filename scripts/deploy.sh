@@ -20,7 +20,12 @@ options:
   --sigma-r M         sigma of the repellent pheromone in metres (paper: 0.075)
   --config FILE       world YAML (see config/paper.yaml and docs/parameters.md)
   --grace S           seconds between SIGTERM and SIGKILL when stopping (default 3)
+  --pace X            lockstep no faster than X times real time (0 < X <= 1000, e.g. 1 or
+                      0.5), to watch the run live: the same trial, only slower; not with
+                      realtime timing
   --no-plot           skip the figures (trajectories.png, heatmap.png via colcos-plot)
+  --video             also write the trial's video DIR/trial.mp4 (colcos-plot --video), also
+                      with --no-plot (colcos-plot then writes the figures too)
   --record            record the whole trial into DIR/bag (rosbag2, MCAP; colcos-bag info)
   --discovery-server  find each other through colcos-discovery-server on 127.0.0.1 (unicast,
                       loopback only) instead of the LOCALHOST range's peer list, which
@@ -33,7 +38,7 @@ USAGE
 }
 
 robots="" seed="" out="" timing="" repellent=true sigma_a="" sigma_r="" config="" grace=3
-plot=true record=false discovery_server=false
+plot=true video=false pace="" record=false discovery_server=false
 need() { [ $# -ge 2 ] || { echo "deploy.sh: $1 needs a value" >&2; exit 2; }; }
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -48,7 +53,9 @@ while [ $# -gt 0 ]; do
         --sigma-r) need "$@"; sigma_r="$2"; shift 2 ;;
         --config) need "$@"; config="$2"; shift 2 ;;
         --grace) need "$@"; grace="$2"; shift 2 ;;
+        --pace) need "$@"; pace="$2"; shift 2 ;;
         --no-plot) plot=false; shift ;;
+        --video) video=true; shift ;;
         --record) record=true; shift ;;
         --discovery-server) discovery_server=true; shift ;;
         -h|--help) usage; exit 0 ;;
@@ -62,6 +69,11 @@ if [ -n "$robots" ] && ! [[ "$robots" =~ ^[1-9][0-9]*$ ]]; then
     echo "deploy.sh: --robots '$robots': expected an integer >= 1" >&2; exit 2
 fi
 [[ "$grace" =~ ^[0-9]+([.][0-9]+)?$ ]] || { echo "deploy.sh: --grace '$grace': expected seconds" >&2; exit 2; }
+if [ -n "$pace" ] && ! { [[ "$pace" =~ ^([0-9]+[.]?[0-9]*|[.][0-9]+)$ ]] &&
+                         awk -v x="$pace" 'BEGIN {exit !(x > 0 && x <= 1000)}'; }; then
+    echo "deploy.sh: --pace '$pace': expected a number > 0 and <= 1000 (times real time)" >&2
+    exit 2
+fi
 
 source "$(dirname "$0")/env.sh" || exit 1
 
@@ -82,11 +94,17 @@ world="$(mktemp)"
 check="$(colcos-arena "${arena_args[@]}" --check --save-config "$world")" || { rm -f "$world"; exit 2; }
 field() { awk -v k="$1" '$1 == k {print $2}' <<<"$check"; }
 n="$(field robots)" seed="$(field seed)" timing="$(field timing)"
+if [ -n "$pace" ] && [ "$timing" != lockstep ]; then
+    echo "deploy.sh: --pace '$pace': expected lockstep timing; the trial's timing is" \
+         "$timing, which runs at real time already" >&2
+    rm -f "$world"; exit 2
+fi
 : "${out:=runs/$(date +%Y%m%d-%H%M%S)-seed${seed}}"
 
 mkdir -p "$out/logs" || { rm -f "$world"; exit 1; }
 mv "$world" "$out/world.yaml" || exit 1
 arena_args=(--config "$out/world.yaml" --out "$out")
+[ -n "$pace" ] && arena_args+=(--pace "$pace")
 robot_args=(--config "$out/world.yaml")
 rm -f "$out/result.json"  # never summarise an earlier run's result
 rm -f "$out/logs/recorder-matched.txt"  # nor wait on an earlier recorder's matches
@@ -164,7 +182,8 @@ wait_recorder() {
          "(see $out/logs/bag.log); going on" >&2
 }
 
-echo "deploy: arena + ${n} robots, seed ${seed}, ${timing}; run directory ${out}"
+echo "deploy: arena + ${n} robots, seed ${seed}, ${timing}${pace:+ at most ${pace}x real time};" \
+     "run directory ${out}"
 # The LOCALHOST range finds at most about 32 processes on one host: beyond 30 robots the
 # run would never start, so the discovery server comes by itself (still loopback only).
 if ! $discovery_server && [ -z "${ROS_DISCOVERY_SERVER:-}" ] &&
@@ -230,7 +249,9 @@ if [ "$rc" -ne 0 ]; then
 fi
 [ -f "$out/result.json" ] && colcos-summary "$out"
 $record && grep -E '^(Messages|Duration):' "$out/logs/bag.log" | sed "s#^#bag $out/bag: #"
-if $plot && [ -f "$out/trajectory.csv" ]; then
-    colcos-plot "$out" || echo "deploy.sh: colcos-plot failed (the run itself is complete)" >&2
+plot_cmd=(colcos-plot "$out")
+$video && plot_cmd+=(--video)
+if { $plot || $video; } && [ -f "$out/trajectory.csv" ]; then
+    "${plot_cmd[@]}" || echo "deploy.sh: ${plot_cmd[*]} failed (the run itself is complete)" >&2
 fi
 exit "$rc"

@@ -13,7 +13,10 @@ from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
+from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.task import Future
@@ -23,7 +26,7 @@ from std_msgs.msg import UInt64
 from std_srvs.srv import Trigger
 
 from colcos_arena import trajectory
-from colcos_arena.node import publish, records, rig, startup, status
+from colcos_arena.node import pacing, publish, records, rig, startup, status
 from colcos_arena.node.endpoints import Endpoints
 from colcos_arena.node.lockstep import Fit, Lockstep
 from colcos_arena.node.recording import RecorderBarrier, Wait
@@ -31,7 +34,7 @@ from colcos_arena.tracked import TrackedSimulation
 from colcos_arena.trial import Simulation
 from colcos_interfaces_py import codec, names
 from colcos_interfaces_py import world as world_config
-from colcos_interfaces_py.errors import MessageFormatError
+from colcos_interfaces_py.errors import ConfigError, MessageFormatError
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_interfaces_py.world import ArenaMode, Timing, WorldConfig
 from colcos_runtime import step_barrier
@@ -67,18 +70,29 @@ class ArenaNode(Node):
 
     ``wait_for``: nodes that must listen to every topic we publish before the trial starts;
     ``wait_for_recorder``: in lockstep, a step is over only once the recorder has every
-    message of it (``colcos_arena.node.recording``).
+    message of it (``colcos_arena.node.recording``); ``pace``: lockstep at most that many
+    times real time (0: as fast as the robots answer; ``colcos_arena.node.pacing``).
     """
 
-    def __init__(self, config: WorldConfig, out_dir: Path,
-                 wait_for: tuple[str, ...] = (), wait_for_recorder: bool = False) -> None:
+    def __init__(self, config: WorldConfig, out_dir: Path, wait_for: tuple[str, ...] = (),
+                 wait_for_recorder: bool = False, pace: float = 0.0) -> None:
         super().__init__(names.ARENA_NODE)
         self.config = world_config.with_overrides(config, declare_knobs(self, config, KNOBS))
         self.out_dir = Path(self.declare_parameter("out_dir", str(out_dir), ParameterDescriptor(
             name="out_dir", type=ParameterType.PARAMETER_STRING, read_only=True,
             description="run directory for result.json and trajectory.csv (--out)")).value)
+        try:
+            pace = self.declare_parameter("pace", float(pace), ParameterDescriptor(
+                name="pace", type=ParameterType.PARAMETER_DOUBLE, read_only=True,
+                floating_point_range=[FloatingPointRange(from_value=0.0,
+                                                         to_value=pacing.MAX_PACE)],
+                description="lockstep: at most this many times real time, to watch a run "
+                "live (0: as fast as the robots answer; --pace)")).value
+        except (ParameterException, TypeError) as err:
+            raise ConfigError(f"parameter pace: {err}") from err
         refuse_unknown_parameters(self)
         trial = self.config.trial
+        self.pace = pacing.check(pace, trial.timing)
         self.spec = DEFAULT_SPEC
         self.rig = trial.mode is ArenaMode.RIG
         self.lockstep = trial.timing is Timing.LOCKSTEP
@@ -131,6 +145,8 @@ class ArenaNode(Node):
         self.add_on_set_parameters_callback(reject_changes)
         self.watchdog: Timer | None = None
         self.tick_timer: Timer | None = None
+        self.pace_timer = self.create_timer(1.0, self._begin_step, autostart=False,
+                                            clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # --- start-up barrier -------------------------------------------------------------
     def _check_startup(self) -> None:
@@ -164,6 +180,20 @@ class ArenaNode(Node):
             self.tick_timer = self.create_timer(self.config.dt, self._on_tick)
 
     # --- the loop ---------------------------------------------------------------------
+    def _begin_step(self) -> None:
+        """Publish this step's readings now, or (paced) once its wall time is due."""
+        self.pace_timer.cancel()
+        wait_ns = pacing.wait_ns(self.started_at, self.sim.time_s, self.pace, time.monotonic())
+        if wait_ns > 0:
+            self.pace_timer.timer_period_ns = wait_ns
+            self.pace_timer.reset()
+        elif self.running and not self.finished.done():
+            self._publish_readings()
+
+    def _paused(self) -> bool:
+        """Paced: the last step is over, the next one waits for its wall time."""
+        return not self.pace_timer.is_canceled()
+
     def _publish_readings(self) -> None:
         """Step k's messages at t_k (sim time in lockstep, the node's clock in real time)."""
         stamp = self.sim.step * self.config.dt_ns if self.lockstep else (
@@ -182,8 +212,8 @@ class ArenaNode(Node):
             if self.running:
                 self._answer(i)
             return
-        if not self.running or self.finished.done():
-            return
+        if not self.running or self.finished.done() or self._paused():
+            return  # nothing is awaited (paced: between steps; a hold-still command)
         now = time.monotonic()
         if not self.sim.responsive[0, i]:
             if not self.answers.rejoin(i, stamp, now):
@@ -220,6 +250,8 @@ class ArenaNode(Node):
     def _step_answered(self) -> None:
         """Every robot answered (or was lost): the step is over, once the recorder (if
         waited for) has confirmed that it has every message of it."""
+        if self._paused():
+            return  # it is over already
         if not self._ask_recorder():
             self._finish_step()
 
@@ -328,7 +360,7 @@ class ArenaNode(Node):
         else:
             sim.advance()
         self._record_poses()
-        self._publish_readings()
+        self._begin_step()
 
     def lost_robots(self) -> list[str]:
         """Rig mode: robots whose tracked pose is stale now."""

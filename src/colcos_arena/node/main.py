@@ -17,6 +17,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.utilities import remove_ros_args
 
 from colcos_arena import placement, result
+from colcos_arena.node import pacing
 from colcos_arena.node.arena import ArenaNode
 from colcos_arena.trial import Simulation
 from colcos_interfaces_py import names
@@ -54,6 +55,10 @@ def _parse(argv: list[str]) -> argparse.Namespace:
                         "starts once it listens to every topic the arena publishes, and in "
                         "lockstep a step is over only once it has every message of the step "
                         "(deploy.sh --record)")
+    parser.add_argument("--pace", type=float, default=0.0, metavar="X",
+                        help="lockstep: run the trial at most X times real time, e.g. 1 to "
+                        "watch it live (the same trial; default 0: as fast as the robots "
+                        "answer); the arena's pace parameter")
     return parser.parse_args(argv)
 
 
@@ -81,6 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         config = world_config.load(args.config, _overrides(args.set))
         placement.initial_poses(config, DEFAULT_SPEC)  # the goals and start poses fit
+        pacing.check(args.pace, config.trial.timing)
     except InterfaceError as err:
         print(f"colcos-arena: {err}", file=sys.stderr)
         return 2
@@ -104,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     interrupted = False
     try:
         node = ArenaNode(config, args.out, tuple(args.wait_for_listener),
-                         wait_for_recorder=args.wait_for_recorder)
+                         wait_for_recorder=args.wait_for_recorder, pace=args.pace)
         executor = rosmain.executor_for(node)
         executor.spin_until_future_complete(node.finished)
         interrupted = not node.finished.done()  # the context was shut down by a signal
