@@ -16,7 +16,9 @@ from typing import TypeVar
 
 from rclpy.utilities import remove_ros_args
 
+from colcos_interfaces_py import names
 from colcos_runtime.rosmain import spin_node
+from colcos_view.layout import layout_json
 
 T = TypeVar("T", int, float)
 INSTALL = "pip install 'colcos[view]' (the Foxglove SDK)"
@@ -65,12 +67,29 @@ def parser() -> argparse.ArgumentParser:
                    help="let clients publish to ROS topics (CDR; off by default)")
     p.add_argument("--show-hidden", action="store_true",
                    help="advertise hidden topics too (names with a part starting with _)")
+    p.add_argument("--layout", type=Path, metavar="FILE", help="write the Foxglove layout "
+                   "(as docs/foxglove/colcos.json) to FILE and exit")
+    p.add_argument("--layout-robot", default="robot_1", help="the robot the layout's plots "
+                   "show (default robot_1)")
     return p
+
+
+def _write_layout(path: Path, robot: str) -> int:
+    try:
+        robot = names.robot_name(names.robot_index(robot))
+        path.write_text(layout_json(robot), encoding="utf-8")
+    except (ValueError, OSError) as err:
+        print(f"colcos-foxglove: {err}", file=sys.stderr)
+        return 2
+    print(f"colcos-foxglove: wrote {path} (Foxglove: Layouts > Import from file…)")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv if argv is None else argv)
     args = parser().parse_args(remove_ros_args(argv)[1:])
+    if args.layout is not None:
+        return _write_layout(args.layout, args.layout_robot)
     if args.world is not None and not args.world.is_file():
         print(f"colcos-foxglove: --world {args.world}: no such file (expected a world "
               "YAML, e.g. RUN_DIR/world.yaml)", file=sys.stderr)
