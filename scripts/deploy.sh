@@ -27,6 +27,9 @@ options:
   --video             also write the trial's video DIR/trial.mp4 (colcos-plot --video), also
                       with --no-plot (colcos-plot then writes the figures too)
   --record            record the whole trial into DIR/bag (rosbag2, MCAP; colcos-bag info)
+  --foxglove          serve the deployment to Foxglove (colcos-foxglove on ws://127.0.0.1:PORT;
+                      layout docs/foxglove/colcos.json); with lockstep, add --pace 1 to watch it
+  --foxglove-port P   its port (default 8765)
   --discovery-server  find each other through colcos-discovery-server on 127.0.0.1 (unicast,
                       loopback only) instead of the LOCALHOST range's peer list, which
                       limits one host to about 30 processes (automatic beyond 30 robots
@@ -38,7 +41,8 @@ USAGE
 }
 
 robots="" seed="" out="" timing="" repellent=true sigma_a="" sigma_r="" config="" grace=3
-plot=true video=false pace="" record=false discovery_server=false
+plot=true video=false pace="" record=false discovery_server=false foxglove=false
+foxglove_port=8765
 need() { [ $# -ge 2 ] || { echo "deploy.sh: $1 needs a value" >&2; exit 2; }; }
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -57,6 +61,8 @@ while [ $# -gt 0 ]; do
         --no-plot) plot=false; shift ;;
         --video) video=true; shift ;;
         --record) record=true; shift ;;
+        --foxglove) foxglove=true; shift ;;
+        --foxglove-port) need "$@"; foxglove_port="$2"; foxglove=true; shift 2 ;;
         --discovery-server) discovery_server=true; shift ;;
         -h|--help) usage; exit 0 ;;
         *) echo "deploy.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
@@ -67,6 +73,9 @@ case "$timing" in ""|lockstep|realtime) ;; *)
 [[ "$seed" =~ ^[0-9]*$ ]] || { echo "deploy.sh: --seed '$seed': expected an integer >= 0" >&2; exit 2; }
 if [ -n "$robots" ] && ! [[ "$robots" =~ ^[1-9][0-9]*$ ]]; then
     echo "deploy.sh: --robots '$robots': expected an integer >= 1" >&2; exit 2
+fi
+if ! [[ "$foxglove_port" =~ ^[0-9]+$ ]] || [ "$foxglove_port" -gt 65535 ]; then
+    echo "deploy.sh: --foxglove-port '$foxglove_port': expected a TCP port 0-65535" >&2; exit 2
 fi
 [[ "$grace" =~ ^[0-9]+([.][0-9]+)?$ ]] || { echo "deploy.sh: --grace '$grace': expected seconds" >&2; exit 2; }
 if [ -n "$pace" ] && ! { [[ "$pace" =~ ^([0-9]+[.]?[0-9]*|[.][0-9]+)$ ]] &&
@@ -207,6 +216,29 @@ if $discovery_server; then
     done
     export ROS_DISCOVERY_SERVER="$address"
     echo "deploy: discovery through the server on $address"
+fi
+if $foxglove; then
+    # Up before the arena, so that a client sees the whole trial; stopped with the others.
+    # Through a discovery server it must see every topic (a super client, as the recorder).
+    super_client=()
+    [ -n "${ROS_DISCOVERY_SERVER:-}" ] && super_client=(ROS_SUPER_CLIENT=TRUE)
+    env "${super_client[@]}" colcos-foxglove --port "$foxglove_port" --world "$out/world.yaml" \
+        > "$out/logs/foxglove.log" 2>&1 &
+    pids+=("$!")
+    for t in $(seq 1 150); do
+        grep -q "Foxglove WebSocket server on" "$out/logs/foxglove.log" && break
+        if ! kill -0 "${pids[-1]}" 2>/dev/null || [ "$t" = 150 ]; then
+            echo "deploy.sh: colcos-foxglove did not start (see $out/logs/foxglove.log)" >&2
+            stop_all
+            exit 1
+        fi
+        sleep 0.1
+    done
+    echo "deploy: Foxglove on ws://127.0.0.1:${foxglove_port} (Open connection > Foxglove" \
+         "WebSocket; layout docs/foxglove/colcos.json)"
+    if [ "$timing" = lockstep ] && [ -z "$pace" ]; then
+        echo "deploy: a lockstep run at full speed ends in seconds; --pace 1 runs it at real time"
+    fi
 fi
 if $record; then
     # Recorder first, then the robots (they wait for the arena): the recorder holds every

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import subprocess
 import threading
 import time
 from pathlib import Path
@@ -23,8 +24,8 @@ from colcos_experiments.scene import STATE_RGB
 from colcos_interfaces_py import codec, names
 from colcos_runtime import qos
 from foxglove_client import FoxgloveClient, protobuf_class
-from sockets import free_port, listening
-from support import BIN, Processes
+from sockets import descendants, free_port, listening
+from support import BIN, ROOT, Processes
 
 # Two robots 8 cm from their goals, facing them: a trial of a few seconds of sim time.
 QUICK_WORLD = {
@@ -229,3 +230,50 @@ def test_a_client_that_never_reads_does_not_grow_the_bridge(procs):
             client.close()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def test_deploy_foxglove_serves_a_paced_run_and_stops_the_bridge(procs, tmp_path):
+    world = tmp_path / "world.yaml"
+    world.write_text(yaml.safe_dump(QUICK_WORLD), encoding="utf-8")
+    port = free_port()
+    deploy = subprocess.Popen(
+        [str(ROOT / "scripts" / "deploy.sh"), "--config", str(world), "--out",
+         str(tmp_path / "run"), "--no-plot", "--foxglove-port", str(port), "--pace", "0.25"],
+        env=procs.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True)
+    procs.started.append(deploy)  # type: ignore[arg-type]
+    assert deploy.stdout is not None
+    for line in deploy.stdout:
+        if line.startswith("deploy: Foxglove on"):
+            assert line == (f"deploy: Foxglove on ws://127.0.0.1:{port} (Open connection > "
+                            "Foxglove WebSocket; layout docs/foxglove/colcos.json)\n")
+            break
+    else:
+        raise AssertionError(deploy.stderr.read() if deploy.stderr else "")
+    # At a quarter of real time the trial's 1.8 s of sim time take 7.2 s: time enough for the
+    # bridge to discover the arena (0.05-2.7 s on localhost) while it runs.
+    client = FoxgloveClient(f"ws://127.0.0.1:{port}")
+    try:
+        assert client.poll(lambda: names.SCENE_CHANNEL in client.channels, 10.0)
+        client.subscribe(names.SCENE_CHANNEL)
+        scene_class = protobuf_class(client.channels[names.SCENE_CHANNEL])
+
+        def robots_seen() -> bool:
+            return any({"robot_1", "robot_2"} <= {e.id for e in scene_class.FromString(
+                data).entities} for _, data in client.messages.get(names.SCENE_CHANNEL, []))
+        assert client.poll(robots_seen, 60.0)
+        rest, err = deploy.communicate(timeout=120)
+    finally:
+        client.close()
+    assert deploy.returncode == 0, err
+    assert "SUCCESS" in rest
+    bridges = [p for p in descendants(deploy.pid) if p != deploy.pid]
+    assert bridges == []  # deploy.sh stopped colcos-foxglove with the others
+
+
+def test_deploy_refuses_a_bad_foxglove_port(procs, tmp_path):
+    done = procs.run([str(ROOT / "scripts" / "deploy.sh"), "--foxglove-port", "http",
+                      "--out", str(tmp_path / "run")], 60)
+    assert (done.returncode, done.stderr) == (
+        2, "deploy.sh: --foxglove-port 'http': expected a TCP port 0-65535\n")
+    assert not (tmp_path / "run").exists()
