@@ -280,7 +280,8 @@ def publisher_script(count: int, period: float) -> str:
         "    pub.publish(String(data=f'msg {k}'))\n"
         f"    time.sleep({period})\n"
         "print('published', flush=True)\n"
-        "time.sleep(30)\n")
+        "while rclpy.ok():  # until the test's SIGTERM (rclpy shuts down on it)\n"
+        "    time.sleep(0.05)\n")
 
 
 def talk_messages(bag: Path) -> list[str]:
@@ -352,7 +353,8 @@ while not Path(sys.argv[2]).exists():  # the recorder runs again
 time.sleep(1.0)
 slowly(305)
 print("published", flush=True)
-time.sleep(30)
+while rclpy.ok():  # until the test's SIGTERM (rclpy shuts down on it)
+    time.sleep(0.05)
 """
 
 

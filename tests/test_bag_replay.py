@@ -242,7 +242,8 @@ def sim_publisher(ticks_count: int, gap: float, clock_readers: int) -> str:
         "    talk.publish(String(data=f'msg {k}'))\n"
         f"    time.sleep({gap})\n"
         "print('published', flush=True)\n"
-        "time.sleep(30)\n")
+        "while rclpy.ok():  # until the test's SIGTERM (rclpy shuts down on it)\n"
+        "    time.sleep(0.05)\n")
 
 
 def record(procs: Processes, bag: Path, *args: str, ticks_count: int = 30,
