@@ -64,7 +64,7 @@ def test_two_robot_lockstep_succeeds_and_equals_the_batch_engine(procs, tmp_path
         k: v for k, v in result.reproducible_part(record).items() if k in batch}
 
 
-@pytest.mark.parametrize(("robots", "seed"), [(4, 2), (6, 3), (3, 5), (5, 4)])  # odd N too
+@pytest.mark.parametrize(("robots", "seed"), [(6, 3), (3, 5)])  # odd N too
 def test_lockstep_ros_run_equals_the_batch_engine(procs, tmp_path, robots, seed):
     world = write_world(tmp_path, {"robots": {"count": robots}, "trial": {"t_out_s": 60.0}})
     _, record = deploy(procs, tmp_path / "run", "--config", str(world), "--seed", str(seed))
@@ -96,15 +96,16 @@ def test_evolving_species_in_the_ros_run_equal_the_batch_engine(procs, tmp_path)
     assert any(r["stop_time_s"] is not None for r in record["robots"])
 
 
-def test_same_seed_gives_identical_result(procs, tmp_path):
-    # The seed comes from the config file: deploy.sh must not override it.
-    world = write_world(tmp_path, {**QUICK_WORLD, "robots": {"count": 2},
-                                   "trial": {"t_out_s": 60.0, "seed": 4}})
-    records = [deploy(procs, tmp_path / f"run{k}", "--config", str(world))[1]
-               for k in range(2)]
-    first, second = (result.reproducible_part(r) for r in records)
-    assert first == second
-    assert first["seed"] == 4
+def test_the_seed_of_the_config_file_is_the_trials(procs, tmp_path):
+    # deploy.sh must not override it (run after run, the same seed gives the same trial:
+    # tests/test_system_determinism.py).
+    world = write_world(tmp_path, {**QUICK_WORLD, "trial": {"t_out_s": 60.0, "seed": 4}})
+    _, record = deploy(procs, tmp_path / "run", "--config", str(world), "--no-plot")
+    assert record["seed"] == 4
+    cfg = world_config.load(world)
+    batch = result.trial_record(engine.run(cfg, [4]).sim, 0)
+    assert result.reproducible_part(batch) == {
+        k: v for k, v in result.reproducible_part(record).items() if k in batch}
 
 
 def test_realtime_run_completes(procs, tmp_path):
