@@ -116,7 +116,7 @@ def test_objectives_median_t_f_and_the_rig_distance():
 
 TINY = """\
 name: tiny
-base: {trial.t_out_s: 60}
+base: {trial.t_out_s: 25}
 experiments: [ablation]
 grid_spec: grid.yaml
 params:
@@ -257,7 +257,7 @@ def test_candidates_the_world_refuses_are_skipped(tmp_path, capsys):
     ({"experiments: [ablation]": "experiments: [ablation, swarm]"},
      "experiments = ['ablation', 'swarm']: expected 'paper' or a list of ablation, "
      "swarm-size, diffusion"),
-    ({"base: {trial.t_out_s: 60}": "base: {trial.t_out_s: -60}"},
+    ({"base: {trial.t_out_s: 25}": "base: {trial.t_out_s: -60}"},
      "calibration spec base: world.trial.t_out_s = -60.0: expected > 0.0"),
 ])
 def test_bad_specs_are_refused_with_the_key_the_value_and_what_was_expected(
