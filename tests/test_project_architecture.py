@@ -46,6 +46,7 @@ PARTS = (
     Part("lab", ("colcos_experiments",), ("world", "brain", "contract", "bag"), NODE_ONLY),
     Part("bag", ("colcos_bag",), ("contract", "runtime"), LAB_ONLY),
     Part("rig", ("colcos_rig",), ("contract", "runtime"), LAB_ONLY),
+    Part("twin", ("colcos_twin",), ("world", "rig", "contract", "runtime"), LAB_ONLY),
     Part("viewer", ("colcos_view",), ("lab", "world", "contract", "runtime", "bag"),
          ("dask", "distributed", "optuna")),
 )

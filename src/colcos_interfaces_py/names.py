@@ -44,6 +44,16 @@ TRACKER_NODE = "tracker"
 SERIAL_BRIDGE_NODE = "serial_bridge"
 NODE_STATUS = "~/status"
 TRACKER_STATUS = f"/{TRACKER_NODE}/status"
+DISPLAY_NODE = "display"
+# What the display shows, as it shows it (markers included), at a low rate: for remote
+# monitoring, and the twin's screen light in a rehearsal.
+DISPLAY_SURFACE = f"/{DISPLAY_NODE}/surface"
+CAMERA_IMAGE = "/camera/image_raw"  # the tracker's default image_topic
+
+# The rehearsal twin (colcos_twin): the bodies' true poses (geometry_msgs/PoseArray, frame
+# arena, robot_1 .. robot_N in order), for measuring the tracker; no driver reads them.
+TWIN_NODE = "twin"
+TWIN_TRUTH = f"/{TWIN_NODE}/true_poses"
 SERIAL_BRIDGE_STATUS = f"/{SERIAL_BRIDGE_NODE}/status"
 
 _ROBOT_RE = re.compile(r"^robot_([1-9][0-9]*)$")

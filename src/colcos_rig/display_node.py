@@ -28,7 +28,7 @@ from colcos_runtime.rosmain import spin_node
 from colcos_rig.rig_config import RigConfig, read_rig_config
 from colcos_rig.screen_out import Screen, compose
 
-NODE = "display"
+NODE = names.DISPLAY_NODE
 _FIXED = ("fullscreen", "screenshot_path", "event_rate_hz")
 
 

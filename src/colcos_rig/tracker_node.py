@@ -65,7 +65,7 @@ class TrackerNode(Node):
         super().__init__(names.TRACKER_NODE)
         self.tracker = Tracker(config, calibration)
         topic = str(self.declare_parameter(
-            "image_topic", "/camera/image_raw",
+            "image_topic", names.CAMERA_IMAGE,
             ParameterDescriptor(description="camera sensor_msgs/Image topic (mono8, rgb8 or "
                                 "bgr8)", read_only=True)).value)
         reliability = str(self.declare_parameter(

@@ -1,0 +1,13 @@
+"""Errors of the twin."""
+
+from __future__ import annotations
+
+from colcos_interfaces_py.errors import ConfigError
+
+
+class TwinError(Exception):
+    """Base of the twin's errors."""
+
+
+class TwinConfigError(TwinError, ConfigError):
+    """A twin configuration it cannot honour (the value and what was expected)."""
