@@ -56,8 +56,21 @@ def watch(url: str, done: threading.Event, counts: dict[str, int]) -> None:
         client.close()
 
 
+def bridge_cpu_s(done: threading.Event, out: list[float]) -> None:
+    """Until ``done``: the CPU seconds (user + system) colcos-foxglove has used, in out[0]."""
+    tick = os.sysconf("SC_CLK_TCK")
+    while not done.wait(0.25):
+        for entry in Path("/proc").iterdir():
+            try:
+                if entry.name.isdigit() and b"colcos-foxglove" in (entry / "cmdline").read_bytes():
+                    fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+                    out[0] = (int(fields[11]) + int(fields[12])) / tick
+            except OSError:
+                continue
+
+
 def run(env: dict[str, str], robots: int, watched: bool, tmp: Path, tag: str
-        ) -> tuple[dict, dict[str, int]]:
+        ) -> tuple[dict, dict[str, int], float]:
     import yaml
 
     world = tmp / f"world-{tag}.yaml"
@@ -70,6 +83,9 @@ def run(env: dict[str, str], robots: int, watched: bool, tmp: Path, tag: str
                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     counts: dict[str, int] = {}
     done = threading.Event()
+    cpu = [0.0]
+    sampler = threading.Thread(target=bridge_cpu_s, args=(done, cpu))
+    sampler.start()
     watcher = None
     assert deploy.stdout is not None
     for line in deploy.stdout:
@@ -79,9 +95,10 @@ def run(env: dict[str, str], robots: int, watched: bool, tmp: Path, tag: str
             watcher.start()
     deploy.wait(timeout=600)
     done.set()
+    sampler.join()
     if watcher is not None:
         watcher.join()
-    return _result(out), counts
+    return _result(out), counts, cpu[0]
 
 
 def main() -> int:
@@ -100,13 +117,14 @@ def main() -> int:
     ratios = []
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(args.pairs):
-            plain, _ = run(env, args.robots, False, Path(tmp), f"{k}-plain")
-            watched, counts = run(env, args.robots, True, Path(tmp), f"{k}-watched")
+            plain, _, _ = run(env, args.robots, False, Path(tmp), f"{k}-plain")
+            watched, counts, cpu = run(env, args.robots, True, Path(tmp), f"{k}-watched")
             ratio = watched["real_time_factor"] / plain["real_time_factor"]
             ratios.append(ratio)
             print(f"   pair {k + 1}: real-time factor {plain['real_time_factor']:5.2f}x plain, "
                   f"{watched['real_time_factor']:5.2f}x watched (ratio {ratio:.2f}); the "
-                  f"client got {sum(counts.values())} messages ({counts})")
+                  f"client got {sum(counts.values())} messages ({counts}); the bridge used "
+                  f"{cpu:.1f} s of CPU in a trial of {watched['wall_time_s']:.1f} s")
     print(f"watched / plain real-time factor, median of {args.pairs}: "
           f"{statistics.median(ratios):.2f} (range {min(ratios):.2f}-{max(ratios):.2f}; "
           "goal >= 0.9)")

@@ -40,6 +40,16 @@ def test_poses_make_the_robots_in_number_order_with_trails_of_the_last_trail_s()
     assert now.robot_radius_m == DEFAULT_SPEC.radius_m
 
 
+def test_a_trail_keeps_one_pose_a_trail_step_and_ends_at_the_latest() -> None:
+    view = scene.LiveScene(ArenaConfig(), GOALS, trail_s=1.0, trail_step_s=0.25)
+    for k in range(11):  # t = 0, 0.1, ..., 1.0
+        view.pose("robot_1", 0.1 * k, (0.1 * k, 0.5, 0.0))
+    # Kept: from t = 0.0 (not older than 1.0 s), one a 0.25 s step (0, 0.3, 0.6, 0.9) with
+    # the last of each step's poses in it, the latest (1.0) last.
+    assert view.scene().robots[0].trail[:, 0] == pytest.approx([0.2, 0.5, 0.8, 1.0])
+    assert view.trails["robot_1"][0][0] == 0.0
+
+
 def test_states_come_from_the_status_and_the_wheel_commands() -> None:
     view = live()
     for i in range(1, 6):

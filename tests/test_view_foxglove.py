@@ -185,7 +185,7 @@ def rss_mb(pid: int) -> float:
 
 
 FRAMES = 100  # full-HD screens: 100 x 5.9 MiB sent to a client that never reads
-BOUND_MB = 200  # the default backlog (16) holds ~95 MiB of them; 1024 grew 866 MiB here
+BOUND_MB = 300  # the default backlog (32) holds ~190 MiB of them; all 100 are 590 MiB
 
 
 def test_a_client_that_never_reads_does_not_grow_the_bridge(procs):

@@ -14,6 +14,7 @@ own mode (wandering, guided) is not on any topic, so no view shows it.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,6 +33,7 @@ STATE_RGB = {MOVING: (255, 255, 255), STOPPED: (255, 230, 0), RELEASED: (0, 220,
              UNRESPONSIVE: (140, 140, 140), LOST: (255, 0, 255)}
 FREE_GOAL_RGB, HELD_GOAL_RGB = (0, 200, 255), (0, 220, 0)
 TRAIL_S = 20.0  # how far back a robot's trail reaches (sim time)
+TRAIL_STEP_S = 0.2  # a live trail's spacing (sim time)
 
 
 @dataclass(frozen=True)
@@ -123,7 +125,8 @@ class LiveScene:
     """The scene of a running deployment, from its messages as they arrive (no ROS here: a
     viewer decodes them and hands over the values).
 
-    Each robot's trail keeps its poses of the last ``trail_s``; its state comes from
+    Each robot's trail keeps its poses of the last ``trail_s``, one per ``trail_step_s``
+    (and the latest; a viewer of a fast run gets many poses a second); its state comes from
     ``/arena/status`` (``done_robots``, ``unresponsive_robots``, rig mode's ``lost``) and its
     wheel commands: ``released`` when done with the repellent on, ``stopped`` when done in the
     ablation or when its last command is zero, ``unresponsive`` or ``lost`` as the arena says,
@@ -132,15 +135,17 @@ class LiveScene:
     """
 
     def __init__(self, arena: ArenaConfig, goals: np.ndarray, *, repellent: bool = True,
-                 spec: RobotSpec = DEFAULT_SPEC, trail_s: float = TRAIL_S) -> None:
+                 spec: RobotSpec = DEFAULT_SPEC, trail_s: float = TRAIL_S,
+                 trail_step_s: float = TRAIL_STEP_S) -> None:
         self.arena = arena
         self.goals = np.asarray(goals, dtype=np.float64).reshape(-1, 2)
         self.repellent = repellent
         self.spec = spec
         self.trail_s = trail_s
+        self.trail_step_s = trail_step_s
         self.time_s = 0.0
         self.poses: dict[str, np.ndarray] = {}
-        self.trails: dict[str, list[tuple[float, float, float]]] = {}
+        self.trails: dict[str, deque[tuple[float, float, float]]] = {}
         self.still: set[str] = set()  # robots whose last wheel command is zero
         self.status: dict[str, str] = {}
         self.image: np.ndarray | None = None
@@ -149,10 +154,13 @@ class LiveScene:
         """A tracked pose of ``robot`` at ``time_s``."""
         self.time_s = max(self.time_s, time_s)
         self.poses[robot] = np.array(pose, dtype=np.float64)
-        trail = self.trails.setdefault(robot, [])
-        trail.append((time_s, pose[0], pose[1]))
+        trail = self.trails.setdefault(robot, deque())
+        if trail and time_s < trail[-1][0] + self.trail_step_s - 1e-9:
+            trail[-1] = (trail[-1][0], pose[0], pose[1])  # the latest pose ends the trail
+        else:
+            trail.append((time_s, pose[0], pose[1]))
         while trail and trail[0][0] < self.time_s - self.trail_s - 1e-9:
-            trail.pop(0)
+            trail.popleft()
 
     def command(self, robot: str, left_rad_s: float, right_rad_s: float) -> None:
         """A wheel command of ``robot``."""

@@ -11,7 +11,8 @@ a second of wall time, computed only while watched.
 The server's callbacks come from its own threads: they queue what happened and trigger a
 guard condition, and the node's thread does the ROS work. With ``/clock`` on the graph,
 messages are logged at the latest sim time, else at the wall time; the server broadcasts
-that time (Foxglove's clock) 20 times a second.
+that time (Foxglove's clock) 5 times a second. New topics are advertised ADVERTISE_BURST a
+tick (see there).
 """
 
 from __future__ import annotations
@@ -42,6 +43,11 @@ from colcos_view import foxglove_scene, graph
 from colcos_view.feed import SceneFeed, live_scene
 
 DEPTH = 10
+# Channels advertised a tick (every 0.1 s): the server's per-client control queue is as
+# long as the backlog, and a client whose control queue fills is disconnected, so the
+# topics of a deployment that appears at once are advertised a few at a time.
+ADVERTISE_BURST = 8
+TIME_PERIOD_S = 0.2  # the server's clock broadcasts (control messages too)
 DERIVED = (names.SCENE_CHANNEL, names.TF_CHANNEL, names.SCREEN_JPEG_CHANNEL)
 
 
@@ -51,7 +57,7 @@ class BridgeOptions:
 
     host: str = "127.0.0.1"
     port: int = 8765
-    backlog: int = 16  # messages queued per client before the oldest is dropped
+    backlog: int = 32  # messages queued per client before the oldest is dropped
     allow_publish: bool = False
     show_hidden: bool = False
     world: Path | None = None
@@ -115,10 +121,12 @@ class FoxgloveBridge(Node):
         self.feed = SceneFeed(self, live_scene(options.world))
         self.images_sent = 0
         steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.pending: dict[str, str] = {}  # topics to advertise (topic: type)
         self.discovery_timer = self.create_timer(options.discovery_period_s, self.discover,
                                                  clock=steady)
+        self.advertise_timer = self.create_timer(0.1, self._advertise_pending, clock=steady)
         self.time_timer = self.create_timer(
-            0.05, lambda: self.server.broadcast_time(self._log_time()), clock=steady)
+            TIME_PERIOD_S, lambda: self.server.broadcast_time(self._log_time()), clock=steady)
         self.scene_timer = self.create_timer(1.0 / options.scene_rate_hz, self._send_scene,
                                              clock=steady)
         self.get_logger().info(
@@ -133,20 +141,25 @@ class FoxgloveBridge(Node):
     def port(self) -> int:
         return self.server.port
 
-    def _own_publishers(self, topic: str) -> int:
-        return sum(i.node_name == self.get_name() and i.node_namespace == self.get_namespace()
-                   for i in self.get_publishers_info_by_topic(topic))
-
     def discover(self) -> None:
-        """Advertise the topics that appeared, unadvertise those that went."""
+        """Unadvertise the topics that went; queue those that appeared for advertising."""
+        own = Counter(pub.topic_name for pub in self.publishers)
         found = graph.changes(
-            self.shown, self.get_topic_names_and_types(),
-            lambda t: self.count_publishers(t) - self._own_publishers(t),
+            {**self.shown, **self.pending}, self.get_topic_names_and_types(),
+            lambda t: self.count_publishers(t) - own[t],
             show_hidden=self.options.show_hidden)
         for topic in found.gone:
-            self._unadvertise(topic)
-        for topic, typename in found.appeared.items():
-            self._advertise(topic, typename)
+            if self.pending.pop(topic, None) is None:
+                self._unadvertise(topic)
+        self.pending.update(found.appeared)
+        self._advertise_pending()
+
+    def _advertise_pending(self) -> None:
+        """Advertise up to ADVERTISE_BURST queued topics."""
+        if not self.pending:
+            return
+        for topic in list(self.pending)[:ADVERTISE_BURST]:
+            self._advertise(topic, self.pending.pop(topic))
         self._follow()
 
     def _advertise(self, topic: str, typename: str) -> None:

@@ -56,9 +56,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=_port, default=8765, help="TCP port (default 8765)")
     p.add_argument("--world", type=Path, help="the deployment's world (RUN_DIR/world.yaml): "
                    "its goals in the scene (default: none drawn)")
-    p.add_argument("--backlog", type=_positive("an integer > 0", int), default=16,
+    p.add_argument("--backlog", type=_positive("an integer > 0", int), default=32,
                    help="messages queued per client before the oldest is dropped (default "
-                   "16: a stalled client holds at most that many)")
+                   "32: a stalled client holds at most that many; its control messages "
+                   "too, and one whose control queue fills is disconnected)")
     p.add_argument("--scene-rate", type=_positive("a rate > 0 (per second)", float), default=10.0,
                    help="scene, transforms and JPEG at most this often (wall time, default 10)")
     p.add_argument("--jpeg-width", type=_positive("a width > 0 (pixels)", int), default=480,
