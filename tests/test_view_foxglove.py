@@ -277,3 +277,27 @@ def test_deploy_refuses_a_bad_foxglove_port(procs, tmp_path):
     assert (done.returncode, done.stderr) == (
         2, "deploy.sh: --foxglove-port 'http': expected a TCP port 0-65535\n")
     assert not (tmp_path / "run").exists()
+
+
+def test_sixty_topics_at_once_are_all_advertised_to_a_connected_client(procs):
+    """The server's control queue is as long as the backlog (32) and a client whose control
+    queue fills is disconnected: topics that appear at once are advertised a few a tick."""
+    bridge, url = start_bridge(procs)
+    client = FoxgloveClient(url)
+    context = Context()
+    rclpy.init(context=context, domain_id=int(procs.env["ROS_DOMAIN_ID"]))
+    node = Node("many", context=context)
+    try:
+        from std_msgs.msg import String
+        assert client.poll(lambda: bool(client.server_info), 10.0)
+        topics = {f"/many/topic_{k}" for k in range(60)}
+        for topic in sorted(topics):
+            node.create_publisher(String, topic, 10)
+        assert client.poll(lambda: topics <= set(client.channels), 30.0), \
+            sorted(topics - set(client.channels))
+        client.ws.ping().wait(5.0)  # still connected
+        assert bridge.poll() is None
+    finally:
+        client.close()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
