@@ -2,8 +2,9 @@
 
 ``colcos-tracker --config rig.yaml --calibration calib.yaml`` subscribes to the camera
 Image (parameter ``image_topic``) and publishes ``/<robot>/tracked_pose`` for every robot it
-sees, and ``/tracker/status`` (which robots are lost). ``colcos-tracker calibrate FRAME.png
--o calib.yaml`` makes the calibration from a camera frame of the screen's corner markers.
+sees, and ``/tracker/status`` (which robots are lost). ``colcos-tracker snapshot FRAME.png``
+saves one camera frame; ``colcos-tracker calibrate FRAME.png -o calib.yaml`` makes the
+calibration from a camera frame of the screen's corner markers.
 """
 
 from __future__ import annotations
@@ -41,10 +42,11 @@ NO_CALIBRATION = (
     "calib.yaml'")
 
 
-def decode_camera_image(msg: Image) -> np.ndarray:
-    """Grey uint8 frame of a camera Image (mono8, rgb8 or bgr8)."""
+def camera_frame(msg: Image) -> tuple[np.ndarray, str]:
+    """The pixels of a camera Image (mono8, rgb8 or bgr8) and their order: ``mono``
+    (``[H, W]``), ``rgb`` or ``bgr`` (``[H, W, 3]``)."""
     if msg.encoding == "rgb8":
-        return to_grey(codec.decode_rgb_image(msg))
+        return codec.decode_rgb_image(msg), "rgb"
     channels = {"mono8": 1, "bgr8": 3}.get(msg.encoding)
     if channels is None:
         raise MessageFormatError("camera image", f"encoding {msg.encoding!r}, expected "
@@ -55,7 +57,23 @@ def decode_camera_image(msg: Image) -> np.ndarray:
                                  f"{msg.height * msg.width * channels}")
     shape = (msg.height, msg.width) if channels == 1 else (msg.height, msg.width, 3)
     frame = np.frombuffer(bytes(msg.data), dtype=np.uint8).reshape(shape)
-    return frame if channels == 1 else to_grey(frame, "bgr")
+    return frame, "mono" if channels == 1 else "bgr"
+
+
+def decode_camera_image(msg: Image) -> np.ndarray:
+    """Grey uint8 frame of a camera Image (mono8, rgb8 or bgr8)."""
+    frame, order = camera_frame(msg)
+    return frame if order == "mono" else to_grey(frame, order)
+
+
+def camera_qos(reliability: str) -> QoSProfile:
+    """The camera subscription's QoS: keep the last frame, ``reliable`` or ``best_effort``."""
+    if reliability not in ("reliable", "best_effort"):
+        raise ConfigError(f"parameter image_reliability {reliability!r}: expected "
+                          "'reliable' or 'best_effort'")
+    return QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE if reliability == "reliable"
+                      else ReliabilityPolicy.BEST_EFFORT)
 
 
 class TrackerNode(Node):
@@ -74,12 +92,7 @@ class TrackerNode(Node):
                                 "frames arrive whole; matches reliable publishers) or "
                                 "best_effort (matches any publisher)", read_only=True,
                                 additional_constraints="one of: reliable, best_effort")).value)
-        if reliability not in ("reliable", "best_effort"):
-            raise ConfigError(f"parameter image_reliability {reliability!r}: expected "
-                              "'reliable' or 'best_effort'")
-        image_qos = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
-                               reliability=ReliabilityPolicy.RELIABLE if reliability ==
-                               "reliable" else ReliabilityPolicy.BEST_EFFORT)
+        image_qos = camera_qos(reliability)
         self.status_period_s = float(self.declare_parameter(
             "status_period_s", 1.0,
             ParameterDescriptor(description="period of /tracker/status (also sent on every "
@@ -180,6 +193,9 @@ def main(argv: list[str] | None = None) -> int:
     plain = remove_ros_args(argv)[1:]
     if plain[:1] == ["calibrate"]:
         return calibrate_main(plain[1:])
+    if plain[:1] == ["snapshot"]:
+        from colcos_rig.snapshot_node import snapshot_main
+        return snapshot_main(argv, plain[1:])
     parser = argparse.ArgumentParser(prog="colcos-tracker", description=__doc__.splitlines()[0])
     parser.add_argument("--config", type=Path, help="rig YAML (robots: {robot_1: marker id}, "
                         "tracker, calibration, arena)")
