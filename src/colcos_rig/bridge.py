@@ -6,6 +6,7 @@ node ``colcos_rig.serial_node`` only moves bytes and messages.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from collections import Counter
@@ -14,10 +15,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from colcos_interfaces_py import names
 from colcos_interfaces_py.settings import from_mapping, setting
-from colcos_interfaces_py.spec import DEFAULT_SPEC, RobotSpec
+from colcos_interfaces_py.spec import ADC_MAX, DEFAULT_SPEC, RobotSpec
 from colcos_rig import frames
 from colcos_rig.errors import ConfigError, FrameError
 
@@ -47,6 +49,36 @@ class ProximityModel:
 
 
 @dataclass(frozen=True, kw_only=True)
+class ColourCalibration:
+    """A robot's raw colour counts -> the contract's counts (``RobotSpec.counts_per_level``
+    per screen level), per channel R, G, B: ``(raw - dark) * counts_per_level / gain``,
+    rounded and clipped to 0 .. 65535. The defaults leave the counts as they arrive."""
+
+    gain: tuple[float, float, float] | None = setting(
+        None, "the robot's raw counts per screen level, R, G, B (measured on a white "
+        "screen); null: counts_per_level (no scaling)", lo=0.0, lo_open=True, hi=65535.0,
+        source="chosen: placeholder until measured on a robot")
+    dark: tuple[float, float, float] = setting((0.0, 0.0, 0.0), "the robot's raw counts at "
+                                               "screen level 0 (black), R, G, B", lo=0.0,
+                                               hi=65535.0, source="chosen")
+
+    @property
+    def identity(self) -> bool:
+        """True when the counts pass unchanged (no gain given, no dark offset)."""
+        return self.gain is None and not any(self.dark)
+
+    def contract_counts(self, raw: NDArray[np.int64], spec: RobotSpec) -> NDArray[np.int64]:
+        """Contract counts of raw counts ``[..., 3]`` (R, G, B)."""
+        if self.identity:
+            return np.asarray(raw, dtype=np.int64)
+        gain = np.array(self.gain if self.gain is not None else (spec.counts_per_level,) * 3)
+        mapped = np.rint((np.asarray(raw, dtype=np.float64) - np.array(self.dark))
+                         * spec.counts_per_level / gain)
+        counts: NDArray[np.int64] = np.clip(mapped, 0, ADC_MAX).astype(np.int64)
+        return counts
+
+
+@dataclass(frozen=True, kw_only=True)
 class BridgeSettings:
     """Serial link and polling of one bridge (the YAML keys besides ``robots``)."""
 
@@ -59,6 +91,8 @@ class BridgeSettings:
     status_period_s: float = setting(1.0, "period of the bridge's status message", lo=0.01,
                                      hi=3600.0)
     proximity: ProximityModel = setting(ProximityModel(), "IR -> distance model")
+    colour: ColourCalibration = setting(ColourCalibration(), "raw colour counts -> the "
+                                        "contract's counts")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -152,10 +186,20 @@ class Bridge:
             self.last[name] = telemetry
             # Beams at -40, 0, +40 deg are the right, middle and left IR sensors.
             signal = telemetry.ir_signal()[::-1]
-            readings.append(Reading(name, telemetry.sensor_counts(),
+            readings.append(Reading(name, self._counts(telemetry),
                                     self.config.settings.proximity.ranges(signal, self.spec),
                                     telemetry))
         return readings
+
+    def _counts(self, telemetry: frames.Telemetry) -> np.ndarray:
+        """Contract colour counts ``(4, 4)`` of a telemetry's raw ones, calibrated."""
+        calibration = self.config.settings.colour
+        if calibration.identity:
+            return telemetry.sensor_counts()
+        rgb = calibration.contract_counts(np.array(telemetry.colour, dtype=np.int64), self.spec)
+        calibrated = dataclasses.replace(telemetry, colour=tuple(
+            (int(r), int(g), int(b)) for r, g, b in rgb))
+        return calibrated.sensor_counts()
 
     def command(self, robot: str, left_rad_s: float, right_rad_s: float,
                 time_ms: int) -> bytes:
