@@ -17,6 +17,7 @@ from typing import Any
 import yaml
 
 from colcos_interfaces_py.settings import from_mapping, setting
+from colcos_rig.bridge import ProximityModel
 from colcos_twin.errors import TwinConfigError
 
 
@@ -47,7 +48,9 @@ class CameraSettings:
 class SensorSettings:
     """How a colour sensor turns the screen's light into raw 16-bit counts, per channel
     (R, G, B): ``raw = gain * level + dark + noise`` (level 0-255 of the displayed frame
-    under the sensor point); the bridge's colour calibration maps raw counts back."""
+    under the sensor point); the bridge's colour calibration maps raw counts back. The front
+    IR sensors read ``ir_ambient_counts`` with the emitter off, and that plus the reflection
+    of ``ir_response`` with it on (``colcos_twin.light``)."""
 
     gain: tuple[float, float, float] = setting((128.0, 128.0, 128.0), "counts per screen "
                                                "level, R, G, B", lo=0.0, lo_open=True,
@@ -56,6 +59,10 @@ class SensorSettings:
                                                lo=0.0, hi=30000.0)
     noise_counts: float = setting(0.0, "Gaussian noise of each count", lo=0.0, hi=5000.0)
     ir_ambient_counts: int = setting(40, "IR reading with the emitter off", lo=0, hi=60000)
+    ir_response: ProximityModel = setting(
+        ProximityModel(), "the IR sensors' reflection: ref_counts (emitter on - off) at "
+        "ref_m, inverse-square; the bridge's proximity calibration decodes it (equal by "
+        "default)")
 
 
 @dataclass(frozen=True, kw_only=True)
