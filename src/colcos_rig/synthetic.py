@@ -3,11 +3,13 @@ seen through a known perspective, with blur and noise (for tests, benchmarks, dr
 
 Camera coordinates are OpenCV's (pixel centres at integers); arena points are metres.
 Robots are modelled as a dark 4 cm disc carrying a white square card with the marker
-centred on it, its top edge towards the robot's front.
+centred on it, its top edge towards the robot's front; a robot without a marker ID (None)
+shows the blank card (a marker the camera cannot see).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -47,8 +49,9 @@ def arena_from_screen_index(arena: ArenaConfig) -> np.ndarray:
                      [0.0, 0.0, 1.0]])
 
 
-def robot_texture(marker_id: int, dictionary: str, look: RobotLook) -> np.ndarray:
-    """Grey + alpha texture ``[N, N, 2]`` of a robot's top, marker upright (top = front)."""
+def robot_texture(marker_id: int | None, dictionary: str, look: RobotLook) -> np.ndarray:
+    """Grey + alpha texture ``[N, N, 2]`` of a robot's top, marker upright (top = front);
+    the blank card for ``marker_id`` None."""
     extent = max(look.body_radius_m, look.marker_size_m / 2 + look.card_margin_m) * 1.45
     n = round(2 * extent / _RES_M)
     grey = np.zeros((n, n), dtype=np.uint8)
@@ -62,6 +65,8 @@ def robot_texture(marker_id: int, dictionary: str, look: RobotLook) -> np.ndarra
     grey[n // 2 - half_card:n // 2 + half_card, n // 2 - half_card:n // 2 + half_card] = \
         look.card_grey
     alpha[n // 2 - half_card:n // 2 + half_card, n // 2 - half_card:n // 2 + half_card] = 255
+    if marker_id is None:
+        return np.stack([grey, alpha], axis=-1)
     bits = cv2.aruco.generateImageMarker(get_dictionary(dictionary), marker_id, 6)
     m = round(look.marker_size_m / _RES_M)
     marker = cv2.resize(bits, (m, m), interpolation=cv2.INTER_NEAREST)
@@ -85,10 +90,12 @@ def _arena_from_texture(pose: np.ndarray, n: int) -> np.ndarray:
 
 
 def render_frame(screen_rgb: np.ndarray, arena: ArenaConfig, cam_from_arena: np.ndarray,
-                 image_size: tuple[int, int], poses: np.ndarray, marker_ids: list[int],
+                 image_size: tuple[int, int], poses: np.ndarray,
+                 marker_ids: Sequence[int | None],
                  dictionary: str, look: RobotLook = RobotLook(), blur_sigma_px: float = 0.8,
                  noise_sigma: float = 3.0, rng: np.random.Generator | None = None) -> np.ndarray:
-    """Camera frame ``[H, W, 3]`` uint8 (RGB) of the screen with robots at ``poses [K, 3]``.
+    """Camera frame ``[H, W, 3]`` uint8 (RGB) of the screen with robots at ``poses [K, 3]``
+    carrying the markers ``marker_ids [K]`` (None: the blank card).
 
     Robots are composited with 4x4 supersampling (box filter), then the whole frame is
     blurred (Gaussian, ``blur_sigma_px``) and Gaussian noise of ``noise_sigma`` levels added.

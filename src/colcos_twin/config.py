@@ -27,8 +27,8 @@ class CameraSettings:
     looking down, turned by ``tilt_deg`` about the arena's x axis and ``yaw_deg`` about the
     vertical, ``image_*_px`` pixels with focal length ``focal_px``."""
 
-    image_width_px: int = setting(1280, "camera image width", lo=64, hi=8192)
-    image_height_px: int = setting(720, "camera image height", lo=64, hi=8192)
+    image_width_px: int = setting(1920, "camera image width", lo=64, hi=8192)
+    image_height_px: int = setting(1080, "camera image height", lo=64, hi=8192)
     rate_hz: float = setting(10.0, "camera frames a second (wall time)", lo=0.0,
                              lo_open=True, hi=240.0)
     position_m: tuple[float, float, float] = setting(
@@ -38,7 +38,8 @@ class CameraSettings:
                               "(0: straight down)", lo=-60.0, hi=60.0)
     yaw_deg: float = setting(0.0, "rotation of the view about the vertical", lo=-180.0,
                              hi=180.0)
-    focal_px: float = setting(1100.0, "focal length in pixels", lo=10.0, hi=100000.0)
+    focal_px: float = setting(1650.0, "focal length in pixels (the default: 0.85 mm a pixel "
+                              "at 1.4 m, a 3 cm marker 35 px wide)", lo=10.0, hi=100000.0)
     blur_sigma_px: float = setting(0.8, "Gaussian blur of each frame, px", lo=0.0, hi=10.0)
     noise_sigma: float = setting(3.0, "Gaussian noise of each frame, grey levels", lo=0.0,
                                  hi=100.0)
