@@ -87,12 +87,17 @@ class Silent:
 
 @dataclass(frozen=True, kw_only=True)
 class RadioSettings:
-    """The radio link's impairments, each frame on its own (robot → PC and PC → robot)."""
+    """The radio link's impairments, each frame on its own (robot → PC and PC → robot), and
+    the robots' firmware watchdog (``colcos_twin.radio``)."""
 
     loss: float = setting(0.0, "probability that a frame is lost", lo=0.0, hi=1.0)
     corruption: float = setting(0.0, "probability that a frame has one byte changed",
                                 lo=0.0, hi=1.0)
     latency_s: float = setting(0.0, "one-way delay of every frame", lo=0.0, hi=10.0)
+    command_timeout_s: float = setting(0.6, "a robot that gets no MWS for this long stops "
+                                       "its wheels by itself (firmware watchdog); 0: never",
+                                       lo=0.0, hi=60.0,
+                                       source="chosen: 3 control periods at 5 Hz")
 
 
 @dataclass(frozen=True, kw_only=True)
