@@ -171,6 +171,15 @@ def test_a_silent_robot_neither_answers_nor_takes_commands() -> None:
     assert twin.wheels("robot_2") == (0.0, 0.0) and twin.status()["stops robot_2"] == 1
 
 
+def test_silence_counts_from_when_the_faults_start() -> None:
+    twin = RadioTwin(IDS, RadioSettings(), (Silent(robot="robot_2", from_s=2.0),),
+                     np.random.default_rng(0), faults_from_s=math.inf)
+    assert twin.silent("robot_2", 1e6) is False  # not before the faults start
+    twin.start_faults(10.0)
+    assert (twin.silent("robot_2", 11.99), twin.silent("robot_2", 12.0),
+            twin.silent("robot_1", 1e6)) == (False, True, False)
+
+
 def test_broadcast_reaches_every_robot() -> None:
     twin = radio(silent=(Silent(robot="robot_1", from_s=10.0),))
     pc = bridge.Bridge(CONFIG)

@@ -38,7 +38,8 @@ class RadioTwin:
     """The robots ``ids`` (name -> radio ID) behind one dongle, with its impairments."""
 
     def __init__(self, ids: Mapping[str, int], settings: RadioSettings,
-                 silent: Sequence[Silent], rng: np.random.Generator) -> None:
+                 silent: Sequence[Silent], rng: np.random.Generator,
+                 faults_from_s: float = 0.0) -> None:
         by_id: dict[int, str] = {}
         for name, rid in ids.items():
             if isinstance(rid, bool) or not isinstance(rid, int) or not 0 <= rid <= 255 \
@@ -52,11 +53,13 @@ class RadioTwin:
                 raise TwinConfigError(f"silent robot {s.robot!r} is not on this radio "
                                       f"({', '.join(ids) or 'no robots'})")
             silent_from[s.robot] = min(s.from_s, silent_from.get(s.robot, math.inf))
+        self._silent_base = silent_from  # from_s of each silent robot
         self.ids = dict(ids)
         self.settings = settings
         self.rng = rng
         self._by_id = dict(sorted(by_id.items()))
-        self._silent_from = silent_from
+        self._silent_from: dict[str, float] = {}
+        self.start_faults(faults_from_s)
         self._parser = frames.FrameParser(frames.COMMAND_FRAME_LEN)
         self._counts: Counter[str] = Counter()
         self._seq = 0  # arrival order of frames with equal times
@@ -65,6 +68,12 @@ class RadioTwin:
         self._to_pc: list[tuple[float, int, bytes]] = []  # (arrival at the PC, seq, frame)
         self._wheels = {name: (0.0, 0.0) for name in ids}
         self._last_command: dict[str, float] = {}
+
+    def start_faults(self, at_s: float) -> None:
+        """Count the silent robots' ``from_s`` from ``at_s`` (radio time; ``math.inf``:
+        not yet, e.g. until a trial starts)."""
+        self._silent_from = {robot: at_s + from_s
+                             for robot, from_s in self._silent_base.items()}
 
     def wheels(self, robot: str) -> tuple[float, float]:
         """(left, right) rad/s the robot's firmware runs, as of the last call with a time."""
