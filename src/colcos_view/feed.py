@@ -1,11 +1,13 @@
 """A viewer node's live scene: it subscribes to the topics the scene model draws from
 (tracked poses, wheel commands, ``/arena/status``, the screen) while some view wants it,
-and keeps a :class:`~colcos_experiments.scene.LiveScene` up to date."""
+and keeps a :class:`~colcos_experiments.scene.LiveScene` up to date; on request it also
+keeps each robot's wheel commands and colour-sensor readings as time series."""
 
 from __future__ import annotations
 
 import re
 from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -19,10 +21,23 @@ from colcos_arena import placement
 from colcos_experiments.scene import LiveScene
 from colcos_interfaces_py import codec, names, world
 from colcos_interfaces_py.errors import MessageFormatError
+from colcos_interfaces_py.spec import SENSOR_COUNT
 from colcos_runtime import qos as rosqos
 
 DEPTH = 10
-_ROBOT_TOPIC = re.compile(rf"^/(robot_[1-9][0-9]*)/({names.TRACKED_POSE}|{names.WHEEL_CMD})$")
+_ROBOT_TOPIC = re.compile(rf"^/(robot_[1-9][0-9]*)/({names.TRACKED_POSE}|{names.WHEEL_CMD}"
+                          rf"|{names.COLOUR_SENSORS})$")
+
+
+@dataclass(frozen=True)
+class RobotSeries:
+    """One robot's wheel commands and colour-sensor readings taken since the last
+    :meth:`SceneFeed.take_series`, in the order they came."""
+
+    command_ns: np.ndarray  # [C] stamps (int64 ns)
+    commands: np.ndarray  # [C, 2] left, right (rad/s)
+    reading_ns: np.ndarray  # [R] stamps (int64 ns)
+    counts: np.ndarray  # [R, 4, 4] raw R, G, B, clear counts of the four sensors (uint16)
 
 
 def live_scene(world_file: Path | None) -> LiveScene:
@@ -36,29 +51,45 @@ def live_scene(world_file: Path | None) -> LiveScene:
 
 
 class SceneFeed:
-    """The scene's subscriptions of ``node``; ``changed`` is set by every message taken."""
+    """The scene's subscriptions of ``node``; ``changed`` is set by every message taken
+    for the scene. With ``series``, each robot's wheel commands (and the readings of the
+    colour sensors followed) are kept until :meth:`take_series`."""
 
     def __init__(self, node: Node, scene: LiveScene,
-                 on_image: Callable[[np.ndarray, int], None] | None = None) -> None:
+                 on_image: Callable[[np.ndarray, int], None] | None = None, *,
+                 series: bool = False) -> None:
         self.node = node
         self.scene = scene
         self.on_image = on_image
+        self.series = series
+        self.commands: dict[str, list[tuple[int, float, float]]] = {}
+        self.readings: dict[str, list[tuple[int, np.ndarray]]] = {}
         self.subs: dict[str, Subscription] = {}
         self.changed = False
         self.stamp_ns = 0  # the latest stamp taken (sim time in lockstep)
         self.images = 0  # screen images taken
         self.rejected = 0
 
-    def follow(self, topics: Iterable[str], *, scene: bool, image: bool) -> None:
-        """Subscribe to those of the shown ``topics`` the scene needs (``scene``) and to the
-        screen (``image``); drop the others."""
+    def follow(self, topics: Iterable[str], *, scene: bool, image: bool,
+               sensors: bool = False) -> None:
+        """Subscribe to those of the shown ``topics`` the scene needs (``scene``), to the
+        screen (``image``) and to the robots' colour sensors (``sensors``); drop the
+        others. With ``series``, a robot's wheel commands are followed from when its
+        tracked pose is shown, before its robot publishes any: its series start with its
+        first command."""
         wanted: dict[str, tuple[type, Callable[..., None]]] = {}
         for topic in topics:
             match = _ROBOT_TOPIC.match(topic)
-            if scene and match is not None:
+            if match is not None and match.group(2) == names.COLOUR_SENSORS:
+                if sensors:
+                    wanted[topic] = (Image, self._reading(match.group(1)))
+            elif scene and match is not None:
                 robot = match.group(1)
                 if match.group(2) == names.TRACKED_POSE:
                     wanted[topic] = (PoseStamped, self._pose(robot))
+                    if self.series:
+                        wanted[names.robot_topic(robot, names.WHEEL_CMD)] = (
+                            JointState, self._command(robot))
                 else:
                     wanted[topic] = (JointState, self._command(robot))
             elif scene and topic == names.ARENA_STATUS:
@@ -87,13 +118,43 @@ class SceneFeed:
     def _command(self, robot: str) -> Callable[[JointState], None]:
         def on_command(msg: JointState) -> None:
             try:
-                _, left, right = codec.decode_wheel_cmd(msg)
+                stamp, left, right = codec.decode_wheel_cmd(msg)
             except MessageFormatError:
                 self.rejected += 1
                 return
             self.scene.command(robot, left, right)
             self.changed = True
+            if self.series:
+                self.commands.setdefault(robot, []).append((stamp, left, right))
         return on_command
+
+    def _reading(self, robot: str) -> Callable[[Image], None]:
+        def on_reading(msg: Image) -> None:
+            try:
+                counts = codec.decode_colour_sensors(msg)
+            except MessageFormatError:
+                self.rejected += 1
+                return
+            if self.series:
+                self.readings.setdefault(robot, []).append(
+                    (codec.stamp_ns(msg.header.stamp), counts))
+        return on_reading
+
+    def take_series(self) -> dict[str, RobotSeries]:
+        """Per robot, the commands and readings kept since the last call (then forgotten)."""
+        commands, self.commands = self.commands, {}
+        readings, self.readings = self.readings, {}
+        out = {}
+        for robot in sorted(set(commands) | set(readings)):
+            cmds = commands.get(robot, [])
+            reads = readings.get(robot, [])
+            out[robot] = RobotSeries(
+                np.array([c[0] for c in cmds], dtype=np.int64),
+                np.array([c[1:] for c in cmds], dtype=np.float64).reshape(-1, 2),
+                np.array([r[0] for r in reads], dtype=np.int64),
+                np.array([r[1] for r in reads], dtype=np.uint16).reshape(
+                    -1, SENSOR_COUNT, 4))
+        return out
 
     def _status(self, msg: DiagnosticArray) -> None:
         if msg.status:
