@@ -102,6 +102,10 @@ class Qos:
 # The screen image: late joiners (a display, a recorder) get the current image at once.
 PHEROMONE_IMAGE = Qos(history="keep_last", depth=1, reliability="reliable",
                       durability="transient_local", liveliness="system_default")
+# What the display shows (its surface): late joiners (a monitor, the twin) get the current
+# surface at once.
+DISPLAY_SURFACE = Qos(history="keep_last", depth=1, reliability="reliable",
+                      durability="transient_local", liveliness="system_default")
 # Readings, commands and poses: every one counts in lockstep, so reliable, with a history
 # deep enough (100 steps) that a listener lagging behind is re-sent what it missed.
 SENSOR = Qos(history="keep_last", depth=100, reliability="reliable", durability="volatile",

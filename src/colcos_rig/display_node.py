@@ -3,7 +3,9 @@ screen), with the four calibration markers on top while ``calibration_markers`` 
 
 Markers: parameter ``calibration_markers`` (start value, or set at run time) or the service
 ``~/show_calibration_markers`` (std_srvs/SetBool). ``~/save_screenshot`` (std_srvs/Trigger)
-writes what the window holds to the PNG named by ``screenshot_path``.
+writes what the window holds to the PNG named by ``screenshot_path``. With
+``surface_period_s`` > 0 the node publishes what the window holds on ``/display/surface``
+(rgb8 Image) every that many seconds of wall time and after every redraw.
 """
 
 from __future__ import annotations
@@ -14,7 +16,11 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterType,
+                                SetParametersResult)
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
@@ -23,13 +29,14 @@ from std_srvs.srv import SetBool, Trigger
 
 from colcos_interfaces_py import codec, names
 from colcos_runtime import qos
-from colcos_interfaces_py.errors import InterfaceError, MessageFormatError
+from colcos_interfaces_py.errors import ConfigError, InterfaceError, MessageFormatError
 from colcos_runtime.rosmain import spin_node
 from colcos_rig.rig_config import RigConfig, read_rig_config
 from colcos_rig.screen_out import Screen, compose
 
 NODE = names.DISPLAY_NODE
-_FIXED = ("fullscreen", "screenshot_path", "event_rate_hz")
+_FIXED = ("fullscreen", "screenshot_path", "event_rate_hz", "surface_period_s")
+MAX_SURFACE_PERIOD_S = 60.0
 
 
 class DisplayNode(Node):
@@ -53,19 +60,37 @@ class DisplayNode(Node):
         rate = float(self.declare_parameter(
             "event_rate_hz", 30.0, ParameterDescriptor(description="window event handling "
                                                        "rate", read_only=True)).value)
+        try:
+            period = float(self.declare_parameter("surface_period_s", 0.0, ParameterDescriptor(
+                type=ParameterType.PARAMETER_DOUBLE, read_only=True,
+                floating_point_range=[FloatingPointRange(from_value=0.0,
+                                                         to_value=MAX_SURFACE_PERIOD_S)],
+                description="> 0: publish what the screen shows on /display/surface "
+                "(rgb8 Image) every this many seconds of wall time and after every redraw "
+                "(remote monitoring, the twin); 0: off")).value)
+        except (ParameterException, TypeError) as err:
+            raise ConfigError(f"parameter surface_period_s: {err}") from err
         self.add_on_set_parameters_callback(self._on_set)
         self.image: NDArray[np.uint8] | None = None
         self.bad = 0
+        self.surface_pub = (self.create_publisher(Image, names.DISPLAY_SURFACE,
+                                                  qos.DISPLAY_SURFACE_QOS)
+                            if period > 0.0 else None)
         self.screen = Screen(config.arena, fullscreen=fullscreen, title="colcos arena")
         self._redraw()
+        if period > 0.0:
+            self.surface_timer = self.create_timer(
+                period, self._publish_surface, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.sub = self.create_subscription(Image, names.PHEROMONE_IMAGE, self._on_image,
                                             qos.PHEROMONE_IMAGE_QOS)
         self.marker_srv = self.create_service(SetBool, "~/show_calibration_markers",
                                               self._on_markers)
         self.shot_srv = self.create_service(Trigger, "~/save_screenshot", self._on_screenshot)
         self.timer = self.create_timer(1.0 / rate, self._pump)
+        surface = f"every {period:g} s" if period > 0.0 else "off"
         self.get_logger().info(f"display {config.arena.pixels_x}x{config.arena.pixels_y} px, "
-                               f"fullscreen {fullscreen}, calibration markers {self.markers}")
+                               f"fullscreen {fullscreen}, calibration markers {self.markers}, "
+                               f"surface {surface}")
 
     def _on_set(self, params: list[Parameter]) -> SetParametersResult:
         for p in params:
@@ -116,6 +141,12 @@ class DisplayNode(Node):
     def _redraw(self) -> None:
         self.screen.show(compose(self.image, self.config.arena, self.markers,
                                  self.config.calibration, self.config.tracker.dictionary))
+        self._publish_surface()
+
+    def _publish_surface(self) -> None:
+        if self.surface_pub is not None:
+            self.surface_pub.publish(codec.encode_rgb_image(
+                self.screen.pixels(), self.get_clock().now().nanoseconds))
 
     def _pump(self) -> None:
         if not self.screen.pump():
@@ -138,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"colcos-display: {err}", file=sys.stderr)
         return 2
     return spin_node("colcos-display", lambda: DisplayNode(config), argv,
-                     close=lambda node: node.close())
+                     fatal=(InterfaceError,), close=lambda node: node.close())
 
 
 if __name__ == "__main__":

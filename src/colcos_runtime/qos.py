@@ -70,6 +70,7 @@ def following(offers: Sequence[QoSProfile], depth: int) -> QoSProfile:
 
 
 PHEROMONE_IMAGE_QOS = to_rclpy(contract.PHEROMONE_IMAGE)
+DISPLAY_SURFACE_QOS = to_rclpy(contract.DISPLAY_SURFACE)
 SENSOR_QOS = to_rclpy(contract.SENSOR)
 COMMAND_QOS = to_rclpy(contract.COMMAND)
 POSE_QOS = to_rclpy(contract.POSE)
