@@ -191,13 +191,14 @@ def test_the_calibration_of_a_twin_frame_inverts_the_twin_camera(calibrated):
     assert np.abs(back - grid).max() < 0.0005
 
 
-def test_the_tracker_finds_every_robot_within_1_mm_and_1_degree(calibrated):
+@pytest.mark.parametrize("grey", [False, True], ids=["colour", "monochrome"])
+def test_the_tracker_finds_every_robot_within_1_mm_and_1_degree(calibrated, grey):
     cam, screen, calibration = calibrated
     tracker = Tracker(RIG, calibration)
     worst_pos, worst_heading = 0.0, 0.0
     for seed in (1, 2, 3):
         truth = poses_for(seed)
-        got = tracker.poses(cam.render(screen, list(ROBOTS), truth, 0.0))
+        got = tracker.poses(cam.render(screen, list(ROBOTS), truth, 0.0, grey=grey))
         assert sorted(got) == sorted(ROBOTS), f"seed {seed}: saw {sorted(got)}"
         for k, robot in enumerate(ROBOTS):
             x, y, heading = got[robot]
@@ -209,6 +210,18 @@ def test_the_tracker_finds_every_robot_within_1_mm_and_1_degree(calibrated):
     assert worst_pos <= POSITION_TOL_M
     assert worst_heading <= HEADING_TOL_RAD
     assert tracker.rejected == {"duplicate": 0, "size": 0, "unknown_id": 0}
+
+
+def test_a_monochrome_frame_is_the_grey_of_the_colour_frame():
+    """Without blur and noise, rendering in grey equals rendering in colour then converting
+    (every step is linear), up to rounding."""
+    cam = TwinCamera(CameraSettings(blur_sigma_px=0.0, noise_sigma=0.0), RIG)
+    truth = poses_for(5)
+    colour = cam.render(pheromone_screen(), list(ROBOTS), truth, 0.0)
+    grey = cam.render(pheromone_screen(), list(ROBOTS), truth, 0.0, grey=True)
+    assert grey.shape == (1080, 1920) and grey.dtype == np.uint8
+    difference = np.abs(grey.astype(int) - cv2.cvtColor(colour, cv2.COLOR_RGB2GRAY))
+    assert difference.max() <= 2 and (difference > 0).mean() < 0.05
 
 
 def test_a_hidden_marker_is_not_found_but_its_body_is_drawn(calibrated):

@@ -93,15 +93,20 @@ def render_frame(screen_rgb: np.ndarray, arena: ArenaConfig, cam_from_arena: np.
                  image_size: tuple[int, int], poses: np.ndarray,
                  marker_ids: Sequence[int | None],
                  dictionary: str, look: RobotLook = RobotLook(), blur_sigma_px: float = 0.8,
-                 noise_sigma: float = 3.0, rng: np.random.Generator | None = None) -> np.ndarray:
+                 noise_sigma: float = 3.0, rng: np.random.Generator | None = None,
+                 grey: bool = False) -> np.ndarray:
     """Camera frame ``[H, W, 3]`` uint8 (RGB) of the screen with robots at ``poses [K, 3]``
-    carrying the markers ``marker_ids [K]`` (None: the blank card).
+    carrying the markers ``marker_ids [K]`` (None: the blank card); with ``grey`` a
+    monochrome camera's ``[H, W]`` frame (a third of the work: the screen converted to grey
+    first, single-precision noise).
 
     Robots are composited with 4x4 supersampling (box filter), then the whole frame is
     blurred (Gaussian, ``blur_sigma_px``) and Gaussian noise of ``noise_sigma`` levels added.
     """
     w, h = image_size
     cam_from_screen = cam_from_arena @ arena_from_screen_index(arena)
+    if grey:
+        screen_rgb = cv2.cvtColor(screen_rgb, cv2.COLOR_RGB2GRAY)
     frame = cv2.warpPerspective(screen_rgb, cam_from_screen, (w, h), flags=cv2.INTER_LINEAR,
                                 borderMode=cv2.BORDER_CONSTANT, borderValue=(20, 20, 20))
     frame = frame.astype(np.float32)
@@ -129,12 +134,16 @@ def render_frame(screen_rgb: np.ndarray, arena: ArenaConfig, cam_from_arena: np.
                                  borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0))
         lo = cv2.resize(hi.astype(np.float32), (x1 - x0, y1 - y0),
                         interpolation=cv2.INTER_AREA)
-        alpha = lo[..., 1:2] / 255.0
+        alpha = lo[..., 1] / 255.0 if grey else lo[..., 1:2] / 255.0
         # The texture is black where transparent, so its filtered grey is premultiplied.
-        frame[y0:y1, x0:x1] = frame[y0:y1, x0:x1] * (1 - alpha) + lo[..., 0:1]
+        frame[y0:y1, x0:x1] = frame[y0:y1, x0:x1] * (1 - alpha) + (
+            lo[..., 0] if grey else lo[..., 0:1])
     if blur_sigma_px > 0:
         frame = cv2.GaussianBlur(frame, (0, 0), blur_sigma_px)
     if noise_sigma > 0:
         rng = rng if rng is not None else np.random.default_rng(0)
-        frame = frame + rng.normal(0.0, noise_sigma, np.shape(frame)).astype(np.float32)
+        if grey:
+            frame = frame + noise_sigma * rng.standard_normal(np.shape(frame), dtype=np.float32)
+        else:
+            frame = frame + rng.normal(0.0, noise_sigma, np.shape(frame)).astype(np.float32)
     return np.clip(np.rint(frame), 0, 255).astype(np.uint8)

@@ -9,6 +9,7 @@ from typing import TypeVar
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
@@ -16,6 +17,7 @@ from colcos_runtime import dds
 from colcos_runtime.executor import LeanExecutor
 
 N = TypeVar("N", bound=Node)
+RCLError = _rclpy.RCLError
 
 
 def init(argv: list[str] | None, *,
@@ -53,6 +55,11 @@ def spin_node(prog: str, make_node: Callable[[], N], argv: list[str], *,
         code = fatal_code
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        # A callback that publishes while a signal shuts the context down fails with "the
+        # publisher's context is invalid": that is the shutdown, not an error.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             if close is not None:

@@ -150,9 +150,10 @@ class TwinCamera:
         return hidden_at(self.hidden, now_s)
 
     def render(self, surface: NDArray[np.uint8], robots: Sequence[str], poses: ArrayLike,
-               now_s: float) -> NDArray[np.uint8]:
-        """Camera frame ``[H, W, 3]`` uint8 RGB of the displayed ``surface`` ``[H, W, 3]``
-        with ``robots[k]`` at ``poses[k]`` (x, y, heading), markers hidden as at ``now_s``."""
+               now_s: float, grey: bool = False) -> NDArray[np.uint8]:
+        """Camera frame ``[H, W, 3]`` uint8 RGB (``grey``: ``[H, W]``, a monochrome camera)
+        of the displayed ``surface`` ``[H, W, 3]`` with ``robots[k]`` at ``poses[k]`` (x, y,
+        heading), markers hidden as at ``now_s``."""
         arena = self.rig.arena
         if surface.shape != (arena.pixels_y, arena.pixels_x, 3) or surface.dtype != np.uint8:
             raise TwinError(f"displayed surface {surface.shape} {surface.dtype}: expected "
@@ -171,4 +172,4 @@ class TwinCamera:
         return synthetic.render_frame(
             surface, arena, self.cam_from_arena, self.image_size, p, ids,
             self.rig.tracker.dictionary, self.look, self.settings.blur_sigma_px,
-            self.settings.noise_sigma, self.rng)
+            self.settings.noise_sigma, self.rng, grey=grey)

@@ -9,7 +9,7 @@ impairments and the faults to rehearse. Every key is checked (``settings.from_ma
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -71,7 +71,7 @@ class Hidden:
     """A robot's marker hidden from the camera (a hand over it) for a while."""
 
     robot: str = setting("robot_1", "the robot whose marker is hidden")
-    from_s: float = setting(5.0, "from this long after the twin started (wall time)",
+    from_s: float = setting(5.0, "from this long after the trial started (wall time)",
                             lo=0.0, hi=1e6)
     for_s: float = setting(2.0, "for this long", lo=0.0, lo_open=True, hi=1e6)
 
@@ -81,7 +81,7 @@ class Silent:
     """A robot whose radio goes silent (it answers nothing, takes no command) from a time."""
 
     robot: str = setting("robot_1", "the robot that goes silent")
-    from_s: float = setting(5.0, "from this long after the twin started (wall time)",
+    from_s: float = setting(5.0, "from this long after the trial started (wall time)",
                             lo=0.0, hi=1e6)
 
 
@@ -151,12 +151,50 @@ def load_twin_config(data: Any, where: str = "twin") -> TwinConfig:
         physics_rate_hz=float(rate), seed=seed)
 
 
-def read_twin_config(path: Path | None) -> TwinConfig:
-    """TwinConfig of a YAML file (defaults without one)."""
-    if path is None:
-        return load_twin_config({})
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError) as err:
-        raise TwinConfigError(f"twin config {str(path)!r} cannot be read: {err}") from err
+def read_twin_config(path: Path | None, sets: Sequence[str] = (),
+                     hidden: Sequence[str] = (), silent: Sequence[str] = ()) -> TwinConfig:
+    """TwinConfig of a YAML file (defaults without one), with ``sets`` (``section.key=VALUE``,
+    the value as YAML) and further faults (``hidden``: ``ROBOT:FROM_S:FOR_S``, ``silent``:
+    ``ROBOT:FROM_S``) applied."""
+    data: Any = {}
+    if path is not None:
+        try:
+            data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+        except (OSError, yaml.YAMLError) as err:
+            raise TwinConfigError(f"twin config {str(path)!r} cannot be read: {err}") from err
+    if not isinstance(data, Mapping):
+        return load_twin_config(data)
+    data = {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in data.items()}
+    for text in sets:
+        key, eq, value = text.partition("=")
+        section, dot, name = key.partition(".")
+        if not eq or not key:
+            raise TwinConfigError(f"--set {text!r}: expected section.key=VALUE (e.g. "
+                                  "radio.loss=0.05) or key=VALUE (seed=3)")
+        try:
+            parsed = yaml.safe_load(value)
+        except yaml.YAMLError as err:
+            raise TwinConfigError(f"--set {text!r}: the value is not YAML ({err})") from err
+        if dot:
+            target = data.setdefault(section, {})
+            if not isinstance(target, dict):
+                raise TwinConfigError(f"--set {text!r}: {section} is not a section")
+            target[name] = parsed
+        else:
+            data[section] = parsed
+    data["hidden"] = list(data.get("hidden") or []) + [
+        _fault(text, "--hide", ("robot", "from_s", "for_s")) for text in hidden]
+    data["silent"] = list(data.get("silent") or []) + [
+        _fault(text, "--silent", ("robot", "from_s")) for text in silent]
     return load_twin_config(data)
+
+
+def _fault(text: str, flag: str, keys: tuple[str, ...]) -> dict[str, Any]:
+    parts = text.split(":")
+    if len(parts) != len(keys):
+        raise TwinConfigError(f"{flag} {text!r}: expected {':'.join(k.upper() for k in keys)}"
+                              f" (e.g. {'robot_1:5' + (':2' if len(keys) == 3 else '')})")
+    try:
+        return {keys[0]: parts[0], **{k: float(v) for k, v in zip(keys[1:], parts[1:])}}
+    except ValueError:
+        raise TwinConfigError(f"{flag} {text!r}: the times must be numbers (seconds)") from None
