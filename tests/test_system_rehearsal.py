@@ -1,0 +1,160 @@
+"""scripts/rehearse.sh end to end: every driver real (display, tracker with its calibration,
+serial bridge, robots, arena in rig mode), only the physical world emulated (colcos-twin),
+all in this test's loopback-only namespace."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+import yaml
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import Image
+
+from colcos_interfaces_py import codec, names
+from colcos_interfaces_py.screen import pixel_of
+from colcos_interfaces_py.world import ArenaConfig
+from colcos_runtime import qos
+from support import ROOT, Processes
+
+# Two robots facing their goals, 8 cm away: a trial of a few seconds of real time.
+QUICK_WORLD = {
+    "robots": {"count": 2, "poses": [[0.525, 0.40, 0.0], [0.905, 0.40, 3.14159]]},
+    "goals": {"grid": [2, 1]},
+    "trial": {"t_out_s": 60.0},
+}
+# robot_2 17.5 cm from its goal: robot_1 releases, and the trial goes on while its
+# repellent reaches the display and its sensors.
+LATER_WORLD = {**QUICK_WORLD, "robots": {
+    "count": 2, "poses": [[0.525, 0.40, 0.0], [1.0, 0.40, 3.14159]]}}
+# What a rehearsal of it gets (measured: p99 0.3 mm and 0.3 deg).
+POSITION_BOUND_MM = 1.0
+HEADING_BOUND_DEG = 1.0
+
+
+class Probe:
+    """A ROS participant in its own thread recording what the display shows, the screen the
+    arena publishes and robot_1's readings, each with its arrival time."""
+
+    def __init__(self, domain: int) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = Node("rehearsal_probe", context=self.context)
+        self.surfaces: list[tuple[float, np.ndarray]] = []
+        self.images: list[tuple[float, np.ndarray]] = []
+        self.readings: list[tuple[float, np.ndarray]] = []
+        self.node.create_subscription(
+            Image, names.DISPLAY_SURFACE,
+            lambda m: self.surfaces.append((time.monotonic(), codec.decode_rgb_image(m))),
+            qos.DISPLAY_SURFACE_QOS)
+        self.node.create_subscription(
+            Image, names.PHEROMONE_IMAGE,
+            lambda m: self.images.append((time.monotonic(), codec.decode_rgb_image(m))),
+            qos.PHEROMONE_IMAGE_QOS)
+        self.node.create_subscription(
+            Image, names.robot_topic("robot_1", names.COLOUR_SENSORS),
+            lambda m: self.readings.append((time.monotonic(),
+                                            codec.decode_colour_sensors(m))),
+            qos.SENSOR_QOS)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.running = True
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        while self.running:
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        self.running = False
+        self.thread.join()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def rehearse(procs: Processes, tmp_path: Path, *args: str, probe: bool = False,
+             world_data: dict = QUICK_WORLD) -> tuple[int, Path, Probe | None]:
+    world = tmp_path / "world.yaml"
+    world.write_text(yaml.safe_dump(world_data), encoding="utf-8")
+    out = tmp_path / "run"
+    watcher = Probe(int(procs.env["ROS_DOMAIN_ID"])) if probe else None
+    try:
+        done = procs.run([str(ROOT / "scripts" / "rehearse.sh"), "--config", str(world),
+                          "--out", str(out), "--no-plot", *args], 240.0)
+    finally:
+        if watcher is not None:
+            watcher.close()
+    assert (out / "result.json").is_file(), done.stdout + done.stderr
+    return done.returncode, out, watcher
+
+
+def record_of(out: Path) -> tuple[dict, dict]:
+    return (json.loads((out / "result.json").read_text()),
+            json.loads((out / "rehearsal.json").read_text()))
+
+
+def red_at(image: np.ndarray, xy: np.ndarray) -> int:
+    row, col = pixel_of(np.asarray(xy, dtype=np.float64), ArenaConfig())
+    return int(image[int(row), int(col), 0])
+
+
+def test_a_lossy_rehearsal_with_a_hidden_marker_and_a_restarted_display_succeeds(
+        procs, tmp_path):
+    rc, out, probe = rehearse(procs, tmp_path, "--set", "radio.loss=0.05",
+                              "--hide", "robot_1:0.3:2", "--restart-display", "1.0",
+                              probe=True, world_data=LATER_WORLD)
+    assert probe is not None
+    result, rehearsal = record_of(out)
+    assert rc == 0
+    assert (result["success"], result["mode"], result["timing"]) == (True, "rig", "realtime")
+    # The tracker, calibrated from a twin frame of the display's markers, against the truth.
+    assert "corner residual" in (out / "logs" / "calibration.log").read_text()
+    assert rehearsal["tracker_position_error_mm"]["n"] > 10
+    assert rehearsal["tracker_position_error_mm"]["p99"] <= POSITION_BOUND_MM
+    assert rehearsal["tracker_heading_error_deg"]["p99"] <= HEADING_BOUND_DEG
+    assert rehearsal["camera_frames"]["tracked"] > 10
+    # The hidden marker: robot_1 lost once by the arena, tracked again by the end.
+    robot_1 = next(r for r in result["tracking"]["robots"] if r["name"] == "robot_1")
+    assert (robot_1["times_lost"], robot_1["lost"], result["tracking"]["lost"]) == (1, False, [])
+    assert rehearsal["lost_events"] == 1
+    # The lossy radio: frames lost each way, none malformed on the way to the robots.
+    radio = rehearsal["radio_frames"]
+    assert radio["to_robot"]["lost"] > 0 and radio["to_pc"]["lost"] > 0
+    assert radio["to_robot"]["bad"] == 0
+    assert set(rehearsal["cpu"]) == {"twin", "display-restarted", "tracker", "bridge",
+                                     "arena", "robot_1", "robot_2"}
+    # robot_1's repellent: on the screen the display shows, then in its telemetry.
+    first_surface, last_surface = probe.surfaces[0][1], probe.surfaces[-1][1]
+    final = np.array([r["position"] for r in result["robots"] if r["name"] == "robot_1"][0])
+    assert red_at(last_surface, final) > red_at(first_surface, final) + 50
+    shown = next(t for t, s in probe.surfaces if red_at(s, final) > red_at(first_surface, final)
+                 + 50)
+    red = [(t, int(c[:, 0].max())) for t, c in probe.readings]
+    before = max(v for t, v in red if t < shown)
+    assert max(v for t, v in red if t > shown) > before + 50 * 128
+    # The restarted display got the current image again (transient local): the last thing
+    # it showed is the arena's last image.
+    assert (out / "logs" / "display-restarted.log").is_file()
+    assert np.array_equal(last_surface, probe.images[-1][1])
+    for name in ("rehearsal.json", "twin.json", "truth.csv", "calibration.yaml", "rig.yaml",
+                 "bridge.yaml", "trajectory.csv"):
+        assert (out / name).is_file(), name
+
+
+def test_a_silent_radio_ends_the_trial_with_the_robot_unresponsive(procs, tmp_path):
+    rc, out, _ = rehearse(procs, tmp_path, "--silent", "robot_2:0.5")
+    result, rehearsal = record_of(out)
+    assert rc == 0
+    assert result["success"] is False
+    assert result["reason"] == "unresponsive: robot_2; no robot on goal 1"
+    assert [r["responsive"] for r in result["robots"]] == [True, False]
+    assert rehearsal["unresponsive"] == ["robot_2"]
+    twin = json.loads((out / "twin.json").read_text())
+    assert twin["radio"]["to_robot silent"] > 0
