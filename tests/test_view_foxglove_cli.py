@@ -61,6 +61,16 @@ def test_colcos_foxglove_writes_the_layout_for_a_robot(tmp_path) -> None:
         2, "colcos-foxglove: robot name 'bob' is not of the form robot_<n> with n >= 1\n")
 
 
+def test_a_bad_world_file_is_refused_naming_the_key(tmp_path) -> None:
+    bad = tmp_path / "world.yaml"
+    bad.write_text("robots: {cont: 2}\n")
+    done = subprocess.run([str(BIN / "colcos-foxglove"), "--world", str(bad)],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    assert done.stderr.startswith(f"colcos-foxglove: --world {bad}: ")
+    assert "cont" in done.stderr and "Traceback" not in done.stderr
+
+
 @pytest.mark.parametrize("args, message", [
     (["--port", "x"], "argument --port: 'x': expected a TCP port 0-65535 (0: any free port)"),
     (["--port", "70000"], "argument --port: '70000': expected a TCP port 0-65535"),

@@ -275,7 +275,7 @@ def _served(proxy: str, out: Path) -> list[str]:
     (["--live", "--rate", "0"], "colcos-view: error: argument --rate: '0': expected a rate "
      "> 0 (per second)\n"),
     (["--live", "--port", "70000"], "colcos-view: error: argument --port: '70000': expected "
-     "a TCP port, 1 to 65535\n"),
+     "a TCP port 1-65535\n"),
 ])
 def test_usage_errors_exit_2(args: list[str], message: str,
                              capsys: pytest.CaptureFixture[str]) -> None:

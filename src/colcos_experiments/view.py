@@ -72,7 +72,7 @@ def serve_command(rrd: Path, host: str, web_port: int, grpc_port: int,
             str(web_port), "--port", str(grpc_port)]
 
 
-def _wait_listening(host: str, port: int, server: subprocess.Popen[bytes]) -> bool:
+def wait_listening(host: str, port: int, server: subprocess.Popen[bytes]) -> bool:
     deadline = time.monotonic() + READY_TIMEOUT_S
     while time.monotonic() < deadline and server.poll() is None:
         try:
@@ -91,7 +91,7 @@ def serve(rrd: Path, host: str, web_port: int, grpc_port: int, binary: Path) -> 
                                   stdout=out, stderr=subprocess.STDOUT)
     with sigterm_as_ctrl_c():
         try:
-            if not _wait_listening(host, web_port, server):
+            if not wait_listening(host, web_port, server):
                 server.terminate()
                 server.wait(timeout=10)
                 tail = log.read_text(errors="replace").strip().splitlines()[-3:]

@@ -8,61 +8,34 @@ docs/foxglove/colcos.json.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
-from collections.abc import Callable
 from pathlib import Path
-from typing import TypeVar
 
 from rclpy.utilities import remove_ros_args
 
-from colcos_interfaces_py import names
+from colcos_interfaces_py import names, world
+from colcos_interfaces_py.errors import InterfaceError
 from colcos_runtime.rosmain import spin_node
+from colcos_view.arguments import positive, tcp_port
 from colcos_view.layout import layout_json
 
-T = TypeVar("T", int, float)
 INSTALL = "pip install 'colcos[view]' (the Foxglove SDK)"
-
-
-def _positive(kind: str, convert: Callable[[str], T]) -> Callable[[str], T]:
-    """An argparse type: ``convert(text)``, a finite number > 0 (else an error naming
-    ``kind``)."""
-    def parse(text: str) -> T:
-        try:
-            value = convert(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r}: expected {kind}") from None
-        if not (value > 0 and math.isfinite(value)):
-            raise argparse.ArgumentTypeError(f"{text!r}: expected {kind}")
-        return value
-    return parse
-
-
-def _port(text: str) -> int:
-    try:
-        port = int(text)
-    except ValueError:
-        port = -1
-    if not 0 <= port <= 65535:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a TCP port 0-65535 "
-                                         "(0: any free port)")
-    return port
 
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="colcos-foxglove", description=__doc__.splitlines()[0])
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default "
                    "127.0.0.1: this machine only; 0.0.0.0 opens it to the network)")
-    p.add_argument("--port", type=_port, default=8765, help="TCP port (default 8765)")
+    p.add_argument("--port", type=tcp_port(0), default=8765, help="TCP port (default 8765)")
     p.add_argument("--world", type=Path, help="the deployment's world (RUN_DIR/world.yaml): "
                    "its goals in the scene (default: none drawn)")
-    p.add_argument("--backlog", type=_positive("an integer > 0", int), default=32,
+    p.add_argument("--backlog", type=positive("an integer > 0", int), default=32,
                    help="messages queued per client before the oldest is dropped (default "
                    "32: a stalled client holds at most that many; its control messages "
                    "too, and one whose control queue fills is disconnected)")
-    p.add_argument("--scene-rate", type=_positive("a rate > 0 (per second)", float), default=10.0,
+    p.add_argument("--scene-rate", type=positive("a rate > 0 (per second)", float), default=10.0,
                    help="scene, transforms and JPEG at most this often (wall time, default 10)")
-    p.add_argument("--jpeg-width", type=_positive("a width > 0 (pixels)", int), default=480,
+    p.add_argument("--jpeg-width", type=positive("a width > 0 (pixels)", int), default=480,
                    help="width of the screen's JPEG channel (default 480)")
     p.add_argument("--allow-publish", action="store_true",
                    help="let clients publish to ROS topics (CDR; off by default)")
@@ -95,6 +68,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"colcos-foxglove: --world {args.world}: no such file (expected a world "
               "YAML, e.g. RUN_DIR/world.yaml)", file=sys.stderr)
         return 2
+    if args.world is not None:
+        try:
+            world.load(args.world)
+        except InterfaceError as err:
+            print(f"colcos-foxglove: --world {args.world}: {err}", file=sys.stderr)
+            return 2
     try:
         from colcos_view.bridge import BridgeOptions, FoxgloveBridge
     except ImportError as err:

@@ -42,7 +42,7 @@ from colcos_experiments.view import (
     GRPC_PORT,
     HOST,
     WEB_PORT,
-    _wait_listening,
+    wait_listening,
     rerun_binary,
     viewer_url,
 )
@@ -51,7 +51,7 @@ from colcos_interfaces_py.errors import ConfigError
 from colcos_runtime.rosmain import spin_node
 from colcos_view import graph
 from colcos_view.feed import SceneFeed, live_scene
-from colcos_view.foxglove_main import _positive
+from colcos_view.arguments import positive, tcp_port
 
 PROG = "colcos-view"
 FLUSH_TIMEOUT_S = 10.0  # at the end: how long the last of the recording may take to go out
@@ -145,16 +145,6 @@ def _durations(stamps_ns: np.ndarray) -> np.ndarray:
     return stamps_ns.astype("timedelta64[ns]")
 
 
-def _port(text: str) -> int:
-    try:
-        port = int(text)
-    except ValueError:
-        port = 0
-    if not 1 <= port <= 65535:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a TCP port, 1 to 65535")
-    return port
-
-
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description="watch a running deployment in "
                                 "Rerun's viewer, as it runs",
@@ -165,7 +155,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--bag", type=Path, help=argparse.SUPPRESS)
     p.add_argument("--world", type=Path, help="the deployment's world (RUN_DIR/world.yaml): "
                    "its arena and goals (default: the default arena, no goals drawn)")
-    p.add_argument("--rate", type=_positive("a rate > 0 (per second)", float), default=10.0,
+    p.add_argument("--rate", type=positive("a rate > 0 (per second)", float), default=10.0,
                    help="log the scene at most this often (steady clock, default 10 Hz)")
     p.add_argument("--sensors", action="store_true", help="also every robot's four colour "
                    "sensors (blue and red levels) as time series")
@@ -173,9 +163,9 @@ def parser() -> argparse.ArgumentParser:
                    "this file instead of serving it (for Rerun's desktop viewer)")
     p.add_argument("--host", default=HOST, help=f"address the servers bind to (default {HOST}"
                    "; another address makes the deployment visible to that network)")
-    p.add_argument("--port", type=_port, default=WEB_PORT, help="the web viewer's HTTP port "
+    p.add_argument("--port", type=tcp_port(1), default=WEB_PORT, help="the web viewer's HTTP port "
                    f"(default {WEB_PORT})")
-    p.add_argument("--grpc-port", type=_port, default=GRPC_PORT, help="the gRPC port the "
+    p.add_argument("--grpc-port", type=tcp_port(1), default=GRPC_PORT, help="the gRPC port the "
                    f"viewer and this process meet at (default {GRPC_PORT})")
     return p
 
@@ -195,7 +185,7 @@ def _start_server(binary: Path, host: str, web_port: int, grpc_port: int,
     with open(log, "wb") as out:
         server = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT,
                                   preexec_fn=lambda: prctl(_PR_SET_PDEATHSIG, signal.SIGTERM))
-    if not _wait_listening(host, web_port, server):
+    if not wait_listening(host, web_port, server):
         _stop(server)
         tail = log.read_text(errors="replace").strip().splitlines()[-3:]
         raise OSError(f"the rerun server did not listen on {host}:{web_port}: "
