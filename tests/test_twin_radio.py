@@ -171,6 +171,15 @@ def test_a_silent_robot_neither_answers_nor_takes_commands() -> None:
     assert twin.wheels("robot_2") == (0.0, 0.0) and twin.status()["stops robot_2"] == 1
 
 
+def test_a_robot_is_requested_from_its_first_telemetry_request() -> None:
+    twin = radio()
+    pc = bridge.Bridge(CONFIG)
+    twin.receive(pc.command("robot_1", 1.0, 1.0, 0), 0.0)
+    assert (twin.requested("robot_1"), twin.requested("robot_2")) == (False, False)
+    twin.receive(frames.request_telemetry(4, 0, 1), 0.1)  # robot_1's radio ID is 4
+    assert (twin.requested("robot_1"), twin.requested("robot_2")) == (True, False)
+
+
 def test_silence_counts_from_when_the_faults_start() -> None:
     twin = RadioTwin(IDS, RadioSettings(), (Silent(robot="robot_2", from_s=2.0),),
                      np.random.default_rng(0), faults_from_s=math.inf)

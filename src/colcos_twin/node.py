@@ -9,6 +9,8 @@ displayed frame with the bodies on it and publishes the frame (a monochrome came
 a third of the rendering) on the camera topic
 the tracker reads, and the bodies' true poses, stamped alike, on ``names.TWIN_TRUTH``.
 
+A robot is on the screen (filmed) from its first telemetry request on: it is placed and
+switched on after the tracker's calibration, which needs the corner markers in view.
 Faults (hidden markers, silent radios) count from the trial's start, which the twin takes
 from ``/arena/status``. It also measures the rehearsal (``measure.py``): each tracked pose
 against the truth of its frame, the camera-to-pose latency, the time from a robot's
@@ -220,8 +222,11 @@ class TwinNode(Node):
         """One camera frame and the truth of it."""
         now = self.now()
         poses = self.bodies.poses
-        grey = self.camera.render(self.surface, self.robots, poses, self.fault_time(now),
-                                  grey=True)
+        # A robot is on the screen once it is switched on, i.e. from its first telemetry
+        # request: the calibration before (which needs the corner markers unhidden) sees none.
+        on = [i for i, r in enumerate(self.robots) if self.radio.requested(r)]
+        grey = self.camera.render(self.surface, [self.robots[i] for i in on], poses[on],
+                                  self.fault_time(now), grey=True)
         stamp = self.get_clock().now().nanoseconds
         msg = Image(height=grey.shape[0], width=grey.shape[1], encoding="mono8",
                     is_bigendian=0, step=grey.shape[1])

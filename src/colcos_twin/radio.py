@@ -79,6 +79,10 @@ class RadioTwin:
         """(left, right) rad/s the robot's firmware runs, as of the last call with a time."""
         return self._wheels[robot]
 
+    def requested(self, robot: str) -> bool:
+        """The robot has taken a telemetry request (the PC has started polling it)."""
+        return self._counts[f"requests {robot}"] > 0
+
     def commands(self, robot: str) -> int:
         """``MWS`` frames the robot has taken so far (a changed count: a new command)."""
         return self._counts[f"commands {robot}"]

@@ -1,0 +1,103 @@
+"""The rig rehearsal against the simulated real-time deployment of the same world and seeds.
+
+    .venv/bin/python bench/rehearsal_vs_sim.py --robots 4 --seeds 1 2 3 4 5 --out runs/cmp
+
+For each seed, one after the other: ``scripts/rehearse.sh`` (every driver real, the world
+emulated by colcos-twin) and ``scripts/deploy.sh --timing realtime`` (the simulated arena),
+both on the paper's world. Prints a table per seed (outcome, T_f, tracker error, latencies,
+CPU) and writes it to OUT/comparison.csv. Runs itself in a loopback-only network namespace
+like bench_ros.py. Results: docs/rig.md ("Rehearsal against simulation").
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from bench_ros import BIN, ROOT, rerun_isolated
+
+
+def run(cmd: list[str], env: dict[str, str]) -> float:
+    started = time.monotonic()
+    subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                   timeout=3600, check=False)
+    return time.monotonic() - started
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--robots", type=int, default=4)
+    parser.add_argument("--seeds", type=int, nargs="+", default=list(range(1, 11)))
+    parser.add_argument("--out", type=Path, default=Path("runs/rehearsal-vs-sim"))
+    parser.add_argument("--t-out", type=float, default=400.0,
+                        help="T_out of both (default 400 s: the paper's 900 s would take "
+                        "hours of real time for a few failures)")
+    args = parser.parse_args()
+    code = rerun_isolated()
+    if code is not None:
+        return code
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="45",
+               PATH=f"{BIN}:{os.environ.get('PATH', '')}", PYTHONUNBUFFERED="1")
+    args.out.mkdir(parents=True, exist_ok=True)
+    world = args.out / "world.yaml"
+    subprocess.run([str(BIN / "colcos-arena"), "--config", str(ROOT / "config" / "paper.yaml"),
+                    "--set", f"trial.t_out_s={args.t_out}", "--check", "--save-config",
+                    str(world)], env=env, stdout=subprocess.DEVNULL, check=True)
+    print(f"machine: {os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f}; "
+          f"N = {args.robots}, the paper's world with T_out {args.t_out:g} s, seeds "
+          f"{args.seeds}", flush=True)
+    rows = []
+    for seed in args.seeds:
+        reh, sim = args.out / f"rehearsal-{seed}", args.out / f"sim-{seed}"
+        reh_s = run([str(ROOT / "scripts" / "rehearse.sh"), "--config", str(world),
+                     "--robots", str(args.robots),
+                     "--seed", str(seed), "--out", str(reh), "--no-plot"], env)
+        sim_s = run([str(ROOT / "scripts" / "deploy.sh"), "--config", str(world),
+                     "--robots", str(args.robots),
+                     "--seed", str(seed), "--out", str(sim), "--timing", "realtime",
+                     "--no-plot"], env)
+        if not (reh / "result.json").is_file() or not (sim / "result.json").is_file():
+            print(f"seed {seed}: no result.json (see {reh}/logs, {sim}/logs)", flush=True)
+            continue
+        r = json.loads((reh / "result.json").read_text())
+        s = json.loads((sim / "result.json").read_text())
+        h = json.loads((reh / "rehearsal.json").read_text()) \
+            if (reh / "rehearsal.json").is_file() else {}
+        row = {
+            "seed": seed,
+            "rehearsal_success": r["success"], "rehearsal_t_f_s": r.get("finishing_time_s"),
+            "sim_success": s["success"], "sim_t_f_s": s.get("finishing_time_s"),
+            "rehearsal_reason": r.get("reason"), "sim_reason": s.get("reason"),
+            "position_p99_mm": h.get("tracker_position_error_mm", {}).get("p99"),
+            "heading_p99_deg": h.get("tracker_heading_error_deg", {}).get("p99"),
+            "camera_to_pose_p50_ms": 1000 * (h.get("camera_to_pose_latency_s", {})
+                                             .get("p50") or 0),
+            "camera_to_pose_p99_ms": 1000 * (h.get("camera_to_pose_latency_s", {})
+                                             .get("p99") or 0),
+            "telemetry_to_command_p99_ms": 1000 * (h.get("telemetry_to_command_latency_s", {})
+                                                   .get("p99") or 0),
+            "lost_events": h.get("lost_events"),
+            "frames_dropped": h.get("camera_frames", {}).get("dropped"),
+            "cpu_cores_total": round(sum(v["cores"] for v in h.get("cpu", {}).values()), 2),
+            "twin_cores": h.get("cpu", {}).get("twin", {}).get("cores"),
+            "rehearsal_wall_s": round(reh_s, 1), "sim_wall_s": round(sim_s, 1),
+        }
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+        with open(args.out / "comparison.csv", "w", newline="") as f:
+            out = csv.DictWriter(f, fieldnames=list(rows[0]))
+            out.writeheader()
+            out.writerows(rows)
+    wins = sum(r["rehearsal_success"] for r in rows), sum(r["sim_success"] for r in rows)
+    print(f"S_r: rehearsal {wins[0]}/{len(rows)}, simulation {wins[1]}/{len(rows)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
