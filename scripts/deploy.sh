@@ -85,6 +85,7 @@ if [ -n "$pace" ] && ! { [[ "$pace" =~ ^([0-9]+[.]?[0-9]*|[.][0-9]+)$ ]] &&
 fi
 
 source "$(dirname "$0")/env.sh" || exit 1
+source "$(dirname "$0")/children.sh" || exit 1
 
 sets=()
 [ -n "$seed" ] && sets+=(--set "trial.seed=${seed}")
@@ -129,20 +130,6 @@ stop_recorder() {
     kill -KILL "$recorder" 2>/dev/null
     wait "$recorder" 2>/dev/null
     recorder=""
-}
-stop_all() {
-    local pid alive t
-    pids+=($(jobs -p))  # also a child started just before a signal, not yet listed
-    for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null; done
-    for t in $(seq 1 $(awk "BEGIN {print int($grace * 10) + 1}")); do
-        alive=0
-        for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
-        [ "$alive" = 0 ] && break
-        sleep 0.1
-    done
-    for pid in "${pids[@]}"; do kill -KILL "$pid" 2>/dev/null; done
-    wait 2>/dev/null
-    pids=()  # all reaped: a later call (the EXIT trap) must not signal their reused pids
 }
 on_signal() {
     echo "deploy.sh: interrupted; stopping the arena and ${n} robots" >&2
@@ -205,15 +192,8 @@ if $discovery_server; then
     address="$(colcos-discovery-server --address)" || exit 2
     colcos-discovery-server > "$out/logs/discovery_server.log" 2>&1 &
     pids+=("$!")
-    for t in $(seq 1 150); do
-        grep -q "listening on" "$out/logs/discovery_server.log" && break
-        if ! kill -0 "${pids[-1]}" 2>/dev/null || [ "$t" = 150 ]; then
-            echo "deploy.sh: the discovery server did not start (see $out/logs/discovery_server.log)" >&2
-            stop_all
-            exit 1
-        fi
-        sleep 0.1
-    done
+    wait_started "${pids[-1]}" "$out/logs/discovery_server.log" "listening on" \
+        "the discovery server"
     export ROS_DISCOVERY_SERVER="$address"
     echo "deploy: discovery through the server on $address"
 fi
@@ -225,15 +205,8 @@ if $foxglove; then
     env "${super_client[@]}" colcos-foxglove --port "$foxglove_port" --world "$out/world.yaml" \
         > "$out/logs/foxglove.log" 2>&1 &
     pids+=("$!")
-    for t in $(seq 1 150); do
-        grep -q "Foxglove WebSocket server on" "$out/logs/foxglove.log" && break
-        if ! kill -0 "${pids[-1]}" 2>/dev/null || [ "$t" = 150 ]; then
-            echo "deploy.sh: colcos-foxglove did not start (see $out/logs/foxglove.log)" >&2
-            stop_all
-            exit 1
-        fi
-        sleep 0.1
-    done
+    wait_started "${pids[-1]}" "$out/logs/foxglove.log" "Foxglove WebSocket server on" \
+        "colcos-foxglove"
     echo "deploy: Foxglove on ws://127.0.0.1:${foxglove_port} (Open connection > Foxglove" \
          "WebSocket; layout docs/foxglove/colcos.json)"
     if [ "$timing" = lockstep ] && [ -z "$pace" ]; then

@@ -65,6 +65,7 @@ if [ -n "$restart_at" ] && ! [[ "$restart_at" =~ ^[0-9]+([.][0-9]+)?$ ]]; then
 fi
 
 source "$(dirname "$0")/env.sh" || exit 1
+source "$(dirname "$0")/children.sh" || exit 1
 
 # The world in rig mode and real time, checked before anything starts.
 sets=(--set trial.mode=rig --set trial.timing=realtime)
@@ -118,20 +119,6 @@ record_cpu() {
             <<<"$rest" >> "$out/logs/cpu.txt"
     done
 }
-stop_all() {
-    local pid alive t
-    pids+=($(jobs -p))
-    for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null; done
-    for t in $(seq 1 $(awk "BEGIN {print int($grace * 10) + 1}")); do
-        alive=0
-        for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
-        [ "$alive" = 0 ] && break
-        sleep 0.1
-    done
-    for pid in "${pids[@]}"; do kill -KILL "$pid" 2>/dev/null; done
-    wait 2>/dev/null
-    pids=()
-}
 on_signal() {
     echo "rehearse.sh: interrupted; stopping every process of the rehearsal" >&2
     stop_all
@@ -141,15 +128,6 @@ trap 'on_signal 130' INT
 trap 'on_signal 143' TERM
 trap 'on_signal 129' HUP
 trap 'stop_all' EXIT
-wait_line() {  # file, text, seconds, what: wait for text in a log or fail naming what
-    local t
-    for t in $(seq 1 $(awk "BEGIN {print int($3 * 10)}")); do
-        grep -q "$2" "$1" 2>/dev/null && return 0
-        sleep 0.1
-    done
-    echo "rehearse.sh: $4 did not start in $3 s (see $1)" >&2
-    exit 1
-}
 display() {  # the display, with the calibration markers or without
     SDL_VIDEODRIVER=dummy start "$1" colcos-display --config "$out/rig.yaml" --ros-args \
         -p "calibration_markers:=$2" -p surface_period_s:=0.5
@@ -159,9 +137,10 @@ echo "rehearse: twin + display + tracker + serial bridge + ${n} robots + arena (
      "real time), seed ${seed}; run directory ${out}"
 start twin colcos-twin --rig "$out/rig.yaml" --world "$out/world.yaml" --pty "$out/radio" \
     --report "$out/twin.json" "${twin_cfg[@]}" "${twin_args[@]}"
-wait_line "$out/logs/twin.log" "twin of" 30 "colcos-twin"
+wait_started "${pid_of[twin]}" "$out/logs/twin.log" "twin of" "colcos-twin" 30
 display display-calibration true
-wait_line "$out/logs/display-calibration.log" "display" 30 "colcos-display"
+wait_started "${pid_of[display-calibration]}" "$out/logs/display-calibration.log" "display" \
+    "colcos-display" 30
 
 echo "rehearse: calibrating the tracker from a camera frame of the display's markers"
 calibrated=false
@@ -197,7 +176,7 @@ follower=$!
 
 if [ -n "$restart_at" ]; then
     # The display restarted mid-trial: it gets the current image again (transient local).
-    wait_line "$out/logs/arena.log" "trial starts" 120 "the trial"
+    wait_started "$arena" "$out/logs/arena.log" "trial starts" "the trial" 120
     sleep "$restart_at"
     if kill -0 "$arena" 2>/dev/null && [ ! -f "$out/result.json" ]; then
         echo "rehearse: restarting the display"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 import time
 from typing import Any
 
@@ -201,3 +202,32 @@ class FakeTracker(_Participant):
         if not self.spin_until(future.done, timeout):
             raise AssertionError(f"release call of {robot} not answered")
         return future.result()
+
+
+class ThreadedParticipant:
+    """A node in its own context and domain, spun in a thread of its own (for a test that
+    waits on processes meanwhile): create its subscriptions, then :meth:`start`."""
+
+    def __init__(self, name: str, domain: int) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = Node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.running = False
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+
+    def start(self) -> None:
+        self.running = True
+        self.thread.start()
+
+    def _spin(self) -> None:
+        while self.running:
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        if self.running:
+            self.running = False
+            self.thread.join()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)

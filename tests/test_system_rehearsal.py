@@ -5,22 +5,18 @@ all in this test's loopback-only namespace."""
 from __future__ import annotations
 
 import json
-import threading
 import time
 from pathlib import Path
 
 import numpy as np
-import rclpy
 import yaml
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from sensor_msgs.msg import Image
 
 from colcos_interfaces_py import codec, names
 from colcos_interfaces_py.screen import pixel_of
 from colcos_interfaces_py.world import ArenaConfig
 from colcos_runtime import qos
+from rosprobe import ThreadedParticipant
 from support import ROOT, Processes
 
 # Two robots facing their goals, 8 cm away: a trial of a few seconds of real time.
@@ -38,14 +34,12 @@ POSITION_BOUND_MM = 1.0
 HEADING_BOUND_DEG = 1.0
 
 
-class Probe:
-    """A ROS participant in its own thread recording what the display shows, the screen the
-    arena publishes and robot_1's readings, each with its arrival time."""
+class Probe(ThreadedParticipant):
+    """Records what the display shows, the screen the arena publishes and robot_1's
+    readings, each with its arrival time."""
 
     def __init__(self, domain: int) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = Node("rehearsal_probe", context=self.context)
+        super().__init__("rehearsal_probe", domain)
         self.surfaces: list[tuple[float, np.ndarray]] = []
         self.images: list[tuple[float, np.ndarray]] = []
         self.readings: list[tuple[float, np.ndarray]] = []
@@ -62,21 +56,7 @@ class Probe:
             lambda m: self.readings.append((time.monotonic(),
                                             codec.decode_colour_sensors(m))),
             qos.SENSOR_QOS)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.running = True
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _spin(self) -> None:
-        while self.running:
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def close(self) -> None:
-        self.running = False
-        self.thread.join()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
+        self.start()
 
 
 def rehearse(procs: Processes, tmp_path: Path, *args: str, probe: bool = False,

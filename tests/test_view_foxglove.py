@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import subprocess
-import threading
 import time
 from pathlib import Path
 
@@ -15,7 +14,6 @@ import rclpy
 import yaml
 from geometry_msgs.msg import PoseStamped
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
@@ -24,6 +22,7 @@ from colcos_experiments.scene import STATE_RGB
 from colcos_interfaces_py import codec, names
 from colcos_runtime import qos
 from foxglove_client import FoxgloveClient, protobuf_class
+from rosprobe import ThreadedParticipant
 from sockets import descendants, free_port, listening
 from support import BIN, ROOT, Processes
 
@@ -44,33 +43,17 @@ CONTRACT_TOPICS = {
 }
 
 
-class PoseProbe:
-    """A ROS subscriber of robot_1's tracked pose in its own context, spun in a thread."""
+class PoseProbe(ThreadedParticipant):
+    """A ROS subscriber of robot_1's tracked pose (stamp: message)."""
 
     def __init__(self, domain: int) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = Node("pose_probe", context=self.context)
+        super().__init__("pose_probe", domain)
         self.poses: dict[int, PoseStamped] = {}
         self.sub = self.node.create_subscription(
             PoseStamped, POSE_TOPIC,
             lambda m: self.poses.__setitem__(codec.stamp_ns(m.header.stamp), m),
             qos.POSE_QOS)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.running = True
-        self.thread.start()
-
-    def _spin(self) -> None:
-        while self.running:
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def close(self) -> None:
-        self.running = False
-        self.thread.join()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
+        self.start()
 
 
 def start_bridge(procs: Processes, *args: str) -> tuple[object, str]:

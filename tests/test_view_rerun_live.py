@@ -6,7 +6,6 @@ from __future__ import annotations
 import selectors
 import signal
 import subprocess
-import threading
 import time
 import urllib.request
 import warnings
@@ -16,12 +15,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-import rclpy
 import rerun.chunk
 import yaml
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from sensor_msgs.msg import Image, JointState
 
 from colcos_arena import trajectory
@@ -33,6 +28,7 @@ from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_robot import controller
 from colcos_runtime import qos
 from colcos_view import view_main
+from rosprobe import ThreadedParticipant
 from sockets import descendants, free_port, listening
 from support import BIN
 
@@ -82,14 +78,12 @@ def series(rows: dict[str, list[tuple[int, dict[str, Any]]]], entity: str
             np.array([v["Scalars:scalars"][0] for t, v in got]))
 
 
-class Probe:
+class Probe(ThreadedParticipant):
     """A participant of the test's domain, spun in a thread: reads the graph, and takes
     every robot's colour-sensor readings and robot_1's wheel commands (stamp: values)."""
 
     def __init__(self, domain: int) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = Node("live_view_probe", context=self.context)
+        super().__init__("live_view_probe", domain)
         self.readings: dict[str, dict[int, np.ndarray]] = {r: {} for r in ROBOTS}
         self.commands: dict[int, tuple[float, float]] = {}
         for robot in ROBOTS:
@@ -101,15 +95,7 @@ class Probe:
         self.node.create_subscription(
             JointState, names.robot_topic(ROBOTS[0], names.WHEEL_CMD),
             lambda m: self.commands.setdefault(*_command(m)), qos.COMMAND_QOS)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.running = True
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _spin(self) -> None:
-        while self.running:
-            self.executor.spin_once(timeout_sec=0.05)
+        self.start()
 
     def viewer_listens(self, topic: str) -> bool:
         return any(i.node_name == names.LIVE_VIEW_NODE
@@ -121,11 +107,6 @@ class Probe:
             assert time.monotonic() < deadline, what
             time.sleep(0.1)
 
-    def close(self) -> None:
-        self.running = False
-        self.thread.join()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 def _command(msg: JointState) -> tuple[int, tuple[float, float]]:

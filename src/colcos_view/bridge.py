@@ -6,7 +6,9 @@ a topic (QoS following its publishers) only while some client subscribes to its 
 Beside them, channels derived from the scene model (``names.SCENE_CHANNEL``: a
 ``SceneUpdate``; ``names.TF_CHANNEL``: the robots' ``FrameTransforms``;
 ``names.SCREEN_JPEG_CHANNEL``: a downscaled JPEG of the screen), at most ``scene_rate_hz``
-a second of wall time, computed only while watched.
+a second of wall time, computed only while watched. The scene follows the tracked poses and
+``/arena/status`` but not the wheel commands (a callback each per robot and step, which a
+busy deployment feels): a robot shows ``stopped`` only once the arena counts it done.
 
 The server's callbacks come from its own threads: they queue what happened and trigger a
 guard condition, and the node's thread does the ROS work. With ``/clock`` on the graph,
@@ -218,7 +220,7 @@ class FoxgloveBridge(Node):
         """The scene feed's subscriptions for the derived channels now watched."""
         scene = self.watchers[names.SCENE_CHANNEL] + self.watchers[names.TF_CHANNEL] > 0
         self.feed.follow(self.shown, scene=scene,
-                         image=self.watchers[names.SCREEN_JPEG_CHANNEL] > 0)
+                         image=self.watchers[names.SCREEN_JPEG_CHANNEL] > 0, commands=False)
 
     def _drain(self) -> None:
         """Act on the server's queued events (in the node's thread)."""

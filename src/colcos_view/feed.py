@@ -71,12 +71,14 @@ class SceneFeed:
         self.rejected = 0
 
     def follow(self, topics: Iterable[str], *, scene: bool, image: bool,
-               sensors: bool = False) -> None:
+               sensors: bool = False, commands: bool = True) -> None:
         """Subscribe to those of the shown ``topics`` the scene needs (``scene``), to the
         screen (``image``) and to the robots' colour sensors (``sensors``); drop the
-        others. With ``series``, a robot's wheel commands are followed from when its
-        tracked pose is shown, before its robot publishes any: its series start with its
-        first command."""
+        others. Without ``commands`` the robots' wheel commands are not followed (half the
+        messages; the scene then shows ``stopped`` only for robots the arena counts done).
+        With ``series``, a robot's wheel commands are followed from when its tracked pose
+        is shown, before its robot publishes any: its series start with its first
+        command."""
         wanted: dict[str, tuple[type, Callable[..., None]]] = {}
         for topic in topics:
             match = _ROBOT_TOPIC.match(topic)
@@ -90,7 +92,7 @@ class SceneFeed:
                     if self.series:
                         wanted[names.robot_topic(robot, names.WHEEL_CMD)] = (
                             JointState, self._command(robot))
-                else:
+                elif commands or self.series:
                     wanted[topic] = (JointState, self._command(robot))
             elif scene and topic == names.ARENA_STATUS:
                 wanted[topic] = (DiagnosticArray, self._status)

@@ -42,9 +42,10 @@ from colcos_experiments.view import (
     GRPC_PORT,
     HOST,
     WEB_PORT,
-    wait_listening,
     rerun_binary,
+    stop_server,
     viewer_url,
+    wait_listening,
 )
 from colcos_interfaces_py import names, world
 from colcos_interfaces_py.errors import ConfigError
@@ -186,21 +187,11 @@ def _start_server(binary: Path, host: str, web_port: int, grpc_port: int,
         server = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT,
                                   preexec_fn=lambda: prctl(_PR_SET_PDEATHSIG, signal.SIGTERM))
     if not wait_listening(host, web_port, server):
-        _stop(server)
+        stop_server(server)
         tail = log.read_text(errors="replace").strip().splitlines()[-3:]
         raise OSError(f"the rerun server did not listen on {host}:{web_port}: "
                       + " / ".join(tail))
     return server
-
-
-def _stop(server: subprocess.Popen[bytes]) -> None:
-    if server.poll() is None:
-        server.terminate()
-        try:
-            server.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            server.kill()
-            server.wait()
 
 
 def _proxy_of(url: str) -> str:
@@ -285,7 +276,7 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         finally:
             if server is not None:
-                _stop(server)
+                stop_server(server)
 
 
 if __name__ == "__main__":
