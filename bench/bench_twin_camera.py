@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import time
 
 import cv2
 import numpy as np
@@ -25,16 +24,7 @@ from colcos_rig.tracker import Tracker
 from colcos_twin.camera import TwinCamera
 from colcos_twin.config import CameraSettings
 
-
-def best_rate(fn, frames: int, repeats: int = 3) -> float:
-    """Frames per second of ``fn`` (best of ``repeats`` runs of ``frames`` calls)."""
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for _ in range(frames):
-            fn()
-        best = min(best, time.perf_counter() - start)
-    return frames / best
+from bench_tracker import best_rate
 
 
 def rates(settings: CameraSettings, robots: int, frames: int) -> tuple[float, float, float]:

@@ -204,16 +204,12 @@ class FakeTracker(_Participant):
         return future.result()
 
 
-class ThreadedParticipant:
+class ThreadedParticipant(_Participant):
     """A node in its own context and domain, spun in a thread of its own (for a test that
     waits on processes meanwhile): create its subscriptions, then :meth:`start`."""
 
     def __init__(self, name: str, domain: int) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = Node(name, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(name, domain)
         self.running = False
         self.thread = threading.Thread(target=self._spin, daemon=True)
 
@@ -229,5 +225,4 @@ class ThreadedParticipant:
         if self.running:
             self.running = False
             self.thread.join()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
+        super().close()
