@@ -222,3 +222,14 @@ def test_rgb_image_wrong_data_size() -> None:
     err = _raises(codec.decode_rgb_image, msg)
     assert err.kind == "pheromone_image"
     assert "102" in str(err) and "105" in str(err)  # bytes found and expected
+
+
+def test_a_status_array_decodes_to_its_first_status_key_values() -> None:
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    msg = DiagnosticArray(status=[
+        DiagnosticStatus(values=[KeyValue(key="state", value="running"),
+                                 KeyValue(key="lost", value="")]),
+        DiagnosticStatus(values=[KeyValue(key="other", value="x")])])
+    assert codec.decode_status(msg) == {"state": "running", "lost": ""}
+    assert codec.decode_status(DiagnosticArray()) == {}

@@ -11,6 +11,7 @@ from array import array
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import Image, JointState, LaserScan
 
@@ -143,6 +144,12 @@ def decode_pose(msg: PoseStamped) -> tuple[float, float, float]:
     return msg.pose.position.x, msg.pose.position.y, heading
 
 
+def decode_status(msg: DiagnosticArray) -> dict[str, str]:
+    """The key-values of a status topic's first status (``/arena/status``; empty when the
+    array holds none)."""
+    return {kv.key: kv.value for kv in msg.status[0].values} if msg.status else {}
+
+
 def encode_rgb_image(pixels: np.ndarray, stamp: int) -> Image:
     """rgb8 Image of an (H, W, 3) uint8 array; data assigned as array('B') (fast path)."""
     if pixels.dtype != np.uint8 or pixels.ndim != 3 or pixels.shape[2] != 3:
@@ -175,6 +182,7 @@ __all__ = [
     "ADC_MAX",
     "decode_colour_sensors",
     "decode_pose",
+    "decode_status",
     "decode_proximity",
     "decode_rgb_image",
     "decode_wheel_cmd",

@@ -159,9 +159,9 @@ class TwinNode(Node):
         self.surfaces += 1
 
     def _on_status(self, msg: DiagnosticArray) -> None:
-        if self.trial_start is not None or not msg.status:
+        if self.trial_start is not None:
             return
-        if {kv.key: kv.value for kv in msg.status[0].values}.get("state") == "running":
+        if codec.decode_status(msg).get("state") == "running":
             self.trial_start = self.now()
             self.radio.start_faults(self.trial_start)
             self.get_logger().info(f"trial started at {self.trial_start:.2f} s; faults "

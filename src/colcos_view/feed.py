@@ -160,7 +160,7 @@ class SceneFeed:
 
     def _status(self, msg: DiagnosticArray) -> None:
         if msg.status:
-            self.scene.set_status({kv.key: kv.value for kv in msg.status[0].values})
+            self.scene.set_status(codec.decode_status(msg))
             self.changed = True
 
     def _image(self, msg: Image) -> None:
