@@ -25,7 +25,7 @@ import tempfile
 import threading
 from pathlib import Path
 
-from bench_ros import BIN, ROOT, _result, _world, rerun_isolated
+from bench_ros import ROOT, _result, _world, rerun_isolated, ros_env
 
 sys.path.insert(0, str(ROOT / "tests"))
 from foxglove_client import FoxgloveClient  # noqa: E402  (the tests' client)
@@ -109,8 +109,7 @@ def main() -> int:
     code = rerun_isolated()
     if code is not None:
         return code
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="44",
-               PATH=f"{BIN}:{os.environ.get('PATH', '')}", PYTHONUNBUFFERED="1")
+    env = ros_env("44")
     print(f"machine: {os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f}; "
           f"loopback-only network namespace; N = {args.robots}, lockstep at full speed, "
           "20 Hz control, 30 s of sim time")

@@ -24,7 +24,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from bench_ros import BIN, ROOT, _result, _world, rerun_isolated
+from bench_ros import ROOT, _result, _world, rerun_isolated, ros_env
 
 
 def run(env: dict[str, str], robots: int, record: bool, tmp: Path,
@@ -73,8 +73,7 @@ def main() -> int:
     code = rerun_isolated()
     if code is not None:
         return code
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="43",
-               PATH=f"{BIN}:{os.environ.get('PATH', '')}", PYTHONUNBUFFERED="1")
+    env = ros_env("43")
     print(f"machine: {os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f}; "
           "loopback-only network namespace; lockstep, 20 Hz control, 30 s of sim time")
     with tempfile.TemporaryDirectory() as tmp:

@@ -153,6 +153,14 @@ def ping_pong(env: dict[str, str], rounds: int = 400) -> list[float]:
         echo.wait(timeout=10)
 
 
+def ros_env(domain: str, discovery_range: str = "LOCALHOST") -> dict[str, str]:
+    """The environment of a benchmark's ROS processes: this venv's commands first, the
+    discovery range (the scripts' LOCALHOST unless asked), its own ROS_DOMAIN_ID."""
+    return dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE=discovery_range,
+                ROS_DOMAIN_ID=domain, PATH=f"{BIN}:{os.environ.get('PATH', '')}",
+                PYTHONUNBUFFERED="1")
+
+
 def _world(robots: int, rate_hz: float, t_out: float, timing: str = "lockstep") -> dict:
     spacing = min(0.22, 1.3 / robots)
     return {"robots": {"count": robots}, "goals": {"grid": [robots, 1],
@@ -371,10 +379,7 @@ def main() -> int:
     code = rerun_isolated(multicast=args.discovery == "subnet")
     if code is not None:
         return code
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE=(
-                   "SUBNET" if args.discovery == "subnet" else "LOCALHOST"),
-               ROS_DOMAIN_ID="42",
-               PATH=f"{BIN}:{os.environ.get('PATH', '')}", PYTHONUNBUFFERED="1")
+    env = ros_env("42", "SUBNET" if args.discovery == "subnet" else "LOCALHOST")
     if args.discovery == "server":  # every process below is its client, as with deploy.sh
         log = Path(tempfile.mkdtemp(prefix="bench-ros-")) / "discovery_server.log"
         env["ROS_DISCOVERY_SERVER"] = _start_discovery_server(env, log)

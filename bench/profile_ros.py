@@ -28,7 +28,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_ros import BIN, _deploy, _world, domain_processes, rerun_isolated
+from bench_ros import BIN, _deploy, _world, domain_processes, rerun_isolated, ros_env
 
 # (frame marker, part): the deepest frame of a stack that holds a marker names its part;
 # within one frame the first marker listed here wins.
@@ -119,8 +119,7 @@ def main() -> int:
     out = args.out or Path(tempfile.mkdtemp(prefix="colcos-profile-"))
     out.mkdir(parents=True, exist_ok=True)
     domain = "43"
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=domain,
-               PATH=f"{BIN}:{os.environ.get('PATH', '')}", PYTHONUNBUFFERED="1")
+    env = ros_env(domain)
     # Long enough to outlast the samples even when slowed down by them.
     world = _world(args.robots, 20.0, 60.0 + 40.0 * args.seconds)
     print(f"machine: {os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f}; "

@@ -20,7 +20,7 @@ import sys
 import time
 from pathlib import Path
 
-from bench_ros import BIN, ROOT, rerun_isolated
+from bench_ros import BIN, ROOT, rerun_isolated, ros_env
 
 
 def run(cmd: list[str], env: dict[str, str]) -> float:
@@ -42,8 +42,7 @@ def main() -> int:
     code = rerun_isolated()
     if code is not None:
         return code
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="45",
-               PATH=f"{BIN}:{os.environ.get('PATH', '')}", PYTHONUNBUFFERED="1")
+    env = ros_env("45")
     args.out.mkdir(parents=True, exist_ok=True)
     world = args.out / "world.yaml"
     subprocess.run([str(BIN / "colcos-arena"), "--config", str(ROOT / "config" / "paper.yaml"),
