@@ -172,6 +172,7 @@ class FakeTracker(_Participant):
             Trigger, names.robot_topic(r, names.RELEASE_PHEROMONE)) for r in robots}
         self.image: Image | None = None
         self.status: dict[str, str] = {}
+        self.statuses: list[dict[str, str]] = []  # every status, in arrival order
         self.status_level = -1
         self.image_sub = self.node.create_subscription(
             Image, names.PHEROMONE_IMAGE, self._on_image, qos.PHEROMONE_IMAGE_QOS)
@@ -191,6 +192,7 @@ class FakeTracker(_Participant):
 
     def _on_status(self, msg: DiagnosticArray) -> None:
         self.status = {kv.key: kv.value for kv in msg.status[0].values}
+        self.statuses.append(self.status)
         self.status_level = int.from_bytes(msg.status[0].level, "little") if isinstance(
             msg.status[0].level, bytes) else int(msg.status[0].level)
 

@@ -94,6 +94,9 @@ def test_rig_release_on_a_goal_shows_repellent_and_the_referee_succeeds(procs, t
             pose_subs = graph.get_subscriptions_info_by_topic(
                 names.robot_topic(robot, names.TRACKED_POSE))
             assert [p.node_name for p in pose_subs] == [names.ARENA_NODE]
+        # "running" goes out as the trial starts: give the arena a few of robot_1's commands
+        # (20 Hz) before asking.
+        tracker.spin_until(lambda: False, 0.5)
         moving = tracker.release("robot_1")
         assert (moving.success, moving.message) == (False, Refusal.MOVING.value)
         first = tracker.release("robot_2")
@@ -136,6 +139,9 @@ def test_robot_whose_tracked_pose_stops_is_reported_lost(procs, tmp_path, ros_en
         tracker.commands["robot_1"] = (2.0, 2.0)
         tracker.poses["robot_2"] = (0.80, 0.60, 0.0)
         wait_running(tracker, arena)
+        # The start is announced at once (at sim time 0), not at the next status period.
+        first = next(s for s in tracker.statuses if s["state"] == "running")
+        assert first["sim_time_s"] == "0.000"
         assert (tracker.status["lost"], tracker.status_level) == ("", 0)
         tracker.poses["robot_2"] = None  # the tracker stops seeing robot_2
         stopped = time.monotonic()

@@ -233,3 +233,17 @@ def test_a_status_array_decodes_to_its_first_status_key_values() -> None:
         DiagnosticStatus(values=[KeyValue(key="other", value="x")])])
     assert codec.decode_status(msg) == {"state": "running", "lost": ""}
     assert codec.decode_status(DiagnosticArray()) == {}
+
+
+def test_the_trial_state_and_time_decode_from_the_status() -> None:
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    def status(**values: str) -> DiagnosticArray:
+        return DiagnosticArray(status=[DiagnosticStatus(
+            values=[KeyValue(key=k, value=v) for k, v in values.items()])])
+
+    assert codec.decode_trial(status(state="running", sim_time_s="1.400")) == ("running", 1.4)
+    assert codec.decode_trial(status(state="waiting")) == ("waiting", 0.0)
+    for bad in ("x", "nan", "-2.0", "inf"):
+        assert codec.decode_trial(status(state="finished", sim_time_s=bad)) == ("finished", 0.0)
+    assert codec.decode_trial(DiagnosticArray()) == ("", 0.0)

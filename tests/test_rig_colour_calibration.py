@@ -79,6 +79,10 @@ def test_the_bridge_yaml_file_carries_the_calibration(tmp_path: Path) -> None:
     path.write_text("port: /dev/null\nrobots: {robot_1: 4}\n"
                     "colour: {gain: [256, 64, 100], dark: [1000, 0, 50]}\n", encoding="utf-8")
     args = argparse.Namespace(config=path, port=None, baud=None, poll_rate_hz=None,
-                              status_period_s=None, robot=None)
-    assert build_config(args).settings.colour == bridge.ColourCalibration(
+                              status_period_s=None, robot=None, no_follow_trial=False)
+    settings = build_config(args).settings
+    assert settings.colour == bridge.ColourCalibration(
         gain=(256.0, 64.0, 100.0), dark=(1000.0, 0.0, 50.0))
+    assert settings.follow_trial is True
+    args.no_follow_trial = True
+    assert build_config(args).settings.follow_trial is False

@@ -129,6 +129,30 @@ def test_unknown_keys_and_assignments_are_refused():
         bridge.parse_assignment("robot_1:7")
 
 
+def test_the_trial_gate_opens_only_while_the_trial_runs():
+    gate = bridge.TrialGate(follow=True)
+    assert not gate.open  # no status yet
+    assert gate.update("waiting") is False and not gate.open
+    assert gate.update("running") is False and gate.open
+    assert gate.update("running") is False and gate.open
+    assert gate.update("finished") is True and not gate.open  # ended: stop the robots once
+    assert gate.update("finished") is False and not gate.open
+    assert gate.update("running") is False and gate.open  # a new trial
+    assert gate.update("") is True and not gate.open  # a status without a state ends it
+    free = bridge.TrialGate(follow=False)
+    assert free.open
+    for state in ("", "waiting", "running", "finished"):
+        assert free.update(state) is False and free.open
+
+
+def test_follow_trial_is_on_unless_configured_off():
+    assert bridge.load_config({"robots": {"robot_1": 4}}).settings.follow_trial is True
+    off = bridge.load_config({"robots": {"robot_1": 4}, "follow_trial": False})
+    assert off.settings.follow_trial is False
+    with pytest.raises(ConfigError, match="follow_trial"):
+        bridge.load_config({"robots": {"robot_1": 4}, "follow_trial": "yes"})
+
+
 def test_rig_logic_modules_do_not_import_rclpy():
     import subprocess
     import sys

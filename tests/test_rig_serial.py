@@ -15,7 +15,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 from support import BIN
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rosprobe import _Participant
 from sensor_msgs.msg import Image, JointState, LaserScan
 from test_rig_frames import wire_telemetry
@@ -127,6 +127,7 @@ def radio():
 def test_bridge_decodes_telemetry_skips_malformed_and_writes_commands(procs, ros_env, radio):
     bridge = procs.start("bridge", [str(BIN / "colcos-serial-bridge"), "--port", radio.path,
                                     "--robot", "robot_1=7", "--robot", "robot_2=9",
+                                    "--no-follow-trial",
                                     "--poll-rate-hz", "0", "--status-period-s", "0.1"])
     ear = Listener(int(ros_env["ROS_DOMAIN_ID"]), ("robot_1", "robot_2"))
     try:
@@ -186,6 +187,49 @@ def test_bridge_decodes_telemetry_skips_malformed_and_writes_commands(procs, ros
     assert "robot_1: bad wheel_cmd not sent: wheel_cmd: left_wheel velocity nan" in log
 
 
+def _arena_status(state: str) -> DiagnosticArray:
+    return DiagnosticArray(status=[DiagnosticStatus(values=[
+        KeyValue(key=names.STATUS_STATE, value=state),
+        KeyValue(key=names.STATUS_SIM_TIME, value="0.000")])])
+
+
+def test_readings_and_commands_pass_only_while_the_arena_trial_runs(procs, ros_env, radio):
+    bridge = procs.start("bridge", [str(BIN / "colcos-serial-bridge"), "--port", radio.path,
+                                    "--robot", "robot_1=7", "--robot", "robot_2=9",
+                                    "--poll-rate-hz", "0", "--status-period-s", "0.1"])
+    ear = Listener(int(ros_env["ROS_DOMAIN_ID"]), ("robot_1", "robot_2"))
+    arena = ear.node.create_publisher(DiagnosticArray, names.ARENA_STATUS, qos.STATUS_QOS)
+    telemetry = wire_telemetry(7, dict(ZERO, front=(1, 2, 3)))
+    try:
+        assert ear.spin_until(lambda: all(
+            p.get_subscription_count() == 1 for p in ear.cmd_pubs.values())
+            and arena.get_subscription_count() == 1 and "frames" in ear.status, 20.0)
+        arena.publish(_arena_status("waiting"))
+        radio.send(telemetry)
+        ear.cmd_pubs["robot_1"].publish(codec.encode_wheel_cmd(1, 2.0, 2.0))
+        assert ear.spin_until(lambda: ear.status.get("held_readings") == "1"
+                              and ear.status.get("held_commands") == "1", 10.0), ear.status
+        arena.publish(_arena_status("running"))
+        assert ear.spin_until(lambda: "trial runs" in bridge.log_path.read_text(), 10.0)
+        radio.send(telemetry)
+        assert ear.spin_until(lambda: len(ear.colour["robot_1"]) == 1, 10.0), ear.status
+        ear.cmd_pubs["robot_1"].publish(codec.encode_wheel_cmd(2, 1.5, -1.5))
+        assert ear.spin_until(lambda: len(radio.wheel_commands()) == 1, 10.0)
+        arena.publish(_arena_status("finished"))
+        # The trial's end stops every robot of the port; later commands stay on the PC.
+        assert ear.spin_until(lambda: len(radio.wheel_commands()) == 3, 10.0)
+        ear.cmd_pubs["robot_2"].publish(codec.encode_wheel_cmd(3, 4.0, 4.0))
+        radio.send(telemetry)
+        assert ear.spin_until(lambda: ear.status.get("held_readings") == "2"
+                              and ear.status.get("held_commands") == "2", 10.0), ear.status
+        assert radio.wheel_commands() == [(7, (1.5, -1.5)), (7, (0.0, 0.0)), (9, (0.0, 0.0))]
+        assert len(ear.colour["robot_1"]) == 1 and not ear.colour["robot_2"]
+    finally:
+        ear.close()
+    log = bridge.log_path.read_text()
+    assert "the arena's trial is finished: stopping every robot" in log
+
+
 def test_robot_controller_drives_through_the_bridge(procs, ros_env):
     """Unchanged colcos-robot: telemetry in through the pty, its commands out as MWS frames."""
     script: list[bytes] = []
@@ -200,7 +244,8 @@ def test_robot_controller_drives_through_the_bridge(procs, ros_env):
     radio = FakeRadio(answer)
     try:
         procs.start("bridge", [str(BIN / "colcos-serial-bridge"), "--port", radio.path,
-                               "--robot", "robot_1=3", "--poll-rate-hz", "20"])
+                               "--robot", "robot_1=3", "--poll-rate-hz", "20",
+                               "--no-follow-trial"])
         procs.start("robot", [str(BIN / "colcos-robot"), "--no-repellent", "--ros-args",
                               "-r", "__ns:=/robot_1"])
         probe = _Participant("probe", int(ros_env["ROS_DOMAIN_ID"]))

@@ -4,6 +4,7 @@ all in this test's loopback-only namespace."""
 
 from __future__ import annotations
 
+import csv
 import json
 import time
 from pathlib import Path
@@ -126,6 +127,24 @@ def test_a_lossy_rehearsal_with_a_hidden_marker_and_a_restarted_display_succeeds
     for name in ("rehearsal.json", "twin.json", "truth.csv", "calibration.yaml", "rig.yaml",
                  "bridge.yaml", "trajectory.csv"):
         assert (out / name).is_file(), name
+    # The robots stood still until the trial began (the bridge passes readings only while it
+    # runs): tracked at the world's start poses at t = 0; the twin's truth dates its rows from
+    # the same start (0.04 m/s at most since).
+    start = np.array(LATER_WORLD["robots"]["poses"])[:, :2]
+    assert np.abs(first_rows(out / "trajectory.csv", 0.0)[1] - start).max() <= 1e-3
+    t, truth = first_rows(out / "truth.csv", None)
+    assert 0.0 <= t <= 0.25
+    assert np.hypot(*(truth - start).T).max() <= 0.04 * t + 1e-3
+
+
+def first_rows(path: Path, at: float | None) -> tuple[float, np.ndarray]:
+    """(time, [robots, 2] x y) of a trajectory CSV's first rows (or those at time ``at``)."""
+    with path.open(encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    t = float(rows[0]["time_s"]) if at is None else at
+    picked = sorted((r["robot"], float(r["x_m"]), float(r["y_m"])) for r in rows
+                    if float(r["time_s"]) == t)
+    return t, np.array([[x, y] for _, x, y in picked])
 
 
 def test_a_silent_radio_ends_the_trial_with_the_robot_unresponsive(procs, tmp_path):

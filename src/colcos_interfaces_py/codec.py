@@ -150,6 +150,19 @@ def decode_status(msg: DiagnosticArray) -> dict[str, str]:
     return {kv.key: kv.value for kv in msg.status[0].values} if msg.status else {}
 
 
+def decode_trial(msg: DiagnosticArray) -> tuple[str, float]:
+    """(state, sim time s) of an ``/arena/status`` array: ``names.STATE_WAITING``,
+    ``STATE_RUNNING`` or ``STATE_FINISHED`` ("" when it names none) and the trial's time
+    (0.0 when absent or not a finite number >= 0)."""
+    values = decode_status(msg)
+    try:
+        time_s = float(values.get(names.STATUS_SIM_TIME, "0"))
+    except ValueError:
+        time_s = 0.0
+    return values.get(names.STATUS_STATE, ""), time_s if math.isfinite(time_s) and \
+        time_s >= 0.0 else 0.0
+
+
 def encode_rgb_image(pixels: np.ndarray, stamp: int) -> Image:
     """rgb8 Image of an (H, W, 3) uint8 array; data assigned as array('B') (fast path)."""
     if pixels.dtype != np.uint8 or pixels.ndim != 3 or pixels.shape[2] != 3:
@@ -183,6 +196,7 @@ __all__ = [
     "decode_colour_sensors",
     "decode_pose",
     "decode_status",
+    "decode_trial",
     "decode_proximity",
     "decode_rgb_image",
     "decode_wheel_cmd",

@@ -7,6 +7,10 @@ import re
 CLOCK = "/clock"
 PHEROMONE_IMAGE = "/arena/pheromone_image"
 ARENA_STATUS = "/arena/status"
+# Keys and values of the arena's status that other nodes act on (the trial's state and time).
+STATUS_STATE = "state"
+STATUS_SIM_TIME = "sim_time_s"
+STATE_WAITING, STATE_RUNNING, STATE_FINISHED = "waiting", "running", "finished"
 
 # Relative names, resolved inside a robot's namespace (/robot_3/colour_sensors ...).
 TRACKED_POSE = "tracked_pose"

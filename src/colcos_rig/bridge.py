@@ -90,6 +90,12 @@ class BridgeSettings:
                                   hi=1000.0, source="chosen: the control rate")
     status_period_s: float = setting(1.0, "period of the bridge's status message", lo=0.01,
                                      hi=3600.0)
+    follow_trial: bool = setting(True, "pass readings to the robots and their wheel "
+                                 "commands to the radio only while the arena's trial runs "
+                                 "(/arena/status), and stop every robot when it ends; false: "
+                                 "from the first telemetry on (robots without an arena)",
+                                 source="chosen: robots move only during the trial, as in "
+                                 "simulation")
     proximity: ProximityModel = setting(ProximityModel(), "IR -> distance model")
     colour: ColourCalibration = setting(ColourCalibration(), "raw colour counts -> the "
                                         "contract's counts")
@@ -154,6 +160,26 @@ class Reading:
     counts: np.ndarray  # (4, 4) uint16, contract sensor order, R, G, B, clear
     ranges: np.ndarray  # (3,) m at the spec's beam angles (-40, 0, +40 deg), +inf = nothing
     telemetry: frames.Telemetry
+
+
+class TrialGate:
+    """Whether readings and wheel commands pass between robots and radio: always, or
+    (``follow``) only while the arena's trial runs, from its status's state."""
+
+    def __init__(self, follow: bool) -> None:
+        self.follow = follow
+        self.state = ""  # the arena's last state ("" before any status)
+
+    @property
+    def open(self) -> bool:
+        return not self.follow or self.state == names.STATE_RUNNING
+
+    def update(self, state: str) -> bool:
+        """Take the arena's latest state; True when a running trial has just ended (the
+        robots are to be stopped)."""
+        ended = self.open and self.follow and state != names.STATE_RUNNING
+        self.state = state
+        return ended
 
 
 class Bridge:
@@ -233,6 +259,8 @@ class Bridge:
             values["unknown_ids"] = " ".join(str(i) for i in sorted(self.unknown_ids))
         values["commands"] = str(self.counts["commands"])
         values["bad_commands"] = str(self.counts["bad_commands"])
+        values["held_readings"] = str(self.counts["held_readings"])  # no trial running
+        values["held_commands"] = str(self.counts["held_commands"])
         for name in self.ids:
             values[f"telemetry {name}"] = str(self.counts[f"telemetry {name}"])
             if name in self.last:

@@ -28,7 +28,7 @@ from colcos_interfaces_py import codec, names
 from colcos_runtime import qos
 from colcos_interfaces_py.errors import InterfaceError, MessageFormatError
 from colcos_runtime.rosmain import spin_node
-from colcos_rig.bridge import Bridge, BridgeConfig, load_config, parse_assignment
+from colcos_rig.bridge import Bridge, BridgeConfig, TrialGate, load_config, parse_assignment
 from colcos_rig.errors import ConfigError, FrameError, RigError
 
 
@@ -56,6 +56,10 @@ class SerialBridgeNode(Node):
                 functools.partial(self._on_wheel_cmd, name), qos.COMMAND_QOS))
         self.status_pub = self.create_publisher(DiagnosticArray, names.NODE_STATUS,
                                                 qos.STATUS_QOS)
+        self.gate = TrialGate(self.settings.follow_trial)
+        if self.gate.follow:
+            self.subs.append(self.create_subscription(DiagnosticArray, names.ARENA_STATUS,
+                                                      self._on_arena_status, qos.STATUS_QOS))
         self.wake = self.create_guard_condition(self._drain)
         self.status_timer = self.create_timer(self.settings.status_period_s,
                                               self._publish_status)
@@ -92,6 +96,9 @@ class SerialBridgeNode(Node):
             data += chunk
         now = self.get_clock().now().nanoseconds
         for reading in self.bridge.receive(bytes(data)):
+            if not self.gate.open:
+                self.bridge.counts["held_readings"] += 1  # no trial running: robots wait
+                continue
             # Readings of one robot in one batch get distinct stamps (the robot pairs by stamp).
             stamp = max(now, self.last_stamp.get(reading.robot, -1) + 1)
             self.last_stamp[reading.robot] = stamp
@@ -100,7 +107,20 @@ class SerialBridgeNode(Node):
             self.prox_pubs[reading.robot].publish(
                 codec.encode_proximity(reading.ranges, stamp, reading.robot, self.bridge.spec))
 
+    def _on_arena_status(self, msg: DiagnosticArray) -> None:
+        state, _ = codec.decode_trial(msg)
+        was_open = self.gate.open
+        if self.gate.update(state):
+            self.get_logger().info(f"the arena's trial is {state or 'gone'}: stopping every "
+                                   "robot")
+            self.port.write(self.bridge.stop_all(self._time_ms()))
+        elif self.gate.open and not was_open:
+            self.get_logger().info("the arena's trial runs: readings go to the robots")
+
     def _on_wheel_cmd(self, robot: str, msg: JointState) -> None:
+        if not self.gate.open:
+            self.bridge.counts["held_commands"] += 1
+            return
         try:
             _, left, right = codec.decode_wheel_cmd(msg)
             frame = self.bridge.command(robot, left, right, self._time_ms())
@@ -162,6 +182,8 @@ def build_config(args: argparse.Namespace) -> BridgeConfig:
         data["poll_rate_hz"] = args.poll_rate_hz
     if args.status_period_s is not None:
         data["status_period_s"] = args.status_period_s
+    if args.no_follow_trial:
+        data["follow_trial"] = False
     if args.robot:
         robots = dict(data.get("robots") or {})
         robots.update(parse_assignment(a) for a in args.robot)
@@ -185,6 +207,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--poll-rate-hz", type=float,
                         help="DR requests per second and robot (0: robots stream)")
     parser.add_argument("--status-period-s", type=float, help="status message period")
+    parser.add_argument("--no-follow-trial", action="store_true",
+                        help="pass readings and commands from the start, not only while the "
+                        "arena's trial runs (follow_trial: false)")
     args = parser.parse_args(remove_ros_args(argv)[1:])
     try:
         config = build_config(args)

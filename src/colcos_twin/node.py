@@ -161,8 +161,9 @@ class TwinNode(Node):
     def _on_status(self, msg: DiagnosticArray) -> None:
         if self.trial_start is not None:
             return
-        if codec.decode_status(msg).get("state") == "running":
-            self.trial_start = self.now()
+        state, elapsed = codec.decode_trial(msg)
+        if state == names.STATE_RUNNING:
+            self.trial_start = self.now() - elapsed  # a late status still dates the start
             self.radio.start_faults(self.trial_start)
             self.get_logger().info(f"trial started at {self.trial_start:.2f} s; faults "
                                    "count from now")

@@ -173,6 +173,7 @@ class ArenaNode(Node):
         if isinstance(self.sim, TrackedSimulation):
             self.sim.place(self.tracked.poses.copy())
         self._record_poses()
+        self._status(force=True)  # "running" at once: listeners date the start by it
         self._publish_readings()
         if self.lockstep:
             self.watchdog = self.create_timer(_WATCHDOG_S, self._check_deadline)

@@ -34,7 +34,9 @@ def real_time_factor(sim_time_s: float, wall_s: float) -> float:
 
 def state(sim: Simulation, running: bool) -> str:
     """``waiting`` before the start, ``running``, then ``finished``."""
-    return ("finished" if sim.finished[0] else "running") if running else "waiting"
+    if not running:
+        return names.STATE_WAITING
+    return names.STATE_FINISHED if sim.finished[0] else names.STATE_RUNNING
 
 
 def values(sim: Simulation, *, running: bool, real_time_factor: float, late_commands: int,
@@ -49,7 +51,7 @@ def values(sim: Simulation, *, running: bool, real_time_factor: float, late_comm
     assigned = sim.assigned()[0]
     done = np.flatnonzero(sim.done[0])
     out = {
-        "state": state(sim, running), "sim_time_s": f"{sim.time_s:.3f}",
+        names.STATUS_STATE: state(sim, running), names.STATUS_SIM_TIME: f"{sim.time_s:.3f}",
         "step": str(sim.step), "robots_done": f"{int(sim.done[0].sum())}/{n}",
         "goals_occupied": f"{int((sim.assigned()[0] >= 0).sum())}/{sim.goals.shape[1]}",
         "unresponsive": str(int((~sim.responsive[0]).sum())),
