@@ -30,11 +30,28 @@ def run(cmd: list[str], env: dict[str, str]) -> float:
     return time.monotonic() - started
 
 
+def engine_result(world: Path, robots: int, seed: int) -> dict[str, object]:
+    """Outcome and T_f of the batch engine's trial of ``world`` with ``robots`` and ``seed``
+    (what the real-time deployment gives: the robots answer within a step)."""
+    from colcos_experiments import engine
+    from colcos_interfaces_py import world as world_config
+
+    config = world_config.load(world, {"robots.count": robots, "trial.seed": seed})
+    sim = engine.run(config, [seed]).sim
+    return {"success": bool(sim.success[0]),
+            "finishing_time_s": round(sim.trial_time_s(0), 6) if sim.success[0] else None,
+            "reason": sim.verdict(0).reason}
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--robots", type=int, default=4)
     parser.add_argument("--seeds", type=int, nargs="+", default=list(range(1, 11)))
     parser.add_argument("--out", type=Path, default=Path("runs/rehearsal-vs-sim"))
+    parser.add_argument("--sim", choices=("deploy", "engine"), default="deploy",
+                        help="the simulated side: deploy.sh --timing realtime (default), or "
+                        "the batch engine, which gives the same outcome and T_f (checked in "
+                        "docs/rig.md) without the real time")
     parser.add_argument("--t-out", type=float, default=400.0,
                         help="T_out of both (default 400 s: the paper's 900 s would take "
                         "hours of real time for a few failures)")
@@ -57,15 +74,21 @@ def main() -> int:
         reh_s = run([str(ROOT / "scripts" / "rehearse.sh"), "--config", str(world),
                      "--robots", str(args.robots),
                      "--seed", str(seed), "--out", str(reh), "--no-plot"], env)
-        sim_s = run([str(ROOT / "scripts" / "deploy.sh"), "--config", str(world),
-                     "--robots", str(args.robots),
-                     "--seed", str(seed), "--out", str(sim), "--timing", "realtime",
-                     "--no-plot"], env)
-        if not (reh / "result.json").is_file() or not (sim / "result.json").is_file():
+        if args.sim == "engine":
+            started = time.monotonic()
+            s = engine_result(world, args.robots, seed)
+            sim_s = time.monotonic() - started
+        else:
+            sim_s = run([str(ROOT / "scripts" / "deploy.sh"), "--config", str(world),
+                         "--robots", str(args.robots),
+                         "--seed", str(seed), "--out", str(sim), "--timing", "realtime",
+                         "--no-plot"], env)
+            s = json.loads((sim / "result.json").read_text()) \
+                if (sim / "result.json").is_file() else {}
+        if not (reh / "result.json").is_file() or not s:
             print(f"seed {seed}: no result.json (see {reh}/logs, {sim}/logs)", flush=True)
             continue
         r = json.loads((reh / "result.json").read_text())
-        s = json.loads((sim / "result.json").read_text())
         h = json.loads((reh / "rehearsal.json").read_text()) \
             if (reh / "rehearsal.json").is_file() else {}
         row = {
@@ -83,6 +106,10 @@ def main() -> int:
                                                    .get("p99") or 0),
             "lost_events": h.get("lost_events"),
             "frames_dropped": h.get("camera_frames", {}).get("dropped"),
+            "tracked_fps": h.get("camera_frames", {}).get("tracked_per_s"),
+            "camera_rate_hz": h.get("camera_frames", {}).get("rate_hz"),
+            "render_p99_ms": 1000 * ((h.get("camera_render_s") or {}).get("p99") or 0),
+            "late_commands": r.get("late_commands"),
             "cpu_cores_total": round(sum(v["cores"] for v in h.get("cpu", {}).values()), 2),
             "twin_cores": h.get("cpu", {}).get("twin", {}).get("cores"),
             "rehearsal_wall_s": round(reh_s, 1), "sim_wall_s": round(sim_s, 1),

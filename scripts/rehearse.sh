@@ -21,7 +21,8 @@ options:
   --out DIR           run directory (default runs/<date>-<time>-rehearsal-seed<S>)
   --config FILE       world YAML (default: the paper's world); rig mode, real time
   --rig FILE          rig YAML (default: made for the world, colcos-twin rig-yaml)
-  --twin FILE         twin YAML (camera, sensors, radio, faults; docs/rig.md, "Rehearsal")
+  --twin FILE         twin YAML (camera, sensors, radio, faults; docs/rig.md, "Rehearsal";
+                      default config/rehearsal-twin.yaml: a 1280 x 720 camera at 10 Hz)
   --grace S           seconds between SIGTERM and SIGKILL when stopping (default 3)
   --no-plot           skip the figures
   -h, --help          show this help and exit
@@ -87,8 +88,8 @@ if [ -n "$rig" ]; then
 else
     colcos-twin rig-yaml --world "$out/world.yaml" -o "$out/rig.yaml" || exit 2
 fi
-twin_cfg=()
-[ -n "$twin" ] && twin_cfg=(--config "$twin")
+[ -n "$twin" ] || twin="$(dirname "$0")/../config/rehearsal-twin.yaml"
+twin_cfg=(--config "$twin")
 # The bridge is calibrated to the twin's sensors, as a lab measures its robots once.
 colcos-twin bridge-yaml "${twin_cfg[@]}" "${twin_args[@]}" -o "$out/bridge.yaml" || exit 2
 radio=()

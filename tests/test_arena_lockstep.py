@@ -155,11 +155,28 @@ def test_realtime_loses_a_robot_silent_for_the_response_timeout_from_the_start()
     assert steps.silent(5.0, np.zeros(2, dtype=bool)) == ()  # the lost are not lost again
 
 
+STARTUP_S = 4.0
+
+
+def test_rig_mode_gives_a_robot_the_startup_timeout_until_it_first_answers() -> None:
+    # Its readings come from the bridge, which passes them once it hears the start.
+    steps = lockstep(timing=Timing.REALTIME, check_stamps=False, startup_timeout_s=STARTUP_S)
+    steps.published(DT_NS, ALL, 0.0)
+    assert steps.limits_s().tolist() == [STARTUP_S, STARTUP_S]
+    steps.heard(0, 3.0)
+    assert steps.limits_s().tolist() == [0.5, STARTUP_S]
+    assert steps.silent(3.5, ALL) == ()
+    assert steps.silent(3.625, ALL) == (0,)  # 0.5 s after its first answer
+    robot_1_left = np.array([False, True])
+    assert steps.silent(STARTUP_S, robot_1_left) == ()  # exactly the start-up time-out
+    assert steps.silent(STARTUP_S + 0.125, robot_1_left) == (1,)
+
+
 def test_rig_mode_stamps_are_the_robots_own() -> None:
     steps = lockstep(timing=Timing.REALTIME, check_stamps=False)
     steps.published(3 * DT_NS, ALL, 0.0)
     assert [steps.fit(s * DT_NS) for s in (2, 3, 4)] == [Fit.CURRENT] * 3
-    steps.silent(1.0, ALL)  # both lost at 3 * DT_NS
+    steps.silent(1.125, ALL)  # both lost at 3 * DT_NS (never answered: the 1 s start-up)
     assert steps.rejoin(0, 0, 1.125) is True
     assert steps.heard_at.tolist() == [1.125, 0.0]
 

@@ -420,7 +420,7 @@ def run_serial(procs: Processes, domain: int, tmp: Path) -> Run:
     try:
         bridge = procs.start("bridge", [str(BIN / "colcos-serial-bridge"), "--port",
                                         radio.path, "--robot", f"{ROBOT}=3",
-                                        "--poll-rate-hz", "20"])
+                                        "--poll-rate-hz", "20", "--no-follow-trial"])
         robot = procs.start("robot", robot_argv(SEEDS["serial"]))
         obs.wait_for_commander()
         if not obs.spin_until(lambda: obs.subscribers(2), 30.0):

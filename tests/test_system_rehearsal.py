@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import csv
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -26,38 +25,44 @@ QUICK_WORLD = {
     "goals": {"grid": [2, 1]},
     "trial": {"t_out_s": 60.0},
 }
-# robot_2 17.5 cm from its goal: robot_1 releases, and the trial goes on while its
-# repellent reaches the display and its sensors.
+# robot_2 27.5 cm from its goal: robot_1 releases, and the trial goes on while its
+# repellent reaches the display and its sensors, and the display is restarted after it.
 LATER_WORLD = {**QUICK_WORLD, "robots": {
-    "count": 2, "poses": [[0.525, 0.40, 0.0], [1.0, 0.40, 3.14159]]}}
-# What a rehearsal of it gets (measured: p99 0.3 mm and 0.3 deg).
+    "count": 2, "poses": [[0.525, 0.40, 0.0], [1.1, 0.40, 3.14159]]}}
+# What a rehearsal with its 1280 x 720 camera (config/rehearsal-twin.yaml) keeps to, twice
+# what it was measured to get (p99 0.5 mm and 0.9 deg with six robots).
 POSITION_BOUND_MM = 1.0
-HEADING_BOUND_DEG = 1.0
+HEADING_BOUND_DEG = 2.0
 
 
 class Probe(ThreadedParticipant):
     """Records what the display shows, the screen the arena publishes and robot_1's
-    readings, each with its arrival time."""
+    readings, each with its stamp (ns, the publisher's clock: the display's when it showed
+    the frame, the bridge's when the telemetry arrived), which, unlike the arrival times at
+    this probe, a busy probe cannot reorder."""
 
     def __init__(self, domain: int) -> None:
         super().__init__("rehearsal_probe", domain)
-        self.surfaces: list[tuple[float, np.ndarray]] = []
-        self.images: list[tuple[float, np.ndarray]] = []
-        self.readings: list[tuple[float, np.ndarray]] = []
+        self.surfaces: list[tuple[int, np.ndarray]] = []
+        self.images: list[tuple[int, np.ndarray]] = []
+        self.readings: list[tuple[int, np.ndarray]] = []
         self.node.create_subscription(
             Image, names.DISPLAY_SURFACE,
-            lambda m: self.surfaces.append((time.monotonic(), codec.decode_rgb_image(m))),
+            lambda m: self.surfaces.append((stamp(m), codec.decode_rgb_image(m))),
             qos.DISPLAY_SURFACE_QOS)
         self.node.create_subscription(
             Image, names.PHEROMONE_IMAGE,
-            lambda m: self.images.append((time.monotonic(), codec.decode_rgb_image(m))),
+            lambda m: self.images.append((stamp(m), codec.decode_rgb_image(m))),
             qos.PHEROMONE_IMAGE_QOS)
         self.node.create_subscription(
             Image, names.robot_topic("robot_1", names.COLOUR_SENSORS),
-            lambda m: self.readings.append((time.monotonic(),
-                                            codec.decode_colour_sensors(m))),
+            lambda m: self.readings.append((stamp(m), codec.decode_colour_sensors(m))),
             qos.SENSOR_QOS)
         self.start()
+
+
+def stamp(msg: Image) -> int:
+    return codec.stamp_ns(msg.header.stamp)
 
 
 def rehearse(procs: Processes, tmp_path: Path, *args: str, probe: bool = False,
@@ -89,7 +94,7 @@ def red_at(image: np.ndarray, xy: np.ndarray) -> int:
 def test_a_lossy_rehearsal_with_a_hidden_marker_and_a_restarted_display_succeeds(
         procs, tmp_path):
     rc, out, probe = rehearse(procs, tmp_path, "--set", "radio.loss=0.05",
-                              "--hide", "robot_1:0.3:2", "--restart-display", "1.0",
+                              "--hide", "robot_2:0.3:2", "--restart-display", "5",
                               probe=True, world_data=LATER_WORLD)
     assert probe is not None
     result, rehearsal = record_of(out)
@@ -101,9 +106,10 @@ def test_a_lossy_rehearsal_with_a_hidden_marker_and_a_restarted_display_succeeds
     assert rehearsal["tracker_position_error_mm"]["p99"] <= POSITION_BOUND_MM
     assert rehearsal["tracker_heading_error_deg"]["p99"] <= HEADING_BOUND_DEG
     assert rehearsal["camera_frames"]["tracked"] > 10
-    # The hidden marker: robot_1 lost once by the arena, tracked again by the end.
-    robot_1 = next(r for r in result["tracking"]["robots"] if r["name"] == "robot_1")
-    assert (robot_1["times_lost"], robot_1["lost"], result["tracking"]["lost"]) == (1, False, [])
+    # The hidden marker (robot_2's, on its longer way: robot_1's release is not refused as
+    # lost): robot_2 lost once by the arena, tracked again by the end.
+    robot_2 = next(r for r in result["tracking"]["robots"] if r["name"] == "robot_2")
+    assert (robot_2["times_lost"], robot_2["lost"], result["tracking"]["lost"]) == (1, False, [])
     assert rehearsal["lost_events"] == 1
     # The lossy radio: frames lost each way, none malformed on the way to the robots.
     radio = rehearsal["radio_frames"]
@@ -117,8 +123,14 @@ def test_a_lossy_rehearsal_with_a_hidden_marker_and_a_restarted_display_succeeds
     assert red_at(last_surface, final) > red_at(first_surface, final) + 50
     shown = next(t for t, s in probe.surfaces if red_at(s, final) > red_at(first_surface, final)
                  + 50)
+    # By stamps: no reading is red before the arena's image with the repellent went out (the
+    # display can show it only after that); readings after the display showed it are. (This
+    # probe may miss some of the display's 6 MB frames under load, the twin not.)
+    published = next(t for t, i in probe.images if red_at(i, final) > 50)
+    assert published <= shown
     red = [(t, int(c[:, 0].max())) for t, c in probe.readings]
-    before = max(v for t, v in red if t < shown)
+    before = max(v for t, v in red if t < published)
+    assert before < 50 * 128
     assert max(v for t, v in red if t > shown) > before + 50 * 128
     # The restarted display got the current image again (transient local): the last thing
     # it showed is the arena's last image.
@@ -133,8 +145,9 @@ def test_a_lossy_rehearsal_with_a_hidden_marker_and_a_restarted_display_succeeds
     start = np.array(LATER_WORLD["robots"]["poses"])[:, :2]
     assert np.abs(first_rows(out / "trajectory.csv", 0.0)[1] - start).max() <= 1e-3
     t, truth = first_rows(out / "truth.csv", None)
-    assert 0.0 <= t <= 0.25
-    assert np.hypot(*(truth - start).T).max() <= 0.04 * t + 1e-3
+    assert 0.0 <= t <= 0.5  # the first frame exposed in the trial (10 Hz, some skipped)
+    # The twin dates the start from a status it gets a moment later: up to 0.5 s off.
+    assert np.hypot(*(truth - start).T).max() <= 0.04 * (t + 0.5) + 1e-3
 
 
 def first_rows(path: Path, at: float | None) -> tuple[float, np.ndarray]:
@@ -148,7 +161,9 @@ def first_rows(path: Path, at: float | None) -> tuple[float, np.ndarray]:
 
 
 def test_a_silent_radio_ends_the_trial_with_the_robot_unresponsive(procs, tmp_path):
-    rc, out, _ = rehearse(procs, tmp_path, "--silent", "robot_2:0.5")
+    # Silent from 1.5 s into the trial: after its first answers (the bridge passes readings
+    # once it hears the start), so the arena's 2 s response time-out applies.
+    rc, out, _ = rehearse(procs, tmp_path, "--silent", "robot_2:1.5")
     result, rehearsal = record_of(out)
     assert rc == 0
     assert result["success"] is False

@@ -37,6 +37,7 @@ class Measurements:
     robots: tuple[str, ...]
     truth: OrderedDict[int, np.ndarray] = field(default_factory=OrderedDict)  # stamp: [N, 3]
     rendered_at: dict[int, float] = field(default_factory=dict)  # stamp: wall s published
+    render_s: list[float] = field(default_factory=list)  # exposure to publication, per frame
     position_mm: list[float] = field(default_factory=list)
     heading_deg: list[float] = field(default_factory=list)
     camera_to_pose_s: list[float] = field(default_factory=list)
@@ -46,9 +47,12 @@ class Measurements:
     frames_tracked: set[int] = field(default_factory=set)  # stamps with a tracked pose
     unmatched_poses: int = 0  # tracked poses with a stamp of no kept frame
 
-    def rendered(self, stamp_ns: int, poses: np.ndarray, wall_s: float) -> None:
-        """A camera frame stamped ``stamp_ns`` showing the bodies at ``poses`` went out."""
+    def rendered(self, stamp_ns: int, poses: np.ndarray, wall_s: float,
+                 exposed_s: float | None = None) -> None:
+        """A camera frame stamped ``stamp_ns`` showing the bodies at ``poses`` went out at
+        ``wall_s``, exposed at ``exposed_s`` (wall s; None: as it went out)."""
         self.frames_rendered += 1
+        self.render_s.append(0.0 if exposed_s is None else wall_s - exposed_s)
         self.stamps.append(stamp_ns)
         self.truth[stamp_ns] = np.array(poses, dtype=np.float64)
         self.rendered_at[stamp_ns] = wall_s
@@ -75,14 +79,20 @@ class Measurements:
         tracker was not running: calibration)."""
         first = min(self.frames_tracked, default=None)
         since = 0 if first is None else sum(s >= first for s in self.stamps)
+        last = max(self.frames_tracked, default=None)
+        span_s = 0.0 if first is None or last is None else (last - first) / 1e9
+        # Frames tracked per second from the first tracked frame to the last one.
+        tracked_per_s = (len(self.frames_tracked) - 1) / span_s if span_s > 0 else None
         return {
             "tracker_position_error_mm": percentiles(self.position_mm),
             "tracker_heading_error_deg": percentiles(self.heading_deg),
             "camera_to_pose_latency_s": percentiles(self.camera_to_pose_s),
+            "camera_render_s": percentiles(self.render_s),
             "telemetry_to_command_latency_s": percentiles(self.telemetry_to_command_s),
             "camera_frames": {"rendered": self.frames_rendered,
                               "rendered_while_tracking": since,
                               "tracked": len(self.frames_tracked),
-                              "dropped": since - len(self.frames_tracked)},
+                              "dropped": since - len(self.frames_tracked),
+                              "tracked_per_s": tracked_per_s},
             "unmatched_tracked_poses": self.unmatched_poses,
         }

@@ -6,8 +6,11 @@ bodies with the wheel speeds the robots' firmware runs, and writes the telemetry
 robot's colour sensors read from the frame the display shows (``names.DISPLAY_SURFACE``) and
 its IR from the other bodies and the walls. Every ``1 / camera.rate_hz`` s it films the
 displayed frame with the bodies on it and publishes the frame (a monochrome camera's, mono8:
-a third of the rendering) on the camera topic
-the tracker reads, and the bodies' true poses, stamped alike, on ``names.TWIN_TRUTH``.
+a third of the rendering) on the camera topic the tracker reads, and the bodies' true poses,
+stamped alike, on ``names.TWIN_TRUTH``. A frame is stamped when it is exposed (the bodies'
+poses of that moment) and rendered on a thread of its own, as a camera exposes and reads out
+beside the computer: physics, radio and the tracked poses the twin measures go on meanwhile.
+A frame that comes due while the last one is still rendering is skipped and counted.
 
 A robot is on the screen (filmed) from its first telemetry request on: it is placed and
 switched on after the tracker's calibration, which needs the corner markers in view.
@@ -23,6 +26,7 @@ import csv
 import json
 import math
 import os
+import threading
 import time
 import tty
 from dataclasses import dataclass
@@ -108,6 +112,13 @@ class TwinNode(Node):
         self.commands = {r: 0 for r in self.robots}
         self.truth_path: list[tuple[float, np.ndarray]] = []  # (trial time, poses), 5 Hz
         self.pty_full = 0
+        self.frames_skipped = 0  # camera frames due while the last was still rendering
+        self.exposure: tuple[int, float, np.ndarray, list[int], float] | None = None
+        self.developed: tuple[int, np.ndarray, np.ndarray] | None = None
+        self.camera_ready = threading.Event()  # the camera thread is free for a frame
+        self.camera_ready.set()
+        self.exposed = threading.Event()  # an exposure waits for the camera thread
+        self.filming = True
         self.master, self.slave = os.openpty()
         tty.setraw(self.slave)
         os.set_blocking(self.master, False)
@@ -128,8 +139,12 @@ class TwinNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.physics_timer = self.create_timer(1.0 / config.physics_rate_hz, self._tick,
                                                clock=steady)
-        self.camera_timer = self.create_timer(1.0 / config.camera.rate_hz, self._film,
+        self.camera_timer = self.create_timer(1.0 / config.camera.rate_hz, self._expose,
                                               clock=steady)
+        self.frame_done = self.create_guard_condition(self._publish_frame)
+        self.camera_thread = threading.Thread(target=self._develop, name="twin-camera",
+                                              daemon=True)
+        self.camera_thread.start()
         self.get_logger().info(
             f"twin of {len(self.robots)} robots: radio on {link} ({self.pty_path}), camera "
             f"{config.camera.image_width_px}x{config.camera.image_height_px} at "
@@ -219,16 +234,42 @@ class TwinNode(Node):
             except (BlockingIOError, OSError):
                 self.pty_full += 1
 
-    def _film(self) -> None:
-        """One camera frame and the truth of it."""
+    def _expose(self) -> None:
+        """A camera frame is due: the bodies' poses now, rendered on the camera thread."""
+        if not self.camera_ready.is_set():
+            self.frames_skipped += 1
+            return
         now = self.now()
-        poses = self.bodies.poses
         # A robot is on the screen once it is switched on, i.e. from its first telemetry
         # request: the calibration before (which needs the corner markers unhidden) sees none.
         on = [i for i, r in enumerate(self.robots) if self.radio.requested(r)]
-        grey = self.camera.render(self.surface, [self.robots[i] for i in on], poses[on],
-                                  self.fault_time(now), grey=True)
-        stamp = self.get_clock().now().nanoseconds
+        self.camera_ready.clear()
+        self.exposure = (self.get_clock().now().nanoseconds, now, self.bodies.poses, on,
+                         self.fault_time(now))
+        self.exposed.set()
+
+    def _develop(self) -> None:
+        """The camera thread: render each exposure, hand it to the executor to publish."""
+        while self.filming:
+            if not self.exposed.wait(timeout=0.2):
+                continue
+            self.exposed.clear()
+            if self.exposure is None:
+                continue
+            stamp, _, poses, on, fault_t = self.exposure
+            grey = self.camera.render(self.surface, [self.robots[i] for i in on], poses[on],
+                                      fault_t, grey=True)
+            self.developed = (stamp, poses, grey)
+            self.frame_done.trigger()
+
+    def _publish_frame(self) -> None:
+        """Publish the rendered frame and the truth of its exposure."""
+        if self.developed is None or self.exposure is None:
+            return
+        stamp, poses, grey = self.developed
+        exposed_at = self.exposure[1]
+        self.developed = None
+        self.camera_ready.set()
         msg = Image(height=grey.shape[0], width=grey.shape[1], encoding="mono8",
                     is_bigendian=0, step=grey.shape[1])
         msg.header.stamp = codec.time_msg(stamp)
@@ -239,19 +280,24 @@ class TwinNode(Node):
         truth.header.frame_id = names.ARENA_FRAME
         self.camera_pub.publish(msg)
         self.truth_pub.publish(truth)
-        self.measure.rendered(stamp, poses, self.now())
-        t = self.fault_time(now)
-        if self.trial_start is not None and (
+        self.measure.rendered(stamp, poses, self.now(), exposed_at)
+        t = self.fault_time(exposed_at)
+        if self.trial_start is not None and t >= 0.0 and (
                 not self.truth_path or t >= self.truth_path[-1][0] + TRUTH_PERIOD_S - 1e-9):
             self.truth_path.append((t, poses))
 
     def report(self) -> dict[str, Any]:
         return {**self.measure.report(), "radio": self.radio.status(),
                 "pty_write_failures": self.pty_full, "display_surfaces": self.surfaces,
+                "camera_frames_skipped": self.frames_skipped,
+                "camera_rate_hz": self.setup.config.camera.rate_hz,
                 "trial_started_s": self.trial_start, "ran_s": self.now()}
 
     def close(self) -> None:
-        """Write the report and the true paths (if asked) and give the terminal back."""
+        """Stop the camera, write the report and the true paths (if asked), give the
+        terminal back."""
+        self.filming = False
+        self.camera_thread.join(timeout=2.0)
         if self.setup.report is not None:
             self.setup.report.write_text(json.dumps(self.report(), indent=2) + "\n",
                                          encoding="utf-8")

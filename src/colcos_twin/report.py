@@ -71,7 +71,10 @@ def compose(run: Path) -> dict[str, Any]:
         "lost_at_end": tracking.get("lost", []),
         "unresponsive": [r["name"] for r in result.get("robots", [])
                          if not r.get("responsive", True)],
-        "camera_frames": twin["camera_frames"],
+        "camera_frames": {**twin["camera_frames"],
+                          "rate_hz": twin.get("camera_rate_hz"),
+                          "skipped_while_rendering": twin.get("camera_frames_skipped", 0)},
+        "camera_render_s": twin.get("camera_render_s"),
         "camera_to_pose_latency_s": twin["camera_to_pose_latency_s"],
         "telemetry_to_command_latency_s": twin["telemetry_to_command_latency_s"],
         "radio_frames": {
@@ -95,6 +98,10 @@ def _p(stats: dict[str, Any], scale: float = 1.0, unit: str = "") -> str:
             f"({stats['n']})")
 
 
+def _rate(hz: float | None) -> str:
+    return "-" if hz is None else f"{hz:.1f} fps"
+
+
 def lines(record: dict[str, Any]) -> list[str]:
     """The terminal summary."""
     frames = record["camera_frames"]
@@ -106,7 +113,9 @@ def lines(record: dict[str, Any]) -> list[str]:
         f"  lost events {record['lost_events']}; unresponsive: "
         f"{', '.join(record['unresponsive']) or 'none'}",
         f"  camera frames: {frames['rendered_while_tracking']} while tracking, "
-        f"{frames['tracked']} tracked, {frames['dropped']} dropped",
+        f"{frames['tracked']} tracked, {frames['dropped']} dropped; the tracker sustained "
+        f"{_rate(frames.get('tracked_per_s'))} of {_rate(frames.get('rate_hz'))} "
+        f"({frames.get('skipped_while_rendering', 0)} skipped while the twin rendered)",
         f"  latency camera -> pose {_p(record['camera_to_pose_latency_s'], 1000, ' ms')}; "
         f"telemetry -> wheel command {_p(record['telemetry_to_command_latency_s'], 1000, ' ms')}",
         f"  radio: to the robots {radio['to_robot']['good']} good, {radio['to_robot']['bad']} "

@@ -334,10 +334,10 @@ class ArenaNode(Node):
         """Real-time mode: apply each robot's latest command, whatever it answered."""
         if not self.running or self.finished.done():
             return
+        limits = self.answers.limits_s()
         for i in self.answers.silent(time.monotonic(), self.sim.responsive[0]):
             self.get_logger().error(
-                f"{self.robots[i]} sent no command for {self.config.trial.response_timeout_s} "
-                "s: marked unresponsive")
+                f"{self.robots[i]} sent no command for {limits[i]:g} s: marked unresponsive")
             self._lose(i)
         self._finish_step()
 

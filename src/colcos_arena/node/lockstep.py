@@ -4,7 +4,10 @@ Lockstep waits for every robot's answer to the readings stamped t_k. A robot tha
 before has ``response_timeout_s`` for each reading; one that has never answered (its
 subscriber may still be matching) has ``startup_timeout_s``, and its readings are sent
 again every ``_RESEND_S``. Real time waits for no one: a robot silent for
-``response_timeout_s`` of wall time is lost. A lost robot still gets readings; an answer to
+``response_timeout_s`` of wall time is lost; in rig mode (``check_stamps`` off) one that has
+not answered since the start has ``startup_timeout_s``, since its readings come from a
+driver (the serial bridge) that passes them once it hears the trial has started. A lost
+robot still gets readings; an answer to
 one sent after it was lost rejoins it, a late answer to the reading it missed is dropped.
 Wall times are arguments (``now``, seconds on one monotonic clock).
 """
@@ -64,6 +67,7 @@ class Lockstep:
         self.ever_answered = np.zeros(n, dtype=bool)
         self.lost_stamp = np.full(n, -1, dtype=np.int64)  # stamp of the reading it missed
         self.heard_at = np.zeros(n)  # wall time of each robot's last good command
+        self.heard_since_start = np.zeros(n, dtype=bool)
         self.resent = 0  # times this step's readings were sent again
         self.resends = 0  # readings sent again over the whole trial
 
@@ -98,6 +102,7 @@ class Lockstep:
     def heard(self, i: int, now: float) -> None:
         """Robot i sent a good command answering the latest readings at ``now``."""
         self.heard_at[i] = now
+        self.heard_since_start[i] = True
 
     def answer(self, i: int) -> bool:
         """Lockstep: robot i answered this step; True if every robot now has (real time:
@@ -127,9 +132,14 @@ class Lockstep:
         self.answered[late] = True
         return Deadline(resend=resend, lose=lose, complete=bool(self.answered.all()))
 
+    def limits_s(self) -> np.ndarray:
+        """Real time: each robot's allowed silence ``[N]`` (s), as the module says."""
+        first = self.startup_timeout_s if not self.check_stamps else self.response_timeout_s
+        return np.where(self.heard_since_start, self.response_timeout_s, first)
+
     def silent(self, now: float, responsive: np.ndarray) -> tuple[int, ...]:
         """Real time at ``now``: ``responsive`` ``[N]`` robots that sent no good command for
         ``response_timeout_s``; they are lost at the latest stamp."""
-        late = (now - self.heard_at > self.response_timeout_s) & responsive
+        late = (now - self.heard_at > self.limits_s()) & responsive
         self.lost_stamp[late] = self.stamp
         return tuple(int(i) for i in np.flatnonzero(late))
