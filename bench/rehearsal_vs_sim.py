@@ -19,6 +19,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from bench_ros import BIN, ROOT, rerun_isolated, ros_env
 
@@ -122,7 +123,35 @@ def main() -> int:
             out.writerows(rows)
     wins = sum(r["rehearsal_success"] for r in rows), sum(r["sim_success"] for r in rows)
     print(f"S_r: rehearsal {wins[0]}/{len(rows)}, simulation {wins[1]}/{len(rows)}")
+    (args.out / "comparison.md").write_text(markdown(rows), encoding="utf-8")
+    print(f"wrote {args.out / 'comparison.csv'}, {args.out / 'comparison.md'}")
     return 0
+
+
+def _num(value: Any, digits: int) -> str:
+    return "—" if value is None or value == "" else f"{float(value):.{digits}f}"
+
+
+def markdown(rows: list[dict[str, Any]]) -> str:
+    """The comparison as the Markdown table of docs/rig.md."""
+    head = ("| seed | rehearsal | T_f (s) | simulation | T_f (s) | position p99 (mm) | "
+            "heading p99 (°) | camera → pose p50 / p99 (ms) | telemetry → command p99 (ms) "
+            "| lost | frames dropped | tracked fps (camera) | CPU (cores, all) | twin (cores) "
+            "| late commands |")
+    lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    for r in rows:
+        outcome = {True: "success", False: "failure"}
+        lines.append(
+            f"| {r['seed']} | {outcome[bool(r['rehearsal_success'])]} | "
+            f"{_num(r['rehearsal_t_f_s'], 1)} | {outcome[bool(r['sim_success'])]} | "
+            f"{_num(r['sim_t_f_s'], 1)} | {_num(r['position_p99_mm'], 2)} | "
+            f"{_num(r['heading_p99_deg'], 2)} | {_num(r['camera_to_pose_p50_ms'], 0)} / "
+            f"{_num(r['camera_to_pose_p99_ms'], 0)} | "
+            f"{_num(r['telemetry_to_command_p99_ms'], 0)} | {r['lost_events']} | "
+            f"{r['frames_dropped']} | {_num(r['tracked_fps'], 1)} "
+            f"({_num(r['camera_rate_hz'], 0)}) | {_num(r['cpu_cores_total'], 2)} | "
+            f"{_num(r['twin_cores'], 2)} | {r['late_commands']} |")
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":
