@@ -36,7 +36,7 @@ HEADING_BOUND_DEG = 2.0
 
 
 class Probe(ThreadedParticipant):
-    """Records what the display shows, the screen the arena publishes and robot_1's
+    """Records what the display shows, the screen the arena publishes and each robot's
     readings, each with its stamp (ns, the publisher's clock: the display's when it showed
     the frame, the bridge's when the telemetry arrived), which, unlike the arrival times at
     this probe, a busy probe cannot reorder."""
@@ -45,7 +45,7 @@ class Probe(ThreadedParticipant):
         super().__init__("rehearsal_probe", domain)
         self.surfaces: list[tuple[int, np.ndarray]] = []
         self.images: list[tuple[int, np.ndarray]] = []
-        self.readings: list[tuple[int, np.ndarray]] = []
+        self.readings: dict[str, list[tuple[int, np.ndarray]]] = {"robot_1": [], "robot_2": []}
         self.node.create_subscription(
             Image, names.DISPLAY_SURFACE,
             lambda m: self.surfaces.append((stamp(m), codec.decode_rgb_image(m))),
@@ -54,10 +54,11 @@ class Probe(ThreadedParticipant):
             Image, names.PHEROMONE_IMAGE,
             lambda m: self.images.append((stamp(m), codec.decode_rgb_image(m))),
             qos.PHEROMONE_IMAGE_QOS)
-        self.node.create_subscription(
-            Image, names.robot_topic("robot_1", names.COLOUR_SENSORS),
-            lambda m: self.readings.append((stamp(m), codec.decode_colour_sensors(m))),
-            qos.SENSOR_QOS)
+        for robot, got in self.readings.items():
+            self.node.create_subscription(
+                Image, names.robot_topic(robot, names.COLOUR_SENSORS),
+                lambda m, got=got: got.append((stamp(m), codec.decode_colour_sensors(m))),
+                qos.SENSOR_QOS)
         self.start()
 
 
@@ -94,7 +95,7 @@ def red_at(image: np.ndarray, xy: np.ndarray) -> int:
 def test_a_lossy_rehearsal_with_a_hidden_marker_and_a_restarted_display_succeeds(
         procs, tmp_path):
     rc, out, probe = rehearse(procs, tmp_path, "--set", "radio.loss=0.05",
-                              "--hide", "robot_2:0.3:2", "--restart-display", "5",
+                              "--hide", "robot_2:0.3:2", "--restart-display", "0.5",
                               probe=True, world_data=LATER_WORLD)
     assert probe is not None
     result, rehearsal = record_of(out)
@@ -117,9 +118,11 @@ def test_a_lossy_rehearsal_with_a_hidden_marker_and_a_restarted_display_succeeds
     assert radio["to_robot"]["bad"] == 0
     assert set(rehearsal["cpu"]) == {"twin", "display-restarted", "tracker", "bridge",
                                      "arena", "robot_1", "robot_2"}
-    # robot_1's repellent: on the screen the display shows, then in its telemetry.
+    # The first robot to release (robot_1, unless the restarted display's black moment sent
+    # it astray): its repellent on the screen the display shows, then in its telemetry.
+    first = min(result["robots"], key=lambda r: r["release_time_s"])
     first_surface, last_surface = probe.surfaces[0][1], probe.surfaces[-1][1]
-    final = np.array([r["position"] for r in result["robots"] if r["name"] == "robot_1"][0])
+    final = np.array(first["position"])
     assert red_at(last_surface, final) > red_at(first_surface, final) + 50
     shown = next(t for t, s in probe.surfaces if red_at(s, final) > red_at(first_surface, final)
                  + 50)
@@ -128,14 +131,15 @@ def test_a_lossy_rehearsal_with_a_hidden_marker_and_a_restarted_display_succeeds
     # probe may miss some of the display's 6 MB frames under load, the twin not.)
     published = next(t for t, i in probe.images if red_at(i, final) > 50)
     assert published <= shown
-    red = [(t, int(c[:, 0].max())) for t, c in probe.readings]
+    red = [(t, int(c[:, 0].max())) for t, c in probe.readings[first["name"]]]
     before = max(v for t, v in red if t < published)
     assert before < 50 * 128
     assert max(v for t, v in red if t > shown) > before + 50 * 128
     # The restarted display got the current image again (transient local): the last thing
-    # it showed is the arena's last image.
+    # it showed is the arena's image of that moment (the last one published before it).
     assert (out / "logs" / "display-restarted.log").is_file()
-    assert np.array_equal(last_surface, probe.images[-1][1])
+    last_t = probe.surfaces[-1][0]
+    assert np.array_equal(last_surface, [i for t, i in probe.images if t <= last_t][-1])
     for name in ("rehearsal.json", "twin.json", "truth.csv", "calibration.yaml", "rig.yaml",
                  "bridge.yaml", "trajectory.csv"):
         assert (out / name).is_file(), name
