@@ -139,8 +139,8 @@ def markdown(rows: list[dict[str, Any]]) -> str:
             "| lost | frames dropped | tracked fps (camera) | CPU (cores, all) | twin (cores) "
             "| late commands |")
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    outcome = {True: "success", False: "failure"}
     for r in rows:
-        outcome = {True: "success", False: "failure"}
         lines.append(
             f"| {r['seed']} | {outcome[bool(r['rehearsal_success'])]} | "
             f"{_num(r['rehearsal_t_f_s'], 1)} | {outcome[bool(r['sim_success'])]} | "

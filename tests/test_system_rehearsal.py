@@ -26,7 +26,7 @@ QUICK_WORLD = {
     "trial": {"t_out_s": 60.0},
 }
 # robot_2 27.5 cm from its goal: robot_1 releases, and the trial goes on while its
-# repellent reaches the display and its sensors, and the display is restarted after it.
+# repellent reaches the display and its sensors.
 LATER_WORLD = {**QUICK_WORLD, "robots": {
     "count": 2, "poses": [[0.525, 0.40, 0.0], [1.1, 0.40, 3.14159]]}}
 # What a rehearsal with its 1280 x 720 camera (config/rehearsal-twin.yaml) keeps to, twice

@@ -159,8 +159,9 @@ def decode_trial(msg: DiagnosticArray) -> tuple[str, float]:
         time_s = float(values.get(names.STATUS_SIM_TIME, "0"))
     except ValueError:
         time_s = 0.0
-    return values.get(names.STATUS_STATE, ""), time_s if math.isfinite(time_s) and \
-        time_s >= 0.0 else 0.0
+    if not (math.isfinite(time_s) and time_s >= 0.0):
+        time_s = 0.0
+    return values.get(names.STATUS_STATE, ""), time_s
 
 
 def encode_rgb_image(pixels: np.ndarray, stamp: int) -> Image:

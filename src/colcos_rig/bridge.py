@@ -177,7 +177,8 @@ class TrialGate:
     def update(self, state: str) -> bool:
         """Take the arena's latest state; True when a running trial has just ended (the
         robots are to be stopped)."""
-        ended = self.open and self.follow and state != names.STATE_RUNNING
+        ended = (self.follow and self.state == names.STATE_RUNNING
+                 and state != names.STATE_RUNNING)
         self.state = state
         return ended
 

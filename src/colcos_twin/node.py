@@ -114,7 +114,7 @@ class TwinNode(Node):
         self.pty_full = 0
         self.frames_skipped = 0  # camera frames due while the last was still rendering
         self.exposure: tuple[int, float, np.ndarray, list[int], float] | None = None
-        self.developed: tuple[int, np.ndarray, np.ndarray] | None = None
+        self.developed: np.ndarray | None = None  # the rendered frame of ``exposure``
         self.camera_ready = threading.Event()  # the camera thread is free for a frame
         self.camera_ready.set()
         self.exposed = threading.Event()  # an exposure waits for the camera thread
@@ -256,18 +256,17 @@ class TwinNode(Node):
             self.exposed.clear()
             if self.exposure is None:
                 continue
-            stamp, _, poses, on, fault_t = self.exposure
-            grey = self.camera.render(self.surface, [self.robots[i] for i in on], poses[on],
-                                      fault_t, grey=True)
-            self.developed = (stamp, poses, grey)
+            _, _, poses, on, fault_t = self.exposure
+            self.developed = self.camera.render(self.surface, [self.robots[i] for i in on],
+                                                poses[on], fault_t, grey=True)
             self.frame_done.trigger()
 
     def _publish_frame(self) -> None:
         """Publish the rendered frame and the truth of its exposure."""
         if self.developed is None or self.exposure is None:
             return
-        stamp, poses, grey = self.developed
-        exposed_at = self.exposure[1]
+        grey = self.developed
+        stamp, exposed_at, poses, _, _ = self.exposure
         self.developed = None
         self.camera_ready.set()
         msg = Image(height=grey.shape[0], width=grey.shape[1], encoding="mono8",

@@ -139,7 +139,7 @@ class Lockstep:
 
     def silent(self, now: float, responsive: np.ndarray) -> tuple[int, ...]:
         """Real time at ``now``: ``responsive`` ``[N]`` robots that sent no good command for
-        ``response_timeout_s``; they are lost at the latest stamp."""
+        longer than their limit (:meth:`limits_s`); they are lost at the latest stamp."""
         late = (now - self.heard_at > self.limits_s()) & responsive
         self.lost_stamp[late] = self.stamp
         return tuple(int(i) for i in np.flatnonzero(late))
