@@ -95,7 +95,7 @@ def red_at(image: np.ndarray, xy: np.ndarray) -> int:
 def test_a_lossy_rehearsal_with_a_hidden_marker_and_a_restarted_display_succeeds(
         procs, tmp_path):
     rc, out, probe = rehearse(procs, tmp_path, "--set", "radio.loss=0.05",
-                              "--hide", "robot_2:0.3:2", "--restart-display", "0.5",
+                              "--hide", "robot_2:3:2", "--restart-display", "0.5",
                               probe=True, world_data=LATER_WORLD)
     assert probe is not None
     result, rehearsal = record_of(out)
@@ -108,7 +108,8 @@ def test_a_lossy_rehearsal_with_a_hidden_marker_and_a_restarted_display_succeeds
     assert rehearsal["tracker_heading_error_deg"]["p99"] <= HEADING_BOUND_DEG
     assert rehearsal["camera_frames"]["tracked"] > 10
     # The hidden marker (robot_2's, on its longer way: robot_1's release is not refused as
-    # lost): robot_2 lost once by the arena, tracked again by the end.
+    # lost; from 3 s, since the twin may hear of the start a few seconds late under load and
+    # cannot hide a marker in the past): robot_2 lost once by the arena, tracked again.
     robot_2 = next(r for r in result["tracking"]["robots"] if r["name"] == "robot_2")
     assert (robot_2["times_lost"], robot_2["lost"], result["tracking"]["lost"]) == (1, False, [])
     assert rehearsal["lost_events"] == 1
@@ -132,7 +133,7 @@ def test_a_lossy_rehearsal_with_a_hidden_marker_and_a_restarted_display_succeeds
     published = next(t for t, i in probe.images if red_at(i, final) > 50)
     assert published <= shown
     red = [(t, int(c[:, 0].max())) for t, c in probe.readings[first["name"]]]
-    before = max(v for t, v in red if t < published)
+    before = max((v for t, v in red if t < published), default=0)  # none yet: none red
     assert before < 50 * 128
     assert max(v for t, v in red if t > shown) > before + 50 * 128
     # The restarted display got the current image again (transient local): the last thing

@@ -180,8 +180,8 @@ class TwinNode(Node):
         if state == names.STATE_RUNNING:
             self.trial_start = self.now() - elapsed  # a late status still dates the start
             self.radio.start_faults(self.trial_start)
-            self.get_logger().info(f"trial started at {self.trial_start:.2f} s; faults "
-                                   "count from now")
+            self.get_logger().info(f"trial started at {self.trial_start:.2f} s (heard "
+                                   f"{elapsed:.1f} s into it); faults count from then")
 
     def _tracked(self, robot: str) -> Any:
         def on_pose(msg: PoseStamped) -> None:
