@@ -168,7 +168,10 @@ for i in $(seq 1 "$n"); do
     start "robot_${i}" colcos-robot --config "$out/world.yaml" --ros-args \
         -r "__ns:=/robot_${i}" -p "seed:=${seed}"
 done
-colcos-arena --config "$out/world.yaml" --out "$out" > "$out/logs/arena.log" 2>&1 &
+# The trial starts once the bridge and the twin hear /arena/status: the bridge passes readings
+# and commands only while the trial runs, and the twin dates its faults from the start.
+colcos-arena --config "$out/world.yaml" --out "$out" --wait-for-status-listener serial_bridge \
+    --wait-for-status-listener twin > "$out/logs/arena.log" 2>&1 &
 arena=$!
 pids+=("$arena")
 pid_of[arena]=$arena

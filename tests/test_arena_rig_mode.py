@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 import yaml
 from support import BIN, Processes
-from rosprobe import FakeTracker
+from diagnostic_msgs.msg import DiagnosticArray
+from rosprobe import FakeTracker, ThreadedParticipant
 
 from colcos_interfaces_py import world as world_config
 from colcos_interfaces_py.release import Refusal
@@ -19,6 +20,7 @@ from colcos_arena.screen import render
 from colcos_interfaces_py import codec, names
 from colcos_interfaces_py.errors import ConfigError
 from colcos_interfaces_py.spec import DEFAULT_SPEC
+from colcos_runtime import qos
 
 ROBOTS = ("robot_1", "robot_2")
 RIG_TRIAL = {"mode": "rig", "timing": "realtime", "control_rate_hz": 10.0,
@@ -186,3 +188,34 @@ def test_rig_start_waits_for_every_tracked_pose(procs, tmp_path, ros_env):
     record = json.loads((tmp_path / "run" / "result.json").read_text())
     assert (record["phase"], record["failure"], record["robots_present"]) == (
         "start-up", "start-up", ["robot_1"])
+
+
+def test_rig_start_waits_for_a_named_status_listener(procs, tmp_path, ros_env):
+    # A serial bridge passes readings only once it hears the trial run: the arena waits for it.
+    path, _ = rig_world(tmp_path, startup_timeout_s=60.0)
+    arena = procs.start("arena", [str(BIN / "colcos-arena"), "--config", str(path), "--out",
+                                  str(tmp_path / "run"), "--wait-for-status-listener",
+                                  "late_bridge"])
+    domain = int(ros_env["ROS_DOMAIN_ID"])
+    tracker = FakeTracker(ROBOTS, domain)
+    listener = None
+    try:
+        tracker.poses.update(robot_1=(0.30, 0.20, 0.0), robot_2=(1.10, 0.60, 0.0))
+        # Every robot is there within a second or two; without its listener the trial waits.
+        assert not tracker.spin_until(lambda: tracker.status.get("state") == "running", 6.0)
+        assert tracker.statuses and {s["state"] for s in tracker.statuses} == {"waiting"}
+        listener = ThreadedParticipant("late_bridge", domain)
+        heard: list[str] = []
+        listener.node.create_subscription(
+            DiagnosticArray, names.ARENA_STATUS,
+            lambda m: heard.append(codec.decode_trial(m)[0]), qos.STATUS_QOS)
+        listener.start()
+        wait_running(tracker, arena)
+        assert tracker.spin_until(lambda: "running" in heard, 10.0)
+    finally:
+        tracker.close()
+        if listener is not None:
+            listener.close()
+    log = arena.log_path.read_text()
+    assert "all robots present; trial starts" in log
+    assert "starting although" not in log

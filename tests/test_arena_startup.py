@@ -95,3 +95,10 @@ def test_the_grace_counts_from_the_first_time_every_robot_was_there() -> None:
     assert barrier.check(4.0, [], ["/clock", "/arena/status"]) == Decision(
         Action.START_UNMATCHED, WARNING)
     assert barrier.robots_ready_at == 1.0
+
+
+def test_status_listener_nodes_get_the_startup_timeout_as_grace() -> None:
+    barrier = Barrier(created_at=0.0, startup_timeout_s=30.0, status_listeners=("bridge",))
+    assert barrier.check(1.0, [], ["/arena/status"]) == Decision(Action.WAIT)
+    assert barrier.check(30.875, [], ["/arena/status"]) == Decision(Action.WAIT)
+    assert barrier.check(31.0, [], []) == Decision(Action.START)

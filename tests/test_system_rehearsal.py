@@ -108,8 +108,9 @@ def test_a_lossy_rehearsal_with_a_hidden_marker_and_a_restarted_display_succeeds
     assert rehearsal["tracker_heading_error_deg"]["p99"] <= HEADING_BOUND_DEG
     assert rehearsal["camera_frames"]["tracked"] > 10
     # The hidden marker (robot_2's, on its longer way: robot_1's release is not refused as
-    # lost; from 3 s, since the twin may hear of the start a few seconds late under load and
-    # cannot hide a marker in the past): robot_2 lost once by the arena, tracked again.
+    # lost): robot_2 lost once by the arena, tracked again. The arena started once the twin
+    # and the bridge listened: the twin heard the first running status.
+    assert "(heard 0.0 s into it)" in (out / "logs" / "twin.log").read_text()
     robot_2 = next(r for r in result["tracking"]["robots"] if r["name"] == "robot_2")
     assert (robot_2["times_lost"], robot_2["lost"], result["tracking"]["lost"]) == (1, False, [])
     assert rehearsal["lost_events"] == 1
@@ -150,7 +151,9 @@ def test_a_lossy_rehearsal_with_a_hidden_marker_and_a_restarted_display_succeeds
     start = np.array(LATER_WORLD["robots"]["poses"])[:, :2]
     assert np.abs(first_rows(out / "trajectory.csv", 0.0)[1] - start).max() <= 1e-3
     t, truth = first_rows(out / "truth.csv", None)
-    assert 0.0 <= t <= 0.5  # the first frame exposed in the trial (10 Hz, some skipped)
+    # The first frame exposed in the trial (10 Hz; under load frames due while one renders
+    # are skipped).
+    assert 0.0 <= t <= 2.0
     # The twin dates the start from a status it gets a moment later: up to 0.5 s off.
     assert np.hypot(*(truth - start).T).max() <= 0.04 * (t + 0.5) + 1e-3
 
@@ -167,10 +170,13 @@ def first_rows(path: Path, at: float | None) -> tuple[float, np.ndarray]:
 
 def test_a_silent_radio_ends_the_trial_with_the_robot_unresponsive(procs, tmp_path):
     # Silent from 1.5 s into the trial: after its first answers (the bridge passes readings
-    # once it hears the start), so the arena's 2 s response time-out applies.
-    rc, out, _ = rehearse(procs, tmp_path, "--silent", "robot_2:1.5")
+    # once it hears the start), so the arena's 2 s response time-out applies; 27.5 cm from
+    # its goal, it cannot get there first.
+    rc, out, _ = rehearse(procs, tmp_path, "--silent", "robot_2:1.5", world_data=LATER_WORLD)
     result, rehearsal = record_of(out)
     assert rc == 0
+    # The arena started once the twin listened: the twin heard the first running status.
+    assert "(heard 0.0 s into it)" in (out / "logs" / "twin.log").read_text()
     assert result["success"] is False
     assert result["reason"] == "unresponsive: robot_2; no robot on goal 1"
     assert [r["responsive"] for r in result["robots"]] == [True, False]

@@ -69,13 +69,16 @@ class ArenaNode(Node):
     """The arena of one trial, lockstep or real-time.
 
     ``wait_for``: nodes that must listen to every topic we publish before the trial starts;
+    ``status_listeners``: nodes that must listen to ``/arena/status`` before it starts (in rig
+    mode the serial bridge, which passes readings and commands only while the trial runs);
     ``wait_for_recorder``: in lockstep, a step is over only once the recorder has every
     message of it (``colcos_arena.node.recording``); ``pace``: lockstep at most that many
     times real time (0: as fast as the robots answer; ``colcos_arena.node.pacing``).
     """
 
     def __init__(self, config: WorldConfig, out_dir: Path, wait_for: tuple[str, ...] = (),
-                 wait_for_recorder: bool = False, pace: float = 0.0) -> None:
+                 wait_for_recorder: bool = False, pace: float = 0.0,
+                 status_listeners: tuple[str, ...] = ()) -> None:
         super().__init__(names.ARENA_NODE)
         self.config = world_config.with_overrides(config, declare_knobs(self, config, KNOBS))
         self.out_dir = Path(self.declare_parameter("out_dir", str(out_dir), ParameterDescriptor(
@@ -127,7 +130,8 @@ class ArenaNode(Node):
                                 timing=trial.timing, check_stamps=not self.rig)
         self.barrier = startup.Barrier(created_at=time.monotonic(),
                                        startup_timeout_s=trial.startup_timeout_s,
-                                       wait_for=wait_for, rig=self.rig)
+                                       wait_for=wait_for,
+                                       status_listeners=status_listeners, rig=self.rig)
         self.rejected: dict[str, int] = {}
         self.late_commands = 0
         self.poses_log = trajectory.Recorder()
@@ -152,7 +156,8 @@ class ArenaNode(Node):
     def _check_startup(self) -> None:
         missing = self.endpoints.missing_robots(self.tracked.have())
         self.missing = missing
-        unmatched = [] if missing else self.endpoints.unmatched(self.barrier.wait_for)
+        unmatched = [] if missing else self.endpoints.unmatched(
+            self.barrier.wait_for, self.barrier.status_listeners)
         decision = self.barrier.check(time.monotonic(), missing, unmatched)
         if decision.action is startup.Action.WAIT:
             return

@@ -50,6 +50,12 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--wait-for-listener", action="append", default=[], metavar="NODE",
                         help="do not start the trial before node NODE (e.g. a recorder) "
                         "subscribes to every topic the arena publishes (repeatable)")
+    parser.add_argument("--wait-for-status-listener", action="append", default=[],
+                        metavar="NODE",
+                        help="do not start the trial before node NODE subscribes to "
+                        f"{names.ARENA_STATUS}, e.g. {names.SERIAL_BRIDGE_NODE} in rig mode: "
+                        "the bridge passes readings and commands only while the trial runs "
+                        "(repeatable)")
     parser.add_argument("--wait-for-recorder", action="store_true",
                         help=f"a recorder ({names.BAG_RECORDER_NODE}) takes part: the trial "
                         "starts once it listens to every topic the arena publishes, and in "
@@ -110,7 +116,8 @@ def main(argv: list[str] | None = None) -> int:
     interrupted = False
     try:
         node = ArenaNode(config, args.out, tuple(args.wait_for_listener),
-                         wait_for_recorder=args.wait_for_recorder, pace=args.pace)
+                         wait_for_recorder=args.wait_for_recorder, pace=args.pace,
+                         status_listeners=tuple(args.wait_for_status_listener))
         executor = rosmain.executor_for(node)
         executor.spin_until_future_complete(node.finished)
         interrupted = not node.finished.done()  # the context was shut down by a signal

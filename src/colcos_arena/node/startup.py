@@ -1,5 +1,6 @@
 """The start-up barrier: the trial starts once every robot is there, and other listeners
-(a recorder, the ``--wait-for-listener`` nodes) have had a moment to be matched.
+(a recorder, the ``--wait-for-listener`` and ``--wait-for-status-listener`` nodes) have had a
+moment to be matched.
 
 A robot is there when the node publishing its wheel_cmd subscribes to its readings (other
 listeners, e.g. a recorder, do not count) and our publishers matched every listener; in rig
@@ -64,14 +65,17 @@ class Barrier:
     """Decides, at each look at the graph, whether the trial starts."""
 
     def __init__(self, *, created_at: float, startup_timeout_s: float,
-                 wait_for: Collection[str] = (), rig: bool = False,
-                 grace_s: float = _LISTENER_GRACE_S) -> None:
+                 wait_for: Collection[str] = (), status_listeners: Collection[str] = (),
+                 rig: bool = False, grace_s: float = _LISTENER_GRACE_S) -> None:
         self.created_at = created_at
         self.startup_timeout_s = startup_timeout_s
         self.wait_for = tuple(wait_for)
+        self.status_listeners = tuple(status_listeners)
         self.rig = rig
-        # Listeners get this long from the moment every robot is there.
-        self.grace_s = startup_timeout_s if self.wait_for else grace_s
+        # Listeners get this long from the moment every robot is there; nodes waited for by
+        # name get the start-up timeout.
+        named = self.wait_for or self.status_listeners
+        self.grace_s = startup_timeout_s if named else grace_s
         self.robots_ready_at = 0.0
 
     def check(self, now: float, missing: Sequence[str], unmatched: Sequence[str]) -> Decision:
