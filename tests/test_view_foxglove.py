@@ -80,14 +80,14 @@ def client_beside_a_deployment(procs, tmp_path):
     probe = PoseProbe(int(procs.env["ROS_DOMAIN_ID"]))
     client = FoxgloveClient(url)
     try:
-        yield procs, world, out, arena, bridge, client, probe
+        yield procs, world, out, arena, bridge, url, client, probe
     finally:
         client.close()
         probe.close()
 
 
 def test_the_bridge_forwards_the_graph_and_the_scene(client_beside_a_deployment):
-    procs, world, out, arena, bridge, client, probe = client_beside_a_deployment
+    procs, world, out, arena, bridge, url, client, probe = client_beside_a_deployment
     assert client.poll(lambda: set(CONTRACT_TOPICS) <= set(client.channels), 30.0), \
         sorted(client.channels)
     info = client.server_info
@@ -144,10 +144,12 @@ def test_the_bridge_forwards_the_graph_and_the_scene(client_beside_a_deployment)
         STATE_RGB["released"]
     assert sorted(e.cylinders[0].color.g > 0.8 for k, e in entities.items()
                   if k.startswith("goal_")) == [True, True]  # both goals held
-    jpegs = client.messages[names.SCREEN_JPEG_CHANNEL]
-    assert jpegs, "no JPEG of the screen"
-    image = protobuf_class(client.channels[names.SCREEN_JPEG_CHANNEL]).FromString(
-        jpegs[-1][1])
+    # The screen's JPEG (sent again every second: this client's backlog of 32 overflowed
+    # while it did not read during the deployment).
+    assert client.poll(lambda: bool(client.messages.get(names.SCREEN_JPEG_CHANNEL)), 5.0), \
+        "no JPEG of the screen"
+    jpeg_class = protobuf_class(client.channels[names.SCREEN_JPEG_CHANNEL])
+    image = jpeg_class.FromString(client.messages[names.SCREEN_JPEG_CHANNEL][-1][1])
     decoded = cv2.imdecode(np.frombuffer(image.data, np.uint8), cv2.IMREAD_COLOR)
     assert (image.format, decoded.shape) == ("jpeg", (270, 480, 3))  # 1920 x 1080 at 480
     # Sim time: the server's clock follows /clock.
@@ -156,6 +158,21 @@ def test_the_bridge_forwards_the_graph_and_the_scene(client_beside_a_deployment)
     assert client.poll(lambda: not set(CONTRACT_TOPICS) & set(client.channels), 30.0), \
         sorted(client.channels)
     assert set(CONTRACT_TOPICS) <= set(client.gone)
+    # A client that comes after the last change gets the scene and the screen all the same.
+    late = FoxgloveClient(url)
+    try:
+        assert late.poll(lambda: {names.SCENE_CHANNEL, names.SCREEN_JPEG_CHANNEL}
+                         <= set(late.channels), 10.0)
+        late.subscribe(names.SCENE_CHANNEL)
+        late.subscribe(names.SCREEN_JPEG_CHANNEL)
+        assert late.poll(lambda: names.SCENE_CHANNEL in late.messages
+                         and names.SCREEN_JPEG_CHANNEL in late.messages, 3.0)
+        last_scene = scene_class.FromString(late.messages[names.SCENE_CHANNEL][-1][1])
+        assert {e.id for e in last_scene.entities} == set(entities)
+        assert jpeg_class.FromString(
+            late.messages[names.SCREEN_JPEG_CHANNEL][-1][1]).data == image.data
+    finally:
+        late.close()
     assert bridge.poll() is None
     assert {host for host, _ in listening(bridge.pid)} == {"127.0.0.1"}
 

@@ -6,7 +6,8 @@ a topic (QoS following its publishers) only while some client subscribes to its 
 Beside them, channels derived from the scene model (``names.SCENE_CHANNEL``: a
 ``SceneUpdate``; ``names.TF_CHANNEL``: the robots' ``FrameTransforms``;
 ``names.SCREEN_JPEG_CHANNEL``: a downscaled JPEG of the screen), at most ``scene_rate_hz``
-a second of wall time, computed only while watched. The scene follows the tracked poses and
+a second of wall time, computed only while watched, and sent again every DERIVED_REFRESH_S
+while nothing changes (see there). The scene follows the tracked poses and
 ``/arena/status`` but not the wheel commands (a callback each per robot and step, which a
 busy deployment feels): a robot shows ``stopped`` only once the arena counts it done.
 
@@ -51,6 +52,11 @@ DEPTH = 10
 ADVERTISE_BURST = 8
 TIME_PERIOD_S = 0.2  # the server's clock broadcasts (control messages too)
 DERIVED = (names.SCENE_CHANNEL, names.TF_CHANNEL, names.SCREEN_JPEG_CHANNEL)
+# The derived channels go out again after this long without a change (wall time), and at
+# once to a client that subscribes: a client subscribing after the last change (a paused
+# or finished trial) would otherwise see nothing, and one whose backlog overflowed would
+# keep a stale screen until the next release.
+DERIVED_REFRESH_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -121,7 +127,8 @@ class FoxgloveBridge(Node):
         self.tf_channel = FrameTransformsChannel(names.TF_CHANNEL)
         self.jpeg_channel = CompressedImageChannel(names.SCREEN_JPEG_CHANNEL)
         self.feed = SceneFeed(self, live_scene(options.world))
-        self.images_sent = 0
+        self.jpeg: tuple[int, Any] | None = None  # (feed.images, its CompressedImage)
+        self.derived_sent_at = 0.0  # monotonic time of the last derived messages
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.pending: dict[str, str] = {}  # topics to advertise (topic: type)
         self.discovery_timer = self.create_timer(options.discovery_period_s, self.discover,
@@ -234,6 +241,7 @@ class FoxgloveBridge(Node):
                 self.watchers[event[1]] += 1
                 if event[1] in DERIVED:
                     self._follow()
+                    self.derived_sent_at = 0.0  # the current scene to the new client
                 else:
                     self._subscribe(event[1])
             elif kind == "unsubscribe":
@@ -273,21 +281,27 @@ class FoxgloveBridge(Node):
         self.client_pubs[(client, channel)] = self.create_publisher(cls, topic, DEPTH)
 
     def _send_scene(self) -> None:
-        """The derived channels, if watched and something changed."""
-        if not self.feed.changed:
+        """The derived channels that are watched, if something changed or they are due
+        again (DERIVED_REFRESH_S)."""
+        wall = time.monotonic()
+        due = wall - self.derived_sent_at >= DERIVED_REFRESH_S
+        if not (self.feed.changed or due) or not any(self.watchers[c] for c in DERIVED):
             return
         self.feed.changed = False
+        self.derived_sent_at = wall
         stamp = self.feed.stamp_ns
         now = self.feed.scene.scene()
         if self.watchers[names.SCENE_CHANNEL]:
             self.scene_channel.log(foxglove_scene.scene_update(now, stamp), log_time=stamp)
         if self.watchers[names.TF_CHANNEL]:
             self.tf_channel.log(foxglove_scene.transforms(now, stamp), log_time=stamp)
-        if (self.watchers[names.SCREEN_JPEG_CHANNEL] and now.image is not None
-                and self.images_sent != self.feed.images):
-            self.jpeg_channel.log(foxglove_scene.jpeg(now.image, self.options.jpeg_width_px,
-                                                      stamp), log_time=stamp)
-            self.images_sent = self.feed.images
+        if self.watchers[names.SCREEN_JPEG_CHANNEL] and now.image is not None:
+            if self.jpeg is None or self.jpeg[0] != self.feed.images:
+                self.jpeg = (self.feed.images, foxglove_scene.jpeg(
+                    now.image, self.options.jpeg_width_px, stamp))
+                self.jpeg_channel.log(self.jpeg[1], log_time=stamp)
+            elif due:  # the same screen again
+                self.jpeg_channel.log(self.jpeg[1], log_time=stamp)
 
     def close(self) -> None:
         self.server.stop()
