@@ -7,6 +7,14 @@ emulated by colcos-twin) and ``scripts/deploy.sh --timing realtime`` (the simula
 both on the paper's world. Prints a table per seed (outcome, T_f, tracker error, latencies,
 CPU) and writes it to OUT/comparison.csv. Runs itself in a loopback-only network namespace
 like bench_ros.py. Results: docs/rig.md ("Rehearsal against simulation").
+
+    .venv/bin/python bench/rehearsal_vs_sim.py --analyse runs/cmp/comparison.csv \
+        --population 400 --out runs/cmp-analysis
+
+compares the rehearsals' finishing times of one or more comparison CSVs (the same world,
+robots and T_out) with the batch engine's over seeds 1..K of that world, and the paired
+simulations' with the same: a rank-sum test each (``stats.rank_sum``; a failure is a T_f
+beyond T_out), printed, written to OUT/analysis.json and drawn as OUT/t_f_ecdf.png.
 """
 
 from __future__ import annotations
@@ -14,12 +22,15 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import math
 import os
 import subprocess
 import sys
 import time
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from bench_ros import BIN, ROOT, rerun_isolated, ros_env
 
@@ -56,7 +67,14 @@ def main() -> int:
     parser.add_argument("--t-out", type=float, default=400.0,
                         help="T_out of both (default 400 s: the paper's 900 s would take "
                         "hours of real time for a few failures)")
+    parser.add_argument("--analyse", type=Path, nargs="+", metavar="CSV",
+                        help="no runs: compare the rehearsals of these comparison CSVs with "
+                        "the engine's finishing times over --population seeds")
+    parser.add_argument("--population", type=int, default=400, metavar="K",
+                        help="--analyse: the engine's seeds 1..K (default 400)")
     args = parser.parse_args()
+    if args.analyse:
+        return analyse(args.analyse, args.population, args.robots, args.t_out, args.out)
     code = rerun_isolated()
     if code is not None:
         return code
@@ -126,6 +144,95 @@ def main() -> int:
     (args.out / "comparison.md").write_text(markdown(rows), encoding="utf-8")
     print(f"wrote {args.out / 'comparison.csv'}, {args.out / 'comparison.md'}")
     return 0
+
+
+def t_f_or_inf(success: Any, t_f: Any) -> float:
+    """A trial's finishing time, ``math.inf`` for a failure (beyond T_out)."""
+    ok = success is True or str(success) == "True"
+    return float(t_f) if ok and t_f not in (None, "") else math.inf
+
+
+def analyse(csvs: list[Path], population: int, robots: int, t_out: float, out: Path) -> int:
+    """The rehearsals' T_f against the engine's distribution (module docstring)."""
+    from colcos_experiments import engine, stats
+    from colcos_interfaces_py import world as world_config
+
+    rows = []
+    for path in csvs:
+        with path.open(encoding="utf-8", newline="") as f:
+            rows += list(csv.DictReader(f))
+    if not rows:
+        print(f"rehearsal_vs_sim: no rows in {', '.join(map(str, csvs))}", file=sys.stderr)
+        return 2
+    seeds = [int(r["seed"]) for r in rows]
+    if len(set(seeds)) != len(seeds):
+        print(f"rehearsal_vs_sim: a seed appears twice in {seeds}", file=sys.stderr)
+        return 2
+    rehearsed = [t_f_or_inf(r["rehearsal_success"], r["rehearsal_t_f_s"]) for r in rows]
+    paired = [t_f_or_inf(r["sim_success"], r["sim_t_f_s"]) for r in rows]
+    config = world_config.load(ROOT / "config" / "paper.yaml",
+                               {"robots.count": robots, "trial.t_out_s": t_out})
+    started = time.monotonic()
+    print(f"the engine: {population} trials of the paper's world, N = {robots}, "
+          f"T_out {t_out:g} s ...", flush=True)
+    sim = engine.run(config, list(range(1, population + 1))).sim
+    engine_t_f = [sim.trial_time_s(i) if sim.success[i] else math.inf
+                  for i in range(population)]
+    print(f"  {time.monotonic() - started:.0f} s", flush=True)
+
+    def side(values: list[float]) -> dict[str, Any]:
+        finite = [v for v in values if math.isfinite(v)]
+        return {"n": len(values), "successes": len(finite),
+                "median_t_f_s": float(np.median(values)) if values else None}
+
+    report = {
+        "robots": robots, "t_out_s": t_out, "seeds": seeds, "population_seeds": population,
+        "rehearsal": side(rehearsed), "paired_simulation": side(paired),
+        "engine": side(engine_t_f),
+        "rehearsal_vs_engine": stats.rank_sum(rehearsed, engine_t_f),
+        "paired_simulation_vs_engine": stats.rank_sum(paired, engine_t_f),
+        "rehearsal_vs_paired_simulation": stats.rank_sum(rehearsed, paired),
+        "rehearsal_sooner_than_its_simulation": sum(r < s for r, s in zip(rehearsed, paired)),
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "analysis.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    for key in ("rehearsal", "paired_simulation", "engine"):
+        r = report[key]
+        print(f"{key}: {r['successes']}/{r['n']} succeeded, median T_f {r['median_t_f_s']:.1f} s "
+              "(a failure counted beyond T_out)")
+    for key in ("rehearsal_vs_engine", "paired_simulation_vs_engine",
+                "rehearsal_vs_paired_simulation"):
+        t = report[key]
+        print(f"{key}: P(first sooner) {t['a_below']:.2f}, z {t['z']:.2f}, p {t['p']:.3f}")
+    print(f"a rehearsal sooner than its own seed's simulation: "
+          f"{report['rehearsal_sooner_than_its_simulation']} of {len(rows)}")
+    ecdf_figure(out / "t_f_ecdf.png", {"rehearsal": rehearsed, "its seeds simulated": paired,
+                                       f"engine, seeds 1-{population}": engine_t_f}, t_out)
+    print(f"wrote {out / 'analysis.json'}, {out / 't_f_ecdf.png'}")
+    return 0
+
+
+def ecdf_figure(path: Path, sets: dict[str, list[float]], t_out: float) -> None:
+    """The fraction of trials finished by each time, one line a set (failures never)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for label, values in sets.items():
+        finite = np.sort([v for v in values if math.isfinite(v)])
+        ax.step(np.concatenate([[0.0], finite, [t_out]]),
+                np.concatenate([[0.0], np.arange(1, finite.size + 1), [finite.size]])
+                / len(values), where="post", label=f"{label} (n = {len(values)})")
+    ax.set_xlim(0.0, t_out)
+    ax.set_ylim(0.0, 1.0)
+    ax.set_xlabel("finishing time T_f (s)")
+    ax.set_ylabel("fraction of trials finished")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def _num(value: Any, digits: int) -> str:

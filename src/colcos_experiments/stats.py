@@ -1,4 +1,5 @@
-"""Summary statistics of trials: success rate with a Wilson interval, finishing times."""
+"""Summary statistics of trials: success rate with a Wilson interval, finishing times, and a
+rank-sum test of two sets of finishing times."""
 
 from __future__ import annotations
 
@@ -51,3 +52,37 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     return {"trials": n, "successes": k, "success_rate": k / n, "wilson_95": [lo, hi],
             "t_f": finishing_times([r["finishing_time_s"] for r in rows if r["success"]]),
             "failures": dict(sorted(failures.items()))}
+
+
+def rank_sum(a: Sequence[float], b: Sequence[float]) -> dict[str, float]:
+    """Mann-Whitney rank-sum test of finishing times ``a`` against ``b``: two-sided p by the
+    normal approximation with the tie correction and a continuity correction of 1/2.
+
+    A failed trial counts as ``math.inf`` (censored at a common T_out: it ties with every
+    other failure and ranks above every success), so a rank test needs no model of the
+    censoring. ``a_below``: the chance that a trial of ``a`` finishes before one of ``b``,
+    ties counting a half (0.5: neither is faster). Each side needs a value.
+    """
+    x = np.asarray(a, dtype=np.float64)
+    y = np.asarray(b, dtype=np.float64)
+    if x.size == 0 or y.size == 0:
+        raise ValueError(f"rank_sum needs values on both sides, got {x.size} and {y.size}")
+    if np.isnan(x).any() or np.isnan(y).any():
+        raise ValueError("rank_sum: NaN among the values (a failure is math.inf)")
+    both = np.concatenate([x, y])
+    values, inverse, counts = np.unique(both, return_inverse=True, return_counts=True)
+    # Average ranks (1-based) of each distinct value.
+    top = np.cumsum(counts)
+    ranks = (top - (counts - 1) / 2.0)[inverse]
+    n1, n2 = x.size, y.size
+    n = n1 + n2
+    u_above = float(ranks[:n1].sum() - n1 * (n1 + 1) / 2.0)  # pairs with a > b, ties 1/2
+    mean = n1 * n2 / 2.0
+    ties = float(np.sum(counts.astype(np.float64) ** 3 - counts))
+    var = n1 * n2 / 12.0 * ((n + 1) - ties / (n * (n - 1)))
+    if var <= 0.0:  # every value equal
+        return {"u": u_above, "z": 0.0, "p": 1.0, "a_below": 0.5}
+    z = (u_above - mean - math.copysign(0.5, u_above - mean) * (u_above != mean)) / \
+        math.sqrt(var)
+    return {"u": u_above, "z": z, "p": math.erfc(abs(z) / math.sqrt(2.0)),
+            "a_below": 1.0 - u_above / (n1 * n2)}
