@@ -236,11 +236,12 @@ def test_a_status_array_decodes_to_its_first_status_key_values() -> None:
 
 
 def test_the_trial_state_and_time_decode_from_the_status() -> None:
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from colcos_arena.node.publish import status_array
 
     def status(**values: str) -> DiagnosticArray:
-        return DiagnosticArray(status=[DiagnosticStatus(
-            values=[KeyValue(key=k, value=v) for k, v in values.items()])])
+        return status_array(values, warn=False, hardware_id="test", stamp=0)
 
     assert codec.decode_trial(status(state="running", sim_time_s="1.400")) == ("running", 1.4)
     assert codec.decode_trial(status(state="waiting")) == ("waiting", 0.0)

@@ -15,11 +15,12 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 from support import BIN
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rosprobe import _Participant
 from sensor_msgs.msg import Image, JointState, LaserScan
 from test_rig_frames import wire_telemetry
 
+from colcos_arena.node.publish import status_array
 from colcos_interfaces_py import codec, names
 from colcos_runtime import qos
 from colcos_interfaces_py.spec import DEFAULT_SPEC
@@ -188,9 +189,8 @@ def test_bridge_decodes_telemetry_skips_malformed_and_writes_commands(procs, ros
 
 
 def _arena_status(state: str) -> DiagnosticArray:
-    return DiagnosticArray(status=[DiagnosticStatus(values=[
-        KeyValue(key=names.STATUS_STATE, value=state),
-        KeyValue(key=names.STATUS_SIM_TIME, value="0.000")])])
+    return status_array({names.STATUS_STATE: state, names.STATUS_SIM_TIME: "0.000"},
+                        warn=False, hardware_id="rig", stamp=0)
 
 
 def test_readings_and_commands_pass_only_while_the_arena_trial_runs(procs, ros_env, radio):

@@ -21,6 +21,7 @@ import numpy as np
 
 from colcos_arena.sensors import sensor_points
 from colcos_experiments.run_view import RobotEvents, RunView, screen_at
+from colcos_interfaces_py import names
 from colcos_interfaces_py.spec import DEFAULT_SPEC, RobotSpec
 from colcos_interfaces_py.world import ArenaConfig
 
@@ -178,11 +179,11 @@ class LiveScene:
         self.image = image
 
     def state(self, robot: str) -> str:
-        if robot in _robot_list(self.status.get("unresponsive_robots", "")):
+        if robot in _robot_list(self.status.get(names.STATUS_UNRESPONSIVE_ROBOTS, "")):
             return UNRESPONSIVE
-        if robot in _robot_list(self.status.get("lost", "")):
+        if robot in _robot_list(self.status.get(names.STATUS_LOST, "")):
             return LOST
-        if robot in _robot_list(self.status.get("done_robots", "")):
+        if robot in _robot_list(self.status.get(names.STATUS_DONE_ROBOTS, "")):
             return RELEASED if self.repellent else STOPPED
         return STOPPED if robot in self.still else MOVING
 
@@ -195,7 +196,7 @@ class LiveScene:
             robots.append(RobotScene(name, pose.copy(), sensor_points(pose, self.spec),
                                      trail.reshape(-1, 2), self.state(name)))
         holders: dict[int, str] = {}
-        for entry in _robot_list(self.status.get("assigned_goals", "")):
+        for entry in _robot_list(self.status.get(names.STATUS_ASSIGNED_GOALS, "")):
             name, _, goal = entry.rpartition(":")
             if goal.isdigit() and int(goal) < len(self.goals):
                 holders.setdefault(int(goal), name)

@@ -11,6 +11,12 @@ ARENA_STATUS = "/arena/status"
 STATUS_STATE = "state"
 STATUS_SIM_TIME = "sim_time_s"
 STATE_WAITING, STATE_RUNNING, STATE_FINISHED = "waiting", "running", "finished"
+# Which robots are done, the goal each done robot holds ("robot_2:0, robot_1:1"), which are
+# unresponsive, and (rig mode) which have no tracked pose: comma-separated robot names.
+STATUS_DONE_ROBOTS = "done_robots"
+STATUS_ASSIGNED_GOALS = "assigned_goals"
+STATUS_UNRESPONSIVE_ROBOTS = "unresponsive_robots"
+STATUS_LOST = "lost"
 
 # Relative names, resolved inside a robot's namespace (/robot_3/colour_sensors ...).
 TRACKED_POSE = "tracked_pose"

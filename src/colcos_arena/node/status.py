@@ -57,13 +57,13 @@ def values(sim: Simulation, *, running: bool, real_time_factor: float, late_comm
         "unresponsive": str(int((~sim.responsive[0]).sum())),
         "real_time_factor": f"{real_time_factor:.2f}", "late_commands": str(late_commands),
         "rejected_messages": str(rejected),
-        "done_robots": _names(done),
-        "assigned_goals": ", ".join(f"{names.robot_name(int(i) + 1)}:{int(assigned[i])}"
+        names.STATUS_DONE_ROBOTS: _names(done),
+        names.STATUS_ASSIGNED_GOALS: ", ".join(f"{names.robot_name(int(i) + 1)}:{int(assigned[i])}"
                                     for i in done if assigned[i] >= 0),
-        "unresponsive_robots": _names(np.flatnonzero(~sim.responsive[0])),
+        names.STATUS_UNRESPONSIVE_ROBOTS: _names(np.flatnonzero(~sim.responsive[0])),
     }
     if lost is not None:
-        out["lost"] = ", ".join(lost)
+        out[names.STATUS_LOST] = ", ".join(lost)
     if sim.finished[0]:
         out["success"] = str(bool(sim.success[0])).lower()
         out["reason"] = sim.verdict(0).reason
