@@ -181,9 +181,10 @@ def analyse(csvs: list[Path], population: int, robots: int, t_out: float, out: P
     print(f"  {time.monotonic() - started:.0f} s", flush=True)
 
     def side(values: list[float]) -> dict[str, Any]:
-        finite = [v for v in values if math.isfinite(v)]
-        return {"n": len(values), "successes": len(finite),
-                "median_t_f_s": float(np.median(values)) if values else None}
+        """Count, successes and median T_f (null when beyond T_out: half failed or more)."""
+        median = float(np.median(values))
+        return {"n": len(values), "successes": sum(map(math.isfinite, values)),
+                "median_t_f_s": median if math.isfinite(median) else None}
 
     report = {
         "robots": robots, "t_out_s": t_out, "seeds": seeds, "population_seeds": population,
@@ -198,7 +199,8 @@ def analyse(csvs: list[Path], population: int, robots: int, t_out: float, out: P
     (out / "analysis.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
     for key in ("rehearsal", "paired_simulation", "engine"):
         r = report[key]
-        print(f"{key}: {r['successes']}/{r['n']} succeeded, median T_f {r['median_t_f_s']:.1f} s "
+        median = "beyond T_out" if r["median_t_f_s"] is None else f"{r['median_t_f_s']:.1f} s"
+        print(f"{key}: {r['successes']}/{r['n']} succeeded, median T_f {median} "
               "(a failure counted beyond T_out)")
     for key in ("rehearsal_vs_engine", "paired_simulation_vs_engine",
                 "rehearsal_vs_paired_simulation"):

@@ -1,0 +1,92 @@
+"""bench/rehearsal_vs_sim.py --analyse: rehearsed finishing times against the engine's."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Callable
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+from colcos_experiments import engine, stats
+from colcos_interfaces_py import world as world_config
+from support import ROOT
+
+FIELDS = ["seed", "rehearsal_success", "rehearsal_t_f_s", "sim_success", "sim_t_f_s"]
+
+
+@pytest.fixture
+def bench(bench_module: Callable[[str], ModuleType]) -> ModuleType:
+    return bench_module("rehearsal_vs_sim")
+
+
+def write_csv(path: Path, rows: list[dict[str, object]]) -> Path:
+    with path.open("w", newline="", encoding="utf-8") as f:
+        out = csv.DictWriter(f, fieldnames=FIELDS)
+        out.writeheader()
+        out.writerows(rows)
+    return path
+
+
+def test_a_failure_is_beyond_t_out(bench: ModuleType) -> None:
+    assert bench.t_f_or_inf("True", "12.5") == 12.5
+    assert bench.t_f_or_inf(True, 3.0) == 3.0
+    assert bench.t_f_or_inf("False", "") == math.inf
+    assert bench.t_f_or_inf("True", "") == math.inf  # no time: not a finish
+
+
+def test_the_analysis_compares_with_the_engine_over_the_population(bench, tmp_path) -> None:
+    # Three rehearsals in two CSVs (one a failure), against the engine's seeds 1..5.
+    first = write_csv(tmp_path / "a.csv", [
+        {"seed": 1, "rehearsal_success": True, "rehearsal_t_f_s": 5.0, "sim_success": True,
+         "sim_t_f_s": 30.0},
+        {"seed": 2, "rehearsal_success": False, "rehearsal_t_f_s": "", "sim_success": True,
+         "sim_t_f_s": 20.0}])
+    second = write_csv(tmp_path / "b.csv", [
+        {"seed": 7, "rehearsal_success": True, "rehearsal_t_f_s": 9.0, "sim_success": False,
+         "sim_t_f_s": ""}])
+    out = tmp_path / "analysis"
+    assert bench.analyse([first, second], 5, 2, 40.0, out) == 0
+    report = json.loads((out / "analysis.json").read_text())
+    config = world_config.load(ROOT / "config" / "paper.yaml",
+                               {"robots.count": 2, "trial.t_out_s": 40.0})
+    sim = engine.run(config, [1, 2, 3, 4, 5]).sim
+    engine_t_f = [sim.trial_time_s(i) if sim.success[i] else math.inf for i in range(5)]
+    rehearsed, paired = [5.0, math.inf, 9.0], [30.0, 20.0, math.inf]
+    assert report["seeds"] == [1, 2, 7]
+    assert report["rehearsal"] == {"n": 3, "successes": 2, "median_t_f_s": 9.0}
+    assert report["paired_simulation"] == {"n": 3, "successes": 2, "median_t_f_s": 30.0}
+    assert report["engine"]["n"] == 5
+    assert report["engine"]["successes"] == sum(map(math.isfinite, engine_t_f))
+    assert report["rehearsal_vs_engine"] == pytest.approx(stats.rank_sum(rehearsed, engine_t_f))
+    assert report["rehearsal_vs_paired_simulation"] == pytest.approx(
+        stats.rank_sum(rehearsed, paired))
+    assert report["rehearsal_sooner_than_its_simulation"] == 2  # 5 < 30 and 9 < inf
+    assert (out / "t_f_ecdf.png").stat().st_size > 1000
+
+
+def test_no_rows_or_a_seed_twice_is_refused(bench, tmp_path, capsys) -> None:
+    empty = write_csv(tmp_path / "empty.csv", [])
+    assert bench.analyse([empty], 5, 2, 40.0, tmp_path / "out") == 2
+    assert "no rows in" in capsys.readouterr().err
+    row = {"seed": 3, "rehearsal_success": True, "rehearsal_t_f_s": 1.0, "sim_success": True,
+           "sim_t_f_s": 2.0}
+    twice = write_csv(tmp_path / "twice.csv", [row, row])
+    assert bench.analyse([twice], 5, 2, 40.0, tmp_path / "out") == 2
+    assert "a seed appears twice in [3, 3]" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_rehearsals_that_all_failed_have_no_median(bench, tmp_path) -> None:
+    rows = [{"seed": seed, "rehearsal_success": False, "rehearsal_t_f_s": "",
+             "sim_success": True, "sim_t_f_s": 10.0 + seed} for seed in (4, 5, 6)]
+    out = tmp_path / "analysis"
+    assert bench.analyse([write_csv(tmp_path / "f.csv", rows)], 3, 2, 40.0, out) == 0
+    report = json.loads((out / "analysis.json").read_text())
+    assert report["rehearsal"] == {"n": 3, "successes": 0, "median_t_f_s": None}
+    assert report["paired_simulation"] == {"n": 3, "successes": 3, "median_t_f_s": 15.0}
+    assert report["rehearsal_vs_paired_simulation"]["a_below"] == 0.0
+    assert report["rehearsal_sooner_than_its_simulation"] == 0
