@@ -13,7 +13,9 @@ the tracker, colcos-serial-bridge on the twin's terminal, N colcos-robot process
 colcos-arena in rig mode (real time). Waits for the referee, stops every child (SIGTERM,
 then SIGKILL after --grace), and writes DIR/result.json, DIR/logs/, the figures and
 DIR/rehearsal.json (tracker error against the truth, lost robots, camera frames, latencies,
-radio frames, CPU per process), which it prints.
+radio frames, CPU per process), which it prints. Exit status: the arena's (0 for a refereed
+trial, succeeded or not: result.json's "success" says which; 1 a failed start-up or run),
+2 for bad input.
 
 options:
   --robots N          number of robots (default: the world's)
