@@ -27,6 +27,7 @@ import os
 import subprocess
 import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -146,10 +147,56 @@ def main() -> int:
     return 0
 
 
-def t_f_or_inf(success: Any, t_f: Any) -> float:
-    """A trial's finishing time, ``math.inf`` for a failure (beyond T_out)."""
-    ok = success is True or str(success) == "True"
-    return float(t_f) if ok and t_f not in (None, "") else math.inf
+class AnalysisError(ValueError):
+    """A comparison CSV or an option ``--analyse`` cannot use."""
+
+
+COLUMNS = ("seed", "rehearsal_success", "rehearsal_t_f_s", "sim_success", "sim_t_f_s")
+
+
+def t_f_or_inf(success: str, t_f: str, t_out: float, where: str) -> float:
+    """A trial's finishing time from its CSV cells, ``math.inf`` for a failure (beyond
+    T_out)."""
+    if success not in ("True", "False"):
+        raise AnalysisError(f"{where}: success {success!r}: expected True or False")
+    if success == "False":
+        return math.inf
+    try:
+        value = float(t_f)
+    except ValueError:
+        raise AnalysisError(f"{where}: T_f {t_f!r} of a success: expected seconds") from None
+    if not 0.0 <= value <= t_out:
+        raise AnalysisError(f"{where}: T_f {value:g} s: expected 0 to T_out {t_out:g} s "
+                            "(another T_out? --t-out)")
+    return value
+
+
+def read_rows(csvs: list[Path], t_out: float) -> tuple[list[int], list[float], list[float]]:
+    """(seeds, rehearsed T_f, simulated T_f) of the comparison CSVs."""
+    seeds: list[int] = []
+    rehearsed: list[float] = []
+    paired: list[float] = []
+    for path in csvs:
+        with path.open(encoding="utf-8", newline="") as f:
+            reader = csv.DictReader(f)
+            lacking = [c for c in COLUMNS if c not in (reader.fieldnames or [])]
+            if lacking:
+                raise AnalysisError(f"{path}: no column {', '.join(lacking)} "
+                                    f"(expected {', '.join(COLUMNS)})")
+            for line, row in enumerate(reader, start=2):
+                where = f"{path}:{line}"
+                if not row["seed"].isdigit():
+                    raise AnalysisError(f"{where}: seed {row['seed']!r}: expected an integer "
+                                        ">= 0")
+                seeds.append(int(row["seed"]))
+                rehearsed.append(t_f_or_inf(row["rehearsal_success"], row["rehearsal_t_f_s"],
+                                            t_out, where))
+                paired.append(t_f_or_inf(row["sim_success"], row["sim_t_f_s"], t_out, where))
+    if not seeds:
+        raise AnalysisError(f"no rows in {', '.join(map(str, csvs))}")
+    if len(set(seeds)) != len(seeds):
+        raise AnalysisError(f"a seed appears twice in {seeds}")
+    return seeds, rehearsed, paired
 
 
 def analyse(csvs: list[Path], population: int, robots: int, t_out: float, out: Path) -> int:
@@ -157,19 +204,13 @@ def analyse(csvs: list[Path], population: int, robots: int, t_out: float, out: P
     from colcos_experiments import engine, stats
     from colcos_interfaces_py import world as world_config
 
-    rows = []
-    for path in csvs:
-        with path.open(encoding="utf-8", newline="") as f:
-            rows += list(csv.DictReader(f))
-    if not rows:
-        print(f"rehearsal_vs_sim: no rows in {', '.join(map(str, csvs))}", file=sys.stderr)
+    try:
+        if population < 1:
+            raise AnalysisError(f"--population {population}: expected an integer >= 1")
+        seeds, rehearsed, paired = read_rows(csvs, t_out)
+    except (AnalysisError, OSError) as err:
+        print(f"rehearsal_vs_sim: {err}", file=sys.stderr)
         return 2
-    seeds = [int(r["seed"]) for r in rows]
-    if len(set(seeds)) != len(seeds):
-        print(f"rehearsal_vs_sim: a seed appears twice in {seeds}", file=sys.stderr)
-        return 2
-    rehearsed = [t_f_or_inf(r["rehearsal_success"], r["rehearsal_t_f_s"]) for r in rows]
-    paired = [t_f_or_inf(r["sim_success"], r["sim_t_f_s"]) for r in rows]
     config = world_config.load(ROOT / "config" / "paper.yaml",
                                {"robots.count": robots, "trial.t_out_s": t_out})
     started = time.monotonic()
@@ -190,9 +231,9 @@ def analyse(csvs: list[Path], population: int, robots: int, t_out: float, out: P
         "robots": robots, "t_out_s": t_out, "seeds": seeds, "population_seeds": population,
         "rehearsal": side(rehearsed), "paired_simulation": side(paired),
         "engine": side(engine_t_f),
-        "rehearsal_vs_engine": stats.rank_sum(rehearsed, engine_t_f),
-        "paired_simulation_vs_engine": stats.rank_sum(paired, engine_t_f),
-        "rehearsal_vs_paired_simulation": stats.rank_sum(rehearsed, paired),
+        "rehearsal_vs_engine": asdict(stats.rank_sum(rehearsed, engine_t_f)),
+        "paired_simulation_vs_engine": asdict(stats.rank_sum(paired, engine_t_f)),
+        "rehearsal_vs_paired_simulation": asdict(stats.rank_sum(rehearsed, paired)),
         "rehearsal_sooner_than_its_simulation": sum(r < s for r, s in zip(rehearsed, paired)),
     }
     out.mkdir(parents=True, exist_ok=True)
@@ -207,7 +248,7 @@ def analyse(csvs: list[Path], population: int, robots: int, t_out: float, out: P
         t = report[key]
         print(f"{key}: P(first sooner) {t['a_below']:.2f}, z {t['z']:.2f}, p {t['p']:.3f}")
     print(f"a rehearsal sooner than its own seed's simulation: "
-          f"{report['rehearsal_sooner_than_its_simulation']} of {len(rows)}")
+          f"{report['rehearsal_sooner_than_its_simulation']} of {len(seeds)}")
     ecdf_figure(out / "t_f_ecdf.png", {"rehearsal": rehearsed, "its seeds simulated": paired,
                                        f"engine, seeds 1-{population}": engine_t_f}, t_out)
     print(f"wrote {out / 'analysis.json'}, {out / 't_f_ecdf.png'}")

@@ -219,3 +219,24 @@ def test_rig_start_waits_for_a_named_status_listener(procs, tmp_path, ros_env):
     log = arena.log_path.read_text()
     assert "all robots present; trial starts" in log
     assert "starting although" not in log
+
+
+def test_rig_start_up_ends_when_a_named_status_listener_never_comes(procs, tmp_path, ros_env):
+    path, _ = rig_world(tmp_path, startup_timeout_s=3.0)
+    arena = procs.start("arena", [str(BIN / "colcos-arena"), "--config", str(path), "--out",
+                                  str(tmp_path / "run"), "--wait-for-status-listener",
+                                  "serial_bridge"])
+    tracker = FakeTracker(ROBOTS, int(ros_env["ROS_DOMAIN_ID"]))
+    try:
+        tracker.poses.update(robot_1=(0.30, 0.20, 0.0), robot_2=(1.10, 0.60, 0.0))
+        assert tracker.spin_until(lambda: arena.poll() is not None, 30.0)
+    finally:
+        tracker.close()
+    assert arena.returncode == 1, arena.log_path.read_text()
+    message = ("start-up timeout after 3.0 s: serial_bridge not listening to /arena/status "
+               "(--wait-for-status-listener)")
+    assert message in arena.log_path.read_text()
+    record = json.loads((tmp_path / "run" / "result.json").read_text())
+    assert (record["phase"], record["failure"], record["reason"], record["robots_present"]) == (
+        "start-up", "start-up", message, ["robot_1", "robot_2"])
+    assert {s["state"] for s in tracker.statuses} == {"waiting"}

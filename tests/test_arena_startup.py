@@ -9,6 +9,7 @@ from colcos_arena.node.startup import (
     Barrier,
     Decision,
     Topic,
+    absent_listeners,
     commander_listens,
     unmatched_topics,
 )
@@ -97,8 +98,35 @@ def test_the_grace_counts_from_the_first_time_every_robot_was_there() -> None:
     assert barrier.robots_ready_at == 1.0
 
 
-def test_status_listener_nodes_get_the_startup_timeout_as_grace() -> None:
-    barrier = Barrier(created_at=0.0, startup_timeout_s=30.0, status_listeners=("bridge",))
-    assert barrier.check(1.0, [], ["/arena/status"]) == Decision(Action.WAIT)
-    assert barrier.check(30.875, [], ["/arena/status"]) == Decision(Action.WAIT)
-    assert barrier.check(31.0, [], []) == Decision(Action.START)
+def test_absent_listeners_are_the_named_nodes_not_subscribed_or_not_matched() -> None:
+    bridge = ("serial_bridge", "/")
+    assert absent_listeners(Topic("/arena/status", (bridge, RECORDER), 2),
+                            ("serial_bridge", "twin")) == ["twin"]
+    assert absent_listeners(Topic("/arena/status", (bridge,), 1), ("serial_bridge",)) == []
+    # A listener not matched yet: which one is not known, so every named node is absent.
+    assert absent_listeners(Topic("/arena/status", (bridge, RECORDER), 1),
+                            ("serial_bridge",)) == ["serial_bridge"]
+    assert absent_listeners(Topic("/arena/status", (), 0), ()) == []
+
+
+def test_an_absent_status_listener_is_waited_for_then_ends_the_start_up() -> None:
+    barrier = Barrier(created_at=0.0, startup_timeout_s=30.0,
+                      status_listeners=("serial_bridge",))
+    assert barrier.check(1.0, [], [], ["serial_bridge"]) == Decision(Action.WAIT)
+    assert barrier.check(31.0, [], [], ["serial_bridge"]) == Decision(Action.WAIT)  # 30 s
+    assert barrier.check(31.125, [], [], ["serial_bridge"]) == Decision(
+        Action.TIME_OUT, "start-up timeout after 30.0 s: serial_bridge not listening to "
+        "/arena/status (--wait-for-status-listener)")
+
+
+def test_a_status_listener_that_comes_lets_the_trial_start() -> None:
+    barrier = Barrier(created_at=0.0, startup_timeout_s=30.0,
+                      status_listeners=("serial_bridge",))
+    assert barrier.check(1.0, [], [], ["serial_bridge"]) == Decision(Action.WAIT)
+    assert barrier.check(20.0, [], [], []) == Decision(Action.START)
+    # Other listeners keep their own 3 s grace: a status listener does not lengthen it.
+    barrier = Barrier(created_at=0.0, startup_timeout_s=30.0,
+                      status_listeners=("serial_bridge",))
+    assert barrier.check(1.0, [], ["/clock"], []) == Decision(Action.WAIT)
+    assert barrier.check(4.0, [], ["/clock", "/arena/status"], []) == Decision(
+        Action.START_UNMATCHED, WARNING)

@@ -6,6 +6,7 @@ import csv
 import json
 import math
 from collections.abc import Callable
+from dataclasses import asdict
 from pathlib import Path
 from types import ModuleType
 
@@ -32,10 +33,20 @@ def write_csv(path: Path, rows: list[dict[str, object]]) -> Path:
 
 
 def test_a_failure_is_beyond_t_out(bench: ModuleType) -> None:
-    assert bench.t_f_or_inf("True", "12.5") == 12.5
-    assert bench.t_f_or_inf(True, 3.0) == 3.0
-    assert bench.t_f_or_inf("False", "") == math.inf
-    assert bench.t_f_or_inf("True", "") == math.inf  # no time: not a finish
+    assert bench.t_f_or_inf("True", "12.5", 400.0, "x") == 12.5
+    assert bench.t_f_or_inf("True", "400", 400.0, "x") == 400.0
+    assert bench.t_f_or_inf("False", "", 400.0, "x") == math.inf
+
+
+@pytest.mark.parametrize("success, t_f, match", [
+    ("true", "1.0", "x:3: success 'true': expected True or False"),
+    ("True", "", "x:3: T_f '' of a success: expected seconds"),
+    ("True", "400.5", "x:3: T_f 400.5 s: expected 0 to T_out 400 s"),
+    ("True", "-1", "x:3: T_f -1 s: expected 0 to T_out 400 s"),
+])
+def test_cells_it_cannot_read_are_refused(bench: ModuleType, success, t_f, match) -> None:
+    with pytest.raises(bench.AnalysisError, match=match):
+        bench.t_f_or_inf(success, t_f, 400.0, "x:3")
 
 
 def test_the_analysis_compares_with_the_engine_over_the_population(bench, tmp_path) -> None:
@@ -61,23 +72,34 @@ def test_the_analysis_compares_with_the_engine_over_the_population(bench, tmp_pa
     assert report["paired_simulation"] == {"n": 3, "successes": 2, "median_t_f_s": 30.0}
     assert report["engine"]["n"] == 5
     assert report["engine"]["successes"] == sum(map(math.isfinite, engine_t_f))
-    assert report["rehearsal_vs_engine"] == pytest.approx(stats.rank_sum(rehearsed, engine_t_f))
-    assert report["rehearsal_vs_paired_simulation"] == pytest.approx(
-        stats.rank_sum(rehearsed, paired))
+    median = sorted(engine_t_f)[2]
+    assert report["engine"]["median_t_f_s"] == (median if math.isfinite(median) else None)
+    assert report["rehearsal_vs_engine"] == asdict(stats.rank_sum(rehearsed, engine_t_f))
+    assert report["paired_simulation_vs_engine"] == asdict(stats.rank_sum(paired, engine_t_f))
+    assert report["rehearsal_vs_paired_simulation"] == asdict(stats.rank_sum(rehearsed, paired))
     assert report["rehearsal_sooner_than_its_simulation"] == 2  # 5 < 30 and 9 < inf
     assert (out / "t_f_ecdf.png").stat().st_size > 1000
 
 
-def test_no_rows_or_a_seed_twice_is_refused(bench, tmp_path, capsys) -> None:
-    empty = write_csv(tmp_path / "empty.csv", [])
-    assert bench.analyse([empty], 5, 2, 40.0, tmp_path / "out") == 2
-    assert "no rows in" in capsys.readouterr().err
+def test_csvs_and_options_it_cannot_use_are_refused(bench, tmp_path, capsys) -> None:
     row = {"seed": 3, "rehearsal_success": True, "rehearsal_t_f_s": 1.0, "sim_success": True,
            "sim_t_f_s": 2.0}
-    twice = write_csv(tmp_path / "twice.csv", [row, row])
-    assert bench.analyse([twice], 5, 2, 40.0, tmp_path / "out") == 2
-    assert "a seed appears twice in [3, 3]" in capsys.readouterr().err
-    assert not (tmp_path / "out").exists()
+    out = tmp_path / "out"
+    cases = [
+        ([write_csv(tmp_path / "empty.csv", [])], 5, "no rows in"),
+        ([write_csv(tmp_path / "twice.csv", [row, row])], 5, "a seed appears twice in [3, 3]"),
+        ([write_csv(tmp_path / "seed.csv", [{**row, "seed": "x"}])], 5,
+         "seed.csv:2: seed 'x': expected an integer >= 0"),
+        ([write_csv(tmp_path / "ok.csv", [row])], 0, "--population 0: expected an integer >= 1"),
+        ([tmp_path / "missing.csv"], 5, "missing.csv"),
+    ]
+    narrow = tmp_path / "narrow.csv"
+    narrow.write_text("seed,rehearsal_success\n1,True\n", encoding="utf-8")
+    cases.append(([narrow], 5, "narrow.csv: no column rehearsal_t_f_s, sim_success, sim_t_f_s"))
+    for csvs, population, message in cases:
+        assert bench.analyse(csvs, population, 2, 40.0, out) == 2
+        assert message in capsys.readouterr().err
+    assert not out.exists()
 
 
 def test_rehearsals_that_all_failed_have_no_median(bench, tmp_path) -> None:

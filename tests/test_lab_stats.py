@@ -7,52 +7,53 @@ import math
 
 import pytest
 
-from colcos_experiments.stats import rank_sum
+from colcos_experiments.stats import RankSum, rank_sum
 
 INF = math.inf
 
 
 def test_every_value_of_one_side_below_the_other() -> None:
     result = rank_sum([1.0, 2.0], [3.0, 4.0])
-    assert (result["u"], result["a_below"]) == (0.0, 1.0)
-    assert result["p"] == pytest.approx(0.2452781168067728, rel=1e-12)
+    assert (result.u, result.a_below) == (0.0, 1.0)
+    assert result.p == pytest.approx(0.2452781168067728, rel=1e-12)
+    assert result.z == pytest.approx(-1.5 / math.sqrt(5 / 3), rel=1e-12)  # < 0: a sooner
     # Swapped: the same p, the other direction.
     swapped = rank_sum([3.0, 4.0], [1.0, 2.0])
-    assert (swapped["u"], swapped["a_below"]) == (4.0, 0.0)
-    assert swapped["p"] == pytest.approx(result["p"], rel=1e-12)
-    assert swapped["z"] == pytest.approx(-result["z"], rel=1e-12)
+    assert (swapped.u, swapped.a_below) == (4.0, 0.0)
+    assert swapped.p == pytest.approx(result.p, rel=1e-12)
+    assert swapped.z == pytest.approx(-result.z, rel=1e-12)
 
 
 def test_failures_tie_with_each_other_above_every_success() -> None:
     # Pairs with a > b: inf > 2, inf > 3, and inf = inf counts a half.
     result = rank_sum([INF, 1.0], [INF, 2.0, 3.0])
-    assert result["u"] == 2.5
-    assert result["a_below"] == pytest.approx(1 - 2.5 / 6, rel=1e-12)
-    assert (result["z"], result["p"]) == (0.0, 1.0)  # within the continuity correction
+    assert result.u == 2.5
+    assert result.a_below == pytest.approx(1 - 2.5 / 6, rel=1e-12)
+    assert (result.z, result.p) == (0.0, 1.0)  # within the continuity correction
 
 
 def test_ties_and_failures_on_both_sides() -> None:
     result = rank_sum([1, 2, 2, 3, 7, 7, 7], [2, 3, 3, 5, INF, INF])
-    assert result["u"] == 15.0
-    assert result["p"] == pytest.approx(0.42363416957896616, rel=1e-12)
+    assert result.u == 15.0
+    assert result.p == pytest.approx(0.42363416957896616, rel=1e-12)
 
 
 def test_the_rehearsals_of_seeds_1_to_10_against_their_simulations() -> None:
     rehearsed = [66.8, 33.4, 205.8, INF, 140.6, 66.6, 77.2, 80.8, 222.2, 194.8]
     simulated = [248.6, 134.2, 238.4, 311.0, 143.2, 92.4, 101.2, 194.6, 284.0, 395.2]
     result = rank_sum(rehearsed, simulated)
-    assert (result["u"], result["a_below"]) == (28.0, 0.72)
-    assert result["p"] == pytest.approx(0.10410988966022681, rel=1e-12)
+    assert (result.u, result.a_below) == (28.0, 0.72)
+    assert result.p == pytest.approx(0.10410988966022681, rel=1e-12)
 
 
 def test_all_values_equal_is_no_difference() -> None:
-    assert rank_sum([5.0, 5.0], [5.0]) == {"u": 1.0, "z": 0.0, "p": 1.0, "a_below": 0.5}
-    assert rank_sum([INF], [INF, INF]) == {"u": 1.0, "z": 0.0, "p": 1.0, "a_below": 0.5}
+    assert rank_sum([5.0, 5.0], [5.0]) == RankSum(u=1.0, z=0.0, p=1.0, a_below=0.5)
+    assert rank_sum([INF], [INF, INF]) == RankSum(u=1.0, z=0.0, p=1.0, a_below=0.5)
 
 
 def test_one_value_a_side() -> None:
     result = rank_sum([1.0], [2.0])
-    assert (result["u"], result["a_below"], result["p"]) == (0.0, 1.0, 1.0)
+    assert (result.u, result.a_below, result.p) == (0.0, 1.0, 1.0)
 
 
 @pytest.mark.parametrize("a, b, match", [

@@ -110,7 +110,7 @@ def test_a_lossy_rehearsal_with_a_hidden_marker_and_a_restarted_display_succeeds
     # The hidden marker (robot_2's, on its longer way: robot_1's release is not refused as
     # lost): robot_2 lost once by the arena, tracked again. The arena started once the twin
     # and the bridge listened: the twin heard the first running status.
-    assert "(heard 0.0 s into it)" in (out / "logs" / "twin.log").read_text()
+    assert json.loads((out / "twin.json").read_text())["start_heard_s"] == 0.0
     robot_2 = next(r for r in result["tracking"]["robots"] if r["name"] == "robot_2")
     assert (robot_2["times_lost"], robot_2["lost"], result["tracking"]["lost"]) == (1, False, [])
     assert rehearsal["lost_events"] == 1
@@ -176,7 +176,7 @@ def test_a_silent_radio_ends_the_trial_with_the_robot_unresponsive(procs, tmp_pa
     result, rehearsal = record_of(out)
     assert rc == 0
     # The arena started once the twin listened: the twin heard the first running status.
-    assert "(heard 0.0 s into it)" in (out / "logs" / "twin.log").read_text()
+    assert json.loads((out / "twin.json").read_text())["start_heard_s"] == 0.0
     assert result["success"] is False
     assert result["reason"] == "unresponsive: robot_2; no robot on goal 1"
     assert [r["responsive"] for r in result["robots"]] == [True, False]

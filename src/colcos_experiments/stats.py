@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -54,14 +55,23 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "failures": dict(sorted(failures.items()))}
 
 
-def rank_sum(a: Sequence[float], b: Sequence[float]) -> dict[str, float]:
+@dataclass(frozen=True)
+class RankSum:
+    """A rank-sum test of ``a`` against ``b`` (:func:`rank_sum`)."""
+
+    u: float  # pairs (a_i, b_j) with a_i > b_j, ties counting a half
+    z: float  # (u - its mean) / its standard error, continuity-corrected; < 0: a sooner
+    p: float  # two-sided
+    a_below: float  # the chance that a trial of a finishes before one of b, ties a half
+
+
+def rank_sum(a: Sequence[float], b: Sequence[float]) -> RankSum:
     """Mann-Whitney rank-sum test of finishing times ``a`` against ``b``: two-sided p by the
     normal approximation with the tie correction and a continuity correction of 1/2.
 
     A failed trial counts as ``math.inf`` (censored at a common T_out: it ties with every
     other failure and ranks above every success), so a rank test needs no model of the
-    censoring. ``a_below``: the chance that a trial of ``a`` finishes before one of ``b``,
-    ties counting a half (0.5: neither is faster). Each side needs a value.
+    censoring. ``a_below`` 0.5: neither side is faster. Each side needs a value.
     """
     x = np.asarray(a, dtype=np.float64)
     y = np.asarray(b, dtype=np.float64)
@@ -69,20 +79,19 @@ def rank_sum(a: Sequence[float], b: Sequence[float]) -> dict[str, float]:
         raise ValueError(f"rank_sum needs values on both sides, got {x.size} and {y.size}")
     if np.isnan(x).any() or np.isnan(y).any():
         raise ValueError("rank_sum: NaN among the values (a failure is math.inf)")
-    both = np.concatenate([x, y])
-    values, inverse, counts = np.unique(both, return_inverse=True, return_counts=True)
-    # Average ranks (1-based) of each distinct value.
-    top = np.cumsum(counts)
-    ranks = (top - (counts - 1) / 2.0)[inverse]
+    _, inverse, counts = np.unique(np.concatenate([x, y]), return_inverse=True,
+                                   return_counts=True)
+    ranks = (np.cumsum(counts) - (counts - 1) / 2.0)[inverse]  # average ranks, from 1
     n1, n2 = x.size, y.size
     n = n1 + n2
-    u_above = float(ranks[:n1].sum() - n1 * (n1 + 1) / 2.0)  # pairs with a > b, ties 1/2
+    u = float(ranks[:n1].sum() - n1 * (n1 + 1) / 2.0)
+    a_below = 1.0 - u / (n1 * n2)
     mean = n1 * n2 / 2.0
     ties = float(np.sum(counts.astype(np.float64) ** 3 - counts))
     var = n1 * n2 / 12.0 * ((n + 1) - ties / (n * (n - 1)))
     if var <= 0.0:  # every value equal
-        return {"u": u_above, "z": 0.0, "p": 1.0, "a_below": 0.5}
-    z = (u_above - mean - math.copysign(0.5, u_above - mean) * (u_above != mean)) / \
-        math.sqrt(var)
-    return {"u": u_above, "z": z, "p": math.erfc(abs(z) / math.sqrt(2.0)),
-            "a_below": 1.0 - u_above / (n1 * n2)}
+        return RankSum(u, 0.0, 1.0, a_below)
+    shift = u - mean
+    corrected = math.copysign(max(abs(shift) - 0.5, 0.0), shift)
+    z = corrected / math.sqrt(var)
+    return RankSum(u, z, math.erfc(abs(z) / math.sqrt(2.0)), a_below)

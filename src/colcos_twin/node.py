@@ -107,6 +107,7 @@ class TwinNode(Node):
         self.t0 = time.monotonic()
         self.last_tick = 0.0
         self.trial_start: float | None = None
+        self.start_heard_s: float | None = None  # the trial's sim time in the first status
         self.sensed: Sensed | None = None  # this tick's sensing (made when a reply is due)
         self.asked: dict[str, float] = {}  # robot: when its latest telemetry was made
         self.commands = {r: 0 for r in self.robots}
@@ -179,6 +180,7 @@ class TwinNode(Node):
         state, elapsed = codec.decode_trial(msg)
         if state == names.STATE_RUNNING:
             self.trial_start = self.now() - elapsed  # a late status still dates the start
+            self.start_heard_s = elapsed
             self.radio.start_faults(self.trial_start)
             self.get_logger().info(f"trial started at {self.trial_start:.2f} s (heard "
                                    f"{elapsed:.1f} s into it); faults count from then")
@@ -290,7 +292,8 @@ class TwinNode(Node):
                 "pty_write_failures": self.pty_full, "display_surfaces": self.surfaces,
                 "camera_frames_skipped": self.frames_skipped,
                 "camera_rate_hz": self.setup.config.camera.rate_hz,
-                "trial_started_s": self.trial_start, "ran_s": self.now()}
+                "trial_started_s": self.trial_start, "start_heard_s": self.start_heard_s,
+                "ran_s": self.now()}
 
     def close(self) -> None:
         """Stop the camera, write the report and the true paths (if asked), give the

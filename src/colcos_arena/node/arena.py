@@ -70,7 +70,8 @@ class ArenaNode(Node):
 
     ``wait_for``: nodes that must listen to every topic we publish before the trial starts;
     ``status_listeners``: nodes that must listen to ``/arena/status`` before it starts (in rig
-    mode the serial bridge, which passes readings and commands only while the trial runs);
+    mode the serial bridge, which passes readings and commands only while the trial runs;
+    without them the start-up times out);
     ``wait_for_recorder``: in lockstep, a step is over only once the recorder has every
     message of it (``colcos_arena.node.recording``); ``pace``: lockstep at most that many
     times real time (0: as fast as the robots answer; ``colcos_arena.node.pacing``).
@@ -156,9 +157,10 @@ class ArenaNode(Node):
     def _check_startup(self) -> None:
         missing = self.endpoints.missing_robots(self.tracked.have())
         self.missing = missing
-        unmatched = [] if missing else self.endpoints.unmatched(
-            self.barrier.wait_for, self.barrier.status_listeners)
-        decision = self.barrier.check(time.monotonic(), missing, unmatched)
+        unmatched = [] if missing else self.endpoints.unmatched(self.barrier.wait_for)
+        absent = [] if missing else self.endpoints.absent_status_listeners(
+            self.barrier.status_listeners)
+        decision = self.barrier.check(time.monotonic(), missing, unmatched, absent)
         if decision.action is startup.Action.WAIT:
             return
         self.startup_timer.cancel()

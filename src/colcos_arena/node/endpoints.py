@@ -111,22 +111,23 @@ class Endpoints:
                      for i in range(len(self.robots))]
         return [r for r, ok in zip(self.robots, ready) if not ok]
 
-    def unmatched(self, wait_for: Collection[str],
-                  status_listeners: Collection[str] = ()) -> list[str]:
+    def unmatched(self, wait_for: Collection[str]) -> list[str]:
         """Topics we publish with a listener not matched yet, or without every ``wait_for``
-        node among their listeners; ``/arena/status`` also until every ``status_listeners``
-        node subscribes to it; and, with the recorder in the lockstep barrier, its answer
-        topic until our subscription has matched a publisher of it."""
+        node among their listeners; and, with the recorder in the lockstep barrier, its
+        answer topic until our subscription has matched a publisher of it."""
         extra = [] if self.step_sent_pub is None else [self.step_sent_pub]
         topics = startup.unmatched_topics([self._topic(p) for p in (
             *self._step_publishers(), *extra)], wait_for)
-        if self.status_pub.topic_name not in topics:
-            topics += startup.unmatched_topics([self._topic(self.status_pub)],
-                                               status_listeners)
         if (self.step_recorded_sub is not None
                 and self.step_recorded_sub.get_publisher_count() < 1):
             topics.append(self.step_recorded_sub.topic_name)
         return topics
+
+    def absent_status_listeners(self, nodes: Collection[str]) -> list[str]:
+        """The ``nodes`` not yet subscribed to ``/arena/status`` and matched."""
+        if not nodes:
+            return []
+        return startup.absent_listeners(self._topic(self.status_pub), nodes)
 
     def _commanders(self, i: int) -> set[startup.Participant]:
         return {(e.node_name, e.node_namespace) for e in

@@ -54,8 +54,9 @@ def _parse(argv: list[str]) -> argparse.Namespace:
                         metavar="NODE",
                         help="do not start the trial before node NODE subscribes to "
                         f"{names.ARENA_STATUS}, e.g. {names.SERIAL_BRIDGE_NODE} in rig mode: "
-                        "the bridge passes readings and commands only while the trial runs "
-                        "(repeatable)")
+                        "the bridge passes readings and commands only while the trial runs; "
+                        "still absent trial.startup_timeout_s after every robot was there: exit "
+                        "1 (repeatable)")
     parser.add_argument("--wait-for-recorder", action="store_true",
                         help=f"a recorder ({names.BAG_RECORDER_NODE}) takes part: the trial "
                         "starts once it listens to every topic the arena publishes, and in "

@@ -14,6 +14,8 @@ import enum
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
+from colcos_interfaces_py import names
+
 _LISTENER_GRACE_S = 3.0  # start-up: how long to wait for other listeners to be matched
 
 Participant = tuple[str, str]  # (node name, namespace)
@@ -44,6 +46,15 @@ def unmatched_topics(topics: Sequence[Topic], wait_for: Collection[str]) -> list
             or not {name for name, _ in t.listeners}.issuperset(wait_for)]
 
 
+def absent_listeners(topic: Topic, nodes: Collection[str]) -> list[str]:
+    """The ``nodes`` that do not subscribe to ``topic`` yet; all of them while a listener of
+    it is not matched (which one is not known)."""
+    if topic.matched < len(topic.listeners):
+        return list(nodes)
+    present = {name for name, _ in topic.listeners}
+    return [n for n in nodes if n not in present]
+
+
 class Action(enum.Enum):
     """What the barrier decided."""
 
@@ -72,18 +83,28 @@ class Barrier:
         self.wait_for = tuple(wait_for)
         self.status_listeners = tuple(status_listeners)
         self.rig = rig
-        # Listeners get this long from the moment every robot is there; nodes waited for by
-        # name get the start-up timeout.
-        named = self.wait_for or self.status_listeners
-        self.grace_s = startup_timeout_s if named else grace_s
+        # Listeners get this long from the moment every robot is there; --wait-for-listener
+        # nodes get the start-up timeout.
+        self.grace_s = startup_timeout_s if self.wait_for else grace_s
         self.robots_ready_at = 0.0
 
-    def check(self, now: float, missing: Sequence[str], unmatched: Sequence[str]) -> Decision:
-        """Decide at ``now``, with the ``missing`` robots and the ``unmatched`` topics (only
-        looked at once no robot is missing)."""
+    def check(self, now: float, missing: Sequence[str], unmatched: Sequence[str],
+              absent: Sequence[str] = ()) -> Decision:
+        """Decide at ``now``, with the ``missing`` robots, the ``unmatched`` topics and the
+        ``absent`` status listeners (both only looked at once no robot is missing).
+
+        A status listener (``--wait-for-status-listener``, e.g. a serial bridge, without
+        which the robots get no readings) still absent ``startup_timeout_s`` after every
+        robot was there ends the start-up like a missing robot."""
         if not missing:
             if not self.robots_ready_at:
                 self.robots_ready_at = now
+            if absent:
+                if now - self.robots_ready_at <= self.startup_timeout_s:
+                    return Decision(Action.WAIT)
+                return Decision(Action.TIME_OUT, (
+                    f"start-up timeout after {self.startup_timeout_s} s: {', '.join(absent)} "
+                    f"not listening to {names.ARENA_STATUS} (--wait-for-status-listener)"))
             if unmatched and now - self.robots_ready_at < self.grace_s:
                 return Decision(Action.WAIT)  # a moment for other listeners' discovery
             if unmatched:

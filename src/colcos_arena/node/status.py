@@ -58,8 +58,9 @@ def values(sim: Simulation, *, running: bool, real_time_factor: float, late_comm
         "real_time_factor": f"{real_time_factor:.2f}", "late_commands": str(late_commands),
         "rejected_messages": str(rejected),
         names.STATUS_DONE_ROBOTS: _names(done),
-        names.STATUS_ASSIGNED_GOALS: ", ".join(f"{names.robot_name(int(i) + 1)}:{int(assigned[i])}"
-                                    for i in done if assigned[i] >= 0),
+        names.STATUS_ASSIGNED_GOALS: ", ".join(
+            f"{names.robot_name(int(i) + 1)}:{int(assigned[i])}" for i in done
+            if assigned[i] >= 0),
         names.STATUS_UNRESPONSIVE_ROBOTS: _names(np.flatnonzero(~sim.responsive[0])),
     }
     if lost is not None:
