@@ -14,7 +14,11 @@ like bench_ros.py. Results: docs/rig.md ("Rehearsal against simulation").
 compares the rehearsals' finishing times of one or more comparison CSVs (the same world,
 robots and T_out) with the batch engine's over seeds 1..K of that world, and the paired
 simulations' with the same: a rank-sum test each (``stats.rank_sum``; a failure is a T_f
-beyond T_out), printed, written to OUT/analysis.json and drawn as OUT/t_f_ecdf.png.
+beyond T_out), printed, written to OUT/analysis.json and drawn as OUT/t_f_ecdf.png. With
+``--per-seed M`` it also runs, for each rehearsed seed, M engine trials from that seed's
+start poses with other robots' random streams, and ranks the rehearsal and the seed's
+simulation among them (``stats.mid_rank``; uniform if each is drawn like them:
+``stats.uniform_mean``).
 """
 
 from __future__ import annotations
@@ -73,9 +77,13 @@ def main() -> int:
                         "the engine's finishing times over --population seeds")
     parser.add_argument("--population", type=int, default=400, metavar="K",
                         help="--analyse: the engine's seeds 1..K (default 400)")
+    parser.add_argument("--per-seed", type=int, default=0, metavar="M",
+                        help="--analyse: also M engine trials from each rehearsed seed's start "
+                        "poses with other random streams (default 0: none)")
     args = parser.parse_args()
     if args.analyse:
-        return analyse(args.analyse, args.population, args.robots, args.t_out, args.out)
+        return analyse(args.analyse, args.population, args.robots, args.t_out, args.out,
+                       per_seed=args.per_seed)
     code = rerun_isolated()
     if code is not None:
         return code
@@ -199,14 +207,61 @@ def read_rows(csvs: list[Path], t_out: float) -> tuple[list[int], list[float], l
     return seeds, rehearsed, paired
 
 
-def analyse(csvs: list[Path], population: int, robots: int, t_out: float, out: Path) -> int:
+STREAMS_FROM = 1_000_000  # --per-seed: the engine's trials take seeds from here on
+
+
+def engine_t_f(config: Any, seeds: list[int]) -> list[float]:
+    """The batch engine's T_f of ``config`` for each of ``seeds`` (inf: a failure)."""
+    from colcos_experiments import engine
+
+    sim = engine.run(config, seeds).sim
+    return [sim.trial_time_s(i) if sim.success[i] else math.inf for i in range(len(seeds))]
+
+
+def per_seed_ranks(seeds: list[int], rehearsed: list[float], paired: list[float],
+                   trials: int, robots: int, t_out: float) -> dict[str, Any]:
+    """For each seed: ``trials`` engine trials from its start poses with the random streams
+    of seeds STREAMS_FROM..; the rehearsal's and the simulation's mid-rank among them."""
+    from colcos_arena import placement
+    from colcos_experiments import stats
+    from colcos_interfaces_py import world as world_config
+    from colcos_interfaces_py.spec import DEFAULT_SPEC
+
+    streams = list(range(STREAMS_FROM, STREAMS_FROM + trials))
+    rows = []
+    for seed, r, s in zip(seeds, rehearsed, paired):
+        base = world_config.load(ROOT / "config" / "paper.yaml", {
+            "robots.count": robots, "trial.t_out_s": t_out, "trial.seed": seed})
+        poses = placement.initial_poses(base, DEFAULT_SPEC)
+        sample = engine_t_f(world_config.load(ROOT / "config" / "paper.yaml", {
+            "robots.count": robots, "trial.t_out_s": t_out,
+            "robots.poses": poses.tolist()}), streams)
+        median = float(np.median(sample))
+        rows.append({"seed": seed, "rehearsal_t_f_s": r if math.isfinite(r) else None,
+                     "sim_t_f_s": s if math.isfinite(s) else None,
+                     "median_t_f_s": median if math.isfinite(median) else None,
+                     "successes": sum(map(math.isfinite, sample)),
+                     "rehearsal_rank": stats.mid_rank(r, sample),
+                     "sim_rank": stats.mid_rank(s, sample)})
+        print(f"  seed {seed}: from its start poses, median T_f {median:.1f} s over {trials}; "
+              f"rehearsal at rank {rows[-1]['rehearsal_rank']:.2f}, simulation at "
+              f"{rows[-1]['sim_rank']:.2f}", flush=True)
+    return {"trials_per_seed": trials, "seeds": rows,
+            "rehearsal_ranks": asdict(stats.uniform_mean([r["rehearsal_rank"] for r in rows])),
+            "sim_ranks": asdict(stats.uniform_mean([r["sim_rank"] for r in rows]))}
+
+
+def analyse(csvs: list[Path], population: int, robots: int, t_out: float, out: Path,
+            per_seed: int = 0) -> int:
     """The rehearsals' T_f against the engine's distribution (module docstring)."""
-    from colcos_experiments import engine, stats
+    from colcos_experiments import stats
     from colcos_interfaces_py import world as world_config
 
     try:
         if population < 1:
             raise AnalysisError(f"--population {population}: expected an integer >= 1")
+        if per_seed < 0:
+            raise AnalysisError(f"--per-seed {per_seed}: expected an integer >= 0")
         seeds, rehearsed, paired = read_rows(csvs, t_out)
     except (AnalysisError, OSError) as err:
         print(f"rehearsal_vs_sim: {err}", file=sys.stderr)
@@ -216,9 +271,7 @@ def analyse(csvs: list[Path], population: int, robots: int, t_out: float, out: P
     started = time.monotonic()
     print(f"the engine: {population} trials of the paper's world, N = {robots}, "
           f"T_out {t_out:g} s ...", flush=True)
-    sim = engine.run(config, list(range(1, population + 1))).sim
-    engine_t_f = [sim.trial_time_s(i) if sim.success[i] else math.inf
-                  for i in range(population)]
+    population_t_f = engine_t_f(config, list(range(1, population + 1)))
     print(f"  {time.monotonic() - started:.0f} s", flush=True)
 
     def side(values: list[float]) -> dict[str, Any]:
@@ -230,12 +283,15 @@ def analyse(csvs: list[Path], population: int, robots: int, t_out: float, out: P
     report = {
         "robots": robots, "t_out_s": t_out, "seeds": seeds, "population_seeds": population,
         "rehearsal": side(rehearsed), "paired_simulation": side(paired),
-        "engine": side(engine_t_f),
-        "rehearsal_vs_engine": asdict(stats.rank_sum(rehearsed, engine_t_f)),
-        "paired_simulation_vs_engine": asdict(stats.rank_sum(paired, engine_t_f)),
+        "engine": side(population_t_f),
+        "rehearsal_vs_engine": asdict(stats.rank_sum(rehearsed, population_t_f)),
+        "paired_simulation_vs_engine": asdict(stats.rank_sum(paired, population_t_f)),
         "rehearsal_vs_paired_simulation": asdict(stats.rank_sum(rehearsed, paired)),
         "rehearsal_sooner_than_its_simulation": sum(r < s for r, s in zip(rehearsed, paired)),
     }
+    if per_seed:
+        print(f"the engine from each seed's start poses, {per_seed} trials each ...", flush=True)
+        report["per_seed"] = per_seed_ranks(seeds, rehearsed, paired, per_seed, robots, t_out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "analysis.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
     for key in ("rehearsal", "paired_simulation", "engine"):
@@ -249,8 +305,14 @@ def analyse(csvs: list[Path], population: int, robots: int, t_out: float, out: P
         print(f"{key}: P(first sooner) {t['a_below']:.2f}, z {t['z']:.2f}, p {t['p']:.3f}")
     print(f"a rehearsal sooner than its own seed's simulation: "
           f"{report['rehearsal_sooner_than_its_simulation']} of {len(seeds)}")
+    if per_seed:
+        for key in ("rehearsal_ranks", "sim_ranks"):
+            u = report["per_seed"][key]
+            print(f"{key} among their seeds' engine trials: mean {u['mean']:.2f} (0.5: drawn "
+                  f"alike), z {u['z']:.2f}, p {u['p']:.3f}")
     ecdf_figure(out / "t_f_ecdf.png", {"rehearsal": rehearsed, "its seeds simulated": paired,
-                                       f"engine, seeds 1-{population}": engine_t_f}, t_out)
+                                       f"engine, seeds 1-{population}": population_t_f},
+                t_out)
     print(f"wrote {out / 'analysis.json'}, {out / 't_f_ecdf.png'}")
     return 0
 

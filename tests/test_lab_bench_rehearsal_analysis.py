@@ -10,10 +10,13 @@ from dataclasses import asdict
 from pathlib import Path
 from types import ModuleType
 
+import numpy as np
 import pytest
 
+from colcos_arena import placement
 from colcos_experiments import engine, stats
 from colcos_interfaces_py import world as world_config
+from colcos_interfaces_py.spec import DEFAULT_SPEC
 from support import ROOT
 
 FIELDS = ["seed", "rehearsal_success", "rehearsal_t_f_s", "sim_success", "sim_t_f_s"]
@@ -112,3 +115,45 @@ def test_rehearsals_that_all_failed_have_no_median(bench, tmp_path) -> None:
     assert report["paired_simulation"] == {"n": 3, "successes": 3, "median_t_f_s": 15.0}
     assert report["rehearsal_vs_paired_simulation"]["a_below"] == 0.0
     assert report["rehearsal_sooner_than_its_simulation"] == 0
+
+
+def test_per_seed_ranks_among_trials_from_the_seeds_start_poses(bench, tmp_path) -> None:
+    rows = [{"seed": 2, "rehearsal_success": True, "rehearsal_t_f_s": 4.0, "sim_success": True,
+             "sim_t_f_s": 30.0},
+            {"seed": 5, "rehearsal_success": False, "rehearsal_t_f_s": "", "sim_success": False,
+             "sim_t_f_s": ""}]
+    out = tmp_path / "analysis"
+    assert bench.analyse([write_csv(tmp_path / "a.csv", rows)], 2, 2, 40.0, out,
+                         per_seed=4) == 0
+    per_seed = json.loads((out / "analysis.json").read_text())["per_seed"]
+    streams = list(range(bench.STREAMS_FROM, bench.STREAMS_FROM + 4))
+    expected = []
+    for seed, r, s in ((2, 4.0, 30.0), (5, math.inf, math.inf)):
+        base = world_config.load(ROOT / "config" / "paper.yaml", {
+            "robots.count": 2, "trial.t_out_s": 40.0, "trial.seed": seed})
+        poses = placement.initial_poses(base, DEFAULT_SPEC)
+        sim = engine.run(world_config.load(ROOT / "config" / "paper.yaml", {
+            "robots.count": 2, "trial.t_out_s": 40.0, "robots.poses": poses.tolist()}),
+            streams).sim
+        sample = [sim.trial_time_s(i) if sim.success[i] else math.inf for i in range(4)]
+        expected.append((stats.mid_rank(r, sample), stats.mid_rank(s, sample)))
+    assert per_seed["trials_per_seed"] == 4
+    assert [(r["seed"], r["rehearsal_rank"], r["sim_rank"]) for r in per_seed["seeds"]] == [
+        (2, *expected[0]), (5, *expected[1])]
+    assert per_seed["rehearsal_ranks"] == asdict(stats.uniform_mean([e[0] for e in expected]))
+    assert per_seed["sim_ranks"] == asdict(stats.uniform_mean([e[1] for e in expected]))
+    assert bench.analyse([write_csv(tmp_path / "b.csv", rows)], 2, 2, 40.0, out,
+                         per_seed=-1) == 2
+
+
+def test_start_poses_given_and_a_seeds_streams_are_that_seeds_trial(bench) -> None:
+    # What per-seed ranking rests on: a seed's trial is its start poses plus its streams.
+    for seed in (3, 8):
+        base = world_config.load(ROOT / "config" / "paper.yaml", {
+            "robots.count": 3, "trial.t_out_s": 60.0, "trial.seed": seed})
+        poses = placement.initial_poses(base, DEFAULT_SPEC)
+        given = world_config.load(ROOT / "config" / "paper.yaml", {
+            "robots.count": 3, "trial.t_out_s": 60.0, "robots.poses": poses.tolist()})
+        assert bench.engine_t_f(given, [seed]) == bench.engine_t_f(base, [seed])
+        a, b = engine.run(given, [seed]).sim, engine.run(base, [seed]).sim
+        np.testing.assert_array_equal(a.poses, b.poses)

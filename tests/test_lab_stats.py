@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from colcos_experiments.stats import RankSum, rank_sum
+from colcos_experiments.stats import RankSum, UniformMean, mid_rank, rank_sum, uniform_mean
 
 INF = math.inf
 
@@ -64,3 +64,27 @@ def test_one_value_a_side() -> None:
 def test_bad_input_is_refused(a, b, match) -> None:
     with pytest.raises(ValueError, match=match):
         rank_sum(a, b)
+
+
+def test_mid_rank_counts_ties_a_half() -> None:
+    assert mid_rank(2.0, [1.0, 2.0, 3.0, 4.0]) == 0.375  # 1 below, 1 tie
+    assert mid_rank(0.0, [1.0, 2.0]) == 0.0
+    assert mid_rank(9.0, [1.0, 2.0]) == 1.0
+    assert mid_rank(INF, [1.0, INF, INF, INF]) == 0.625  # failures tie with failures
+    with pytest.raises(ValueError, match="mid_rank needs a sample, got none"):
+        mid_rank(1.0, [])
+    with pytest.raises(ValueError, match="NaN among the values"):
+        mid_rank(math.nan, [1.0])
+
+
+def test_uniform_mean_of_ranks() -> None:
+    # Mean 0.75 of 3 ranks: z = 0.25 / sqrt(1 / 36) = 1.5.
+    result = uniform_mean([0.5, 0.75, 1.0])
+    assert (result.n, result.mean) == (3, 0.75)
+    assert result.z == pytest.approx(1.5, rel=1e-12)
+    assert result.p == pytest.approx(math.erfc(1.5 / math.sqrt(2.0)), rel=1e-12)
+    assert uniform_mean([0.5]) == UniformMean(1, 0.5, 0.0, 1.0)
+    with pytest.raises(ValueError, match="uniform_mean needs ranks, got none"):
+        uniform_mean([])
+    with pytest.raises(ValueError, match=r"ranks must lie in \[0, 1\], got \[1.5\]"):
+        uniform_mean([1.5])

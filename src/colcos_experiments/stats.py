@@ -95,3 +95,39 @@ def rank_sum(a: Sequence[float], b: Sequence[float]) -> RankSum:
     corrected = math.copysign(max(abs(shift) - 0.5, 0.0), shift)
     z = corrected / math.sqrt(var)
     return RankSum(u, z, math.erfc(abs(z) / math.sqrt(2.0)), a_below)
+
+
+def mid_rank(value: float, sample: Sequence[float]) -> float:
+    """Where ``value`` falls in ``sample``: the fraction below it, ties counting a half (0
+    below every value, 1 above every value; ``math.inf`` for a failure ties with failures)."""
+    s = np.asarray(sample, dtype=np.float64)
+    if s.size == 0:
+        raise ValueError("mid_rank needs a sample, got none")
+    if math.isnan(value) or np.isnan(s).any():
+        raise ValueError("mid_rank: NaN among the values (a failure is math.inf)")
+    return float(((s < value).sum() + 0.5 * (s == value).sum()) / s.size)
+
+
+@dataclass(frozen=True)
+class UniformMean:
+    """Whether mid-ranks look like draws of the samples they were ranked in
+    (:func:`uniform_mean`)."""
+
+    n: int
+    mean: float  # 0.5 if they are
+    z: float  # (mean - 0.5) / sqrt(1 / (12 n)); < 0: the values lie low in their samples
+    p: float  # two-sided
+
+
+def uniform_mean(ranks: Sequence[float]) -> UniformMean:
+    """The mean of ``n`` mid-ranks against that of ``n`` uniform draws (mean 1/2, variance
+    1/12 each), by the normal approximation: a value drawn like its sample has a mid-rank
+    uniform in [0, 1]."""
+    r = np.asarray(ranks, dtype=np.float64)
+    if r.size == 0:
+        raise ValueError("uniform_mean needs ranks, got none")
+    if ((r < 0.0) | (r > 1.0)).any() or np.isnan(r).any():
+        raise ValueError(f"uniform_mean: ranks must lie in [0, 1], got {r.tolist()}")
+    mean = float(r.mean())
+    z = (mean - 0.5) / math.sqrt(1.0 / (12.0 * r.size))
+    return UniformMean(int(r.size), mean, z, math.erfc(abs(z) / math.sqrt(2.0)))
