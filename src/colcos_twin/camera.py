@@ -34,6 +34,7 @@ from colcos_twin.errors import TwinConfigError, TwinError
 
 # The camera's noise stream: SeedSequence(twin seed, spawn_key=(CAMERA_STREAM,)).
 CAMERA_STREAM = 1
+CAMERA_STALL_S = 2.0  # a frame not published this long after its exposure is a stall
 
 
 def rotation(settings: CameraSettings) -> NDArray[np.float64]:

@@ -26,8 +26,10 @@ import csv
 import json
 import math
 import os
+import sys
 import threading
 import time
+import traceback
 import tty
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,7 +53,7 @@ from colcos_rig import frames
 from colcos_rig.rig_config import RigConfig
 from colcos_runtime import qos as rosqos
 from colcos_twin.bodies import Bodies
-from colcos_twin.camera import TwinCamera
+from colcos_twin.camera import CAMERA_STALL_S, TwinCamera
 from colcos_twin.config import TwinConfig
 from colcos_twin.light import Light, Sensed
 from colcos_twin.measure import TRUTH_COLUMNS, TRUTH_FILE, TRUTH_PERIOD_S, Measurements
@@ -114,6 +116,8 @@ class TwinNode(Node):
         self.truth_path: list[tuple[float, np.ndarray]] = []  # (trial time, poses), 5 Hz
         self.pty_full = 0
         self.frames_skipped = 0  # camera frames due while the last was still rendering
+        self.camera_stalls = 0  # exposures not published CAMERA_STALL_S after (logged)
+        self.stall_logged = -1  # the stamp of the last exposure logged as stalled
         self.exposure: tuple[int, float, np.ndarray, list[int], float] | None = None
         self.developed: np.ndarray | None = None  # the rendered frame of ``exposure``
         self.camera_ready = threading.Event()  # the camera thread is free for a frame
@@ -238,10 +242,11 @@ class TwinNode(Node):
 
     def _expose(self) -> None:
         """A camera frame is due: the bodies' poses now, rendered on the camera thread."""
+        now = self.now()
         if not self.camera_ready.is_set():
             self.frames_skipped += 1
+            self._check_stall(now)
             return
-        now = self.now()
         # A robot is on the screen once it is switched on, i.e. from its first telemetry
         # request: the calibration before (which needs the corner markers unhidden) sees none.
         on = [i for i, r in enumerate(self.robots) if self.radio.requested(r)]
@@ -249,6 +254,23 @@ class TwinNode(Node):
         self.exposure = (self.get_clock().now().nanoseconds, now, self.bodies.poses, on,
                          self.fault_time(now))
         self.exposed.set()
+
+    def _check_stall(self, now: float) -> None:
+        """Log, once an exposure, a frame not published CAMERA_STALL_S after its exposure,
+        with where the camera thread is (a stalled camera loses every robot)."""
+        if self.exposure is None or self.stall_logged == self.exposure[0]:
+            return
+        waited = now - self.exposure[1]
+        if waited < CAMERA_STALL_S:
+            return
+        self.stall_logged = self.exposure[0]
+        self.camera_stalls += 1
+        frame = sys._current_frames().get(self.camera_thread.ident or -1)
+        where = "".join(traceback.format_stack(frame)) if frame is not None else "(gone)\n"
+        self.get_logger().error(
+            f"camera: the frame exposed at {self.exposure[1]:.2f} s is not published after "
+            f"{waited:.1f} s (rendered: {self.developed is not None}); the camera thread is "
+            f"at:\n{where}")
 
     def _develop(self) -> None:
         """The camera thread: render each exposure, hand it to the executor to publish."""
@@ -291,6 +313,7 @@ class TwinNode(Node):
         return {**self.measure.report(), "radio": self.radio.status(),
                 "pty_write_failures": self.pty_full, "display_surfaces": self.surfaces,
                 "camera_frames_skipped": self.frames_skipped,
+                "camera_stalls": self.camera_stalls,
                 "camera_rate_hz": self.setup.config.camera.rate_hz,
                 "trial_started_s": self.trial_start, "start_heard_s": self.start_heard_s,
                 "ran_s": self.now()}

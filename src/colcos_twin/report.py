@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from colcos_arena import trajectory as trajectory_file
+from colcos_twin.camera import CAMERA_STALL_S
 from colcos_twin.measure import TRUTH_FILE
 
 REHEARSAL_FILE = "rehearsal.json"
@@ -73,7 +74,8 @@ def compose(run: Path) -> dict[str, Any]:
                          if not r.get("responsive", True)],
         "camera_frames": {**twin["camera_frames"],
                           "rate_hz": twin.get("camera_rate_hz"),
-                          "skipped_while_rendering": twin.get("camera_frames_skipped", 0)},
+                          "skipped_while_rendering": twin.get("camera_frames_skipped", 0),
+                          "stalls": twin.get("camera_stalls", 0)},
         "camera_render_s": twin.get("camera_render_s"),
         "camera_to_pose_latency_s": twin["camera_to_pose_latency_s"],
         "telemetry_to_command_latency_s": twin["telemetry_to_command_latency_s"],
@@ -115,7 +117,8 @@ def lines(record: dict[str, Any]) -> list[str]:
         f"  camera frames: {frames['rendered_while_tracking']} while tracking, "
         f"{frames['tracked']} tracked, {frames['dropped']} dropped; the tracker sustained "
         f"{_rate(frames.get('tracked_per_s'))} of {_rate(frames.get('rate_hz'))} "
-        f"({frames.get('skipped_while_rendering', 0)} skipped while the twin rendered)",
+        f"({frames.get('skipped_while_rendering', 0)} skipped while the twin rendered; "
+        f"{frames.get('stalls', 0)} stalls over {CAMERA_STALL_S:g} s)",
         f"  latency camera -> pose {_p(record['camera_to_pose_latency_s'], 1000, ' ms')}; "
         f"telemetry -> wheel command {_p(record['telemetry_to_command_latency_s'], 1000, ' ms')}",
         f"  radio: to the robots {radio['to_robot']['good']} good, {radio['to_robot']['bad']} "
