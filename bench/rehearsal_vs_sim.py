@@ -218,10 +218,11 @@ def engine_t_f(config: Any, seeds: list[int]) -> list[float]:
     return [sim.trial_time_s(i) if sim.success[i] else math.inf for i in range(len(seeds))]
 
 
-def per_seed_ranks(seeds: list[int], rehearsed: list[float], paired: list[float],
-                   trials: int, robots: int, t_out: float) -> dict[str, Any]:
-    """For each seed: ``trials`` engine trials from its start poses with the random streams
-    of seeds STREAMS_FROM..; the rehearsal's and the simulation's mid-rank among them."""
+def per_seed_ranks(config: Any, seeds: list[int], rehearsed: list[float],
+                   paired: list[float], trials: int) -> dict[str, Any]:
+    """For each seed: ``trials`` engine trials of ``config`` from the seed's start poses with
+    the random streams of seeds STREAMS_FROM..; the rehearsal's and the simulation's
+    mid-rank among them."""
     from colcos_arena import placement
     from colcos_experiments import stats
     from colcos_interfaces_py import world as world_config
@@ -230,12 +231,9 @@ def per_seed_ranks(seeds: list[int], rehearsed: list[float], paired: list[float]
     streams = list(range(STREAMS_FROM, STREAMS_FROM + trials))
     rows = []
     for seed, r, s in zip(seeds, rehearsed, paired):
-        base = world_config.load(ROOT / "config" / "paper.yaml", {
-            "robots.count": robots, "trial.t_out_s": t_out, "trial.seed": seed})
-        poses = placement.initial_poses(base, DEFAULT_SPEC)
-        sample = engine_t_f(world_config.load(ROOT / "config" / "paper.yaml", {
-            "robots.count": robots, "trial.t_out_s": t_out,
-            "robots.poses": poses.tolist()}), streams)
+        poses = placement.initial_poses(config, DEFAULT_SPEC, seed=seed)
+        sample = engine_t_f(world_config.with_overrides(
+            config, {"robots.poses": poses.tolist()}), streams)
         median = float(np.median(sample))
         rows.append({"seed": seed, "rehearsal_t_f_s": r if math.isfinite(r) else None,
                      "sim_t_f_s": s if math.isfinite(s) else None,
@@ -291,7 +289,7 @@ def analyse(csvs: list[Path], population: int, robots: int, t_out: float, out: P
     }
     if per_seed:
         print(f"the engine from each seed's start poses, {per_seed} trials each ...", flush=True)
-        report["per_seed"] = per_seed_ranks(seeds, rehearsed, paired, per_seed, robots, t_out)
+        report["per_seed"] = per_seed_ranks(config, seeds, rehearsed, paired, per_seed)
     out.mkdir(parents=True, exist_ok=True)
     (out / "analysis.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
     for key in ("rehearsal", "paired_simulation", "engine"):
