@@ -94,7 +94,7 @@ def rank_sum(a: Sequence[float], b: Sequence[float]) -> RankSum:
     shift = u - mean
     corrected = math.copysign(max(abs(shift) - 0.5, 0.0), shift)
     z = corrected / math.sqrt(var)
-    return RankSum(u, z, math.erfc(abs(z) / math.sqrt(2.0)), a_below)
+    return RankSum(u, z, _two_sided_p(z), a_below)
 
 
 def mid_rank(value: float, sample: Sequence[float]) -> float:
@@ -130,4 +130,9 @@ def uniform_mean(ranks: Sequence[float]) -> UniformMean:
         raise ValueError(f"uniform_mean: ranks must lie in [0, 1], got {r.tolist()}")
     mean = float(r.mean())
     z = (mean - 0.5) / math.sqrt(1.0 / (12.0 * r.size))
-    return UniformMean(int(r.size), mean, z, math.erfc(abs(z) / math.sqrt(2.0)))
+    return UniformMean(int(r.size), mean, z, _two_sided_p(z))
+
+
+def _two_sided_p(z: float) -> float:
+    """P(|Z| >= |z|) for a standard normal Z."""
+    return math.erfc(abs(z) / math.sqrt(2.0))
