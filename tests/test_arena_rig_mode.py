@@ -35,9 +35,9 @@ def rig_world(tmp_path: Path, **trial: float) -> tuple[Path, world_config.WorldC
     return path, world_config.load(path)
 
 
-def start_arena(procs: Processes, path: Path, out: Path):
+def start_arena(procs: Processes, path: Path, out: Path, *args: str):
     return procs.start("arena", [str(BIN / "colcos-arena"), "--config", str(path),
-                                 "--out", str(out)])
+                                 "--out", str(out), *args])
 
 
 def wait_running(tracker: FakeTracker, arena) -> None:
@@ -193,9 +193,8 @@ def test_rig_start_waits_for_every_tracked_pose(procs, tmp_path, ros_env):
 def test_rig_start_waits_for_a_named_status_listener(procs, tmp_path, ros_env):
     # A serial bridge passes readings only once it hears the trial run: the arena waits for it.
     path, _ = rig_world(tmp_path, startup_timeout_s=60.0)
-    arena = procs.start("arena", [str(BIN / "colcos-arena"), "--config", str(path), "--out",
-                                  str(tmp_path / "run"), "--wait-for-status-listener",
-                                  "late_bridge"])
+    arena = start_arena(procs, path, tmp_path / "run", "--wait-for-status-listener",
+                        "late_bridge")
     domain = int(ros_env["ROS_DOMAIN_ID"])
     tracker = FakeTracker(ROBOTS, domain)
     listener = None
@@ -223,9 +222,8 @@ def test_rig_start_waits_for_a_named_status_listener(procs, tmp_path, ros_env):
 
 def test_rig_start_up_ends_when_a_named_status_listener_never_comes(procs, tmp_path, ros_env):
     path, _ = rig_world(tmp_path, startup_timeout_s=3.0)
-    arena = procs.start("arena", [str(BIN / "colcos-arena"), "--config", str(path), "--out",
-                                  str(tmp_path / "run"), "--wait-for-status-listener",
-                                  "serial_bridge"])
+    arena = start_arena(procs, path, tmp_path / "run", "--wait-for-status-listener",
+                        "serial_bridge")
     tracker = FakeTracker(ROBOTS, int(ros_env["ROS_DOMAIN_ID"]))
     try:
         tracker.poses.update(robot_1=(0.30, 0.20, 0.0), robot_2=(1.10, 0.60, 0.0))
