@@ -257,3 +257,15 @@ def test_shutdown_from_a_callback_stops_the_rest_of_its_wait(lean):
     executor.spin_once(timeout_sec=1.0)
     executor.spin_once(timeout_sec=0.1)  # shut down: returns at once
     assert fired == ["stop"]
+
+
+def test_a_context_shut_down_just_before_the_wait_is_an_external_shutdown(context):
+    # A signal can shut the context down between spin's ok() and the wait set's
+    # construction; rcl then refuses the context ("failed to initialize wait set").
+    node = Node("lean_late_shutdown", context=context)
+    executor = LeanExecutor(context=context)
+    executor.add_node(node)
+    rclpy.shutdown(context=context)
+    with pytest.raises(ExternalShutdownException):
+        executor._wait(0)
+    node.destroy_node()

@@ -146,10 +146,17 @@ class LeanExecutor(SingleThreadedExecutor):
                 raise ExternalShutdownException()
             context.__enter__()
             entered.append(context)
-            wait_set = _rclpy.WaitSet(count.num_subscriptions, count.num_guard_conditions,
-                                      count.num_timers, count.num_clients,
-                                      count.num_services, count.num_events,
-                                      self._context.handle)
+            try:
+                wait_set = _rclpy.WaitSet(count.num_subscriptions, count.num_guard_conditions,
+                                          count.num_timers, count.num_clients,
+                                          count.num_services, count.num_events,
+                                          self._context.handle)
+            except _rclpy.RCLError:
+                # A signal may shut the context down after spin's ok() and before here:
+                # "the given context is not valid" is then the shutdown, not an error.
+                if not self._context.ok():
+                    raise ExternalShutdownException() from None
+                raise
             wait_set.clear_entities()
             for sub in subs:
                 wait_set.add_subscription(sub.handle)

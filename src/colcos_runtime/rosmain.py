@@ -50,15 +50,18 @@ def spin_node(prog: str, make_node: Callable[[], N], argv: list[str], *,
     try:
         node = make_node()
         executor_for(node).spin()
-    except fatal as err:
-        print(f"{prog}: {err}", file=sys.stderr)
-        code = fatal_code
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RCLError:
+    except Exception as err:
         # A callback that publishes while a signal shuts the context down fails with "the
-        # publisher's context is invalid": that is the shutdown, not an error.
-        if rclpy.ok():
+        # publisher's context is invalid": that is the shutdown, not an error, even where
+        # ``fatal`` names RuntimeError (RCLError's base).
+        if isinstance(err, RCLError) and not rclpy.ok():
+            pass
+        elif isinstance(err, fatal):
+            print(f"{prog}: {err}", file=sys.stderr)
+            code = fatal_code
+        else:
             raise
     finally:
         if node is not None:

@@ -1,0 +1,50 @@
+"""rosmain.spin_node: a node's main from init to exit code (each case in a process of its
+own, in the test's loopback-only domain)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from support import ROOT
+
+# A node whose timer shuts the context down (as a signal would) and then publishes, which
+# rcl refuses with RCLError ("the publisher's context is invalid"); or, with RAISE, whose
+# timer raises RCLError while the context is still valid.
+_NODE = """
+import sys
+import rclpy
+from rclpy.node import Node
+from std_msgs.msg import String
+from colcos_runtime.rosmain import RCLError, spin_node
+
+class Late(Node):
+    def __init__(self):
+        super().__init__("late_publisher")
+        self.pub = self.create_publisher(String, "/late", 10)
+        self.create_timer(0.05, self.tick)
+
+    def tick(self):
+        if sys.argv[1] == "raise":
+            raise RCLError("rcl failed while the context was valid")
+        rclpy.shutdown()
+        self.pub.publish(String(data="after shutdown"))
+
+sys.exit(spin_node("late", Late, ["late"], fatal=(RuntimeError,)))
+"""
+
+
+def _run(ros_env: dict[str, str], case: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-c", _NODE, case], env=ros_env, cwd=ROOT,
+                          capture_output=True, text=True, timeout=60, check=False)
+
+
+def test_publishing_after_a_shutdown_ends_the_node_cleanly_even_when_runtime_errors_are_fatal(
+        ros_env):
+    done = _run(ros_env, "shutdown")
+    assert (done.returncode, done.stderr) == (0, "")
+
+
+def test_an_rcl_error_while_the_context_is_valid_is_fatal(ros_env):
+    done = _run(ros_env, "raise")
+    assert (done.returncode, done.stderr) == (2, "late: rcl failed while the context was valid\n")
