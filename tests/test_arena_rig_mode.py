@@ -231,8 +231,8 @@ def test_rig_start_up_ends_when_a_named_status_listener_never_comes(procs, tmp_p
     finally:
         tracker.close()
     assert arena.returncode == 1, arena.log_path.read_text()
-    message = ("start-up timeout after 3.0 s: serial_bridge not listening to /arena/status "
-               "(--wait-for-status-listener)")
+    message = ("start-up timeout after 3.0 s: --wait-for-status-listener nodes not listening "
+               "to /arena/status: serial_bridge (not subscribed)")
     assert message in arena.log_path.read_text()
     record = json.loads((tmp_path / "run" / "result.json").read_text())
     assert (record["phase"], record["failure"], record["reason"], record["robots_present"]) == (

@@ -101,22 +101,27 @@ def test_the_grace_counts_from_the_first_time_every_robot_was_there() -> None:
 def test_absent_listeners_are_the_named_nodes_not_subscribed_or_not_matched() -> None:
     bridge = ("serial_bridge", "/")
     assert absent_listeners(Topic("/arena/status", (bridge, RECORDER), 2),
-                            ("serial_bridge", "twin")) == ["twin"]
+                            ("serial_bridge", "twin")) == ["twin (not subscribed)"]
     assert absent_listeners(Topic("/arena/status", (bridge,), 1), ("serial_bridge",)) == []
-    # A listener not matched yet: which one is not known, so every named node is absent.
+    # A listener not matched yet: which one is not known, so every named node is absent,
+    # the subscribed ones with the count of listeners not matched.
     assert absent_listeners(Topic("/arena/status", (bridge, RECORDER), 1),
-                            ("serial_bridge",)) == ["serial_bridge"]
+                            ("twin", "serial_bridge")) == [
+        "twin (not subscribed)", "serial_bridge (subscribed; 1 of 2 listeners not matched)"]
+    assert absent_listeners(Topic("/arena/status", (bridge, RECORDER), 2), ()) == []
     assert absent_listeners(Topic("/arena/status", (), 0), ()) == []
 
 
 def test_an_absent_status_listener_is_waited_for_then_ends_the_start_up() -> None:
     barrier = Barrier(created_at=0.0, startup_timeout_s=30.0,
                       status_listeners=("serial_bridge",))
-    assert barrier.check(1.0, [], [], ["serial_bridge"]) == Decision(Action.WAIT)
-    assert barrier.check(31.0, [], [], ["serial_bridge"]) == Decision(Action.WAIT)  # 30 s
-    assert barrier.check(31.125, [], [], ["serial_bridge"]) == Decision(
-        Action.TIME_OUT, "start-up timeout after 30.0 s: serial_bridge not listening to "
-        "/arena/status (--wait-for-status-listener)")
+    absent = ["serial_bridge (not subscribed)", "twin (subscribed; 1 of 3 listeners not matched)"]
+    assert barrier.check(1.0, [], [], absent) == Decision(Action.WAIT)
+    assert barrier.check(31.0, [], [], absent) == Decision(Action.WAIT)  # 30 s
+    assert barrier.check(31.125, [], [], absent) == Decision(
+        Action.TIME_OUT, "start-up timeout after 30.0 s: --wait-for-status-listener nodes not "
+        "listening to /arena/status: serial_bridge (not subscribed), twin (subscribed; 1 of 3 "
+        "listeners not matched)")
 
 
 def test_a_status_listener_that_comes_lets_the_trial_start() -> None:

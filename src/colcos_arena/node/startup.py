@@ -47,12 +47,14 @@ def unmatched_topics(topics: Sequence[Topic], wait_for: Collection[str]) -> list
 
 
 def absent_listeners(topic: Topic, nodes: Collection[str]) -> list[str]:
-    """The ``nodes`` that do not subscribe to ``topic`` yet; all of them while a listener of
-    it is not matched (which one is not known)."""
-    if topic.matched < len(topic.listeners):
-        return list(nodes)
+    """The ``nodes`` not yet heard on ``topic``, each as the start-up time-out names it:
+    ``NODE (not subscribed)``, or, while a listener of ``topic`` is not matched (which one
+    is not known), ``NODE (subscribed; K of L listeners not matched)``."""
     present = {name for name, _ in topic.listeners}
-    return [n for n in nodes if n not in present]
+    unmatched = len(topic.listeners) - topic.matched
+    return [f"{n} (not subscribed)" if n not in present else
+            f"{n} (subscribed; {unmatched} of {len(topic.listeners)} listeners not matched)"
+            for n in nodes if n not in present or unmatched > 0]
 
 
 class Action(enum.Enum):
@@ -103,8 +105,9 @@ class Barrier:
                 if now - self.robots_ready_at <= self.startup_timeout_s:
                     return Decision(Action.WAIT)
                 return Decision(Action.TIME_OUT, (
-                    f"start-up timeout after {self.startup_timeout_s} s: {', '.join(absent)} "
-                    f"not listening to {names.ARENA_STATUS} (--wait-for-status-listener)"))
+                    f"start-up timeout after {self.startup_timeout_s} s: "
+                    f"--wait-for-status-listener nodes not listening to {names.ARENA_STATUS}: "
+                    + ", ".join(absent)))
             if unmatched and now - self.robots_ready_at < self.grace_s:
                 return Decision(Action.WAIT)  # a moment for other listeners' discovery
             if unmatched:
