@@ -256,8 +256,10 @@ class TwinNode(Node):
         self.exposed.set()
 
     def _check_stall(self, now: float) -> None:
-        """Log, once an exposure, a frame not published CAMERA_STALL_S after its exposure,
-        with where the camera thread is (a stalled camera loses every robot)."""
+        """Count, once an exposure, a frame not published CAMERA_STALL_S after its exposure
+        (a stalled camera loses every robot). Rendered, it waited for a wake-up that never
+        came: it is published now, with a warning. Still rendering, the thread is stuck:
+        an error names where it is."""
         if self.exposure is None or self.stall_logged == self.exposure[0]:
             return
         waited = now - self.exposure[1]
@@ -265,12 +267,17 @@ class TwinNode(Node):
             return
         self.stall_logged = self.exposure[0]
         self.camera_stalls += 1
+        if self.developed is not None:
+            self.get_logger().warning(
+                f"camera: the frame exposed at {self.exposure[1]:.2f} s was rendered but not "
+                f"published after {waited:.1f} s (its wake-up was lost); publishing it now")
+            self._publish_frame()
+            return
         frame = sys._current_frames().get(self.camera_thread.ident or -1)
         where = "".join(traceback.format_stack(frame)) if frame is not None else "(gone)\n"
         self.get_logger().error(
-            f"camera: the frame exposed at {self.exposure[1]:.2f} s is not published after "
-            f"{waited:.1f} s (rendered: {self.developed is not None}); the camera thread is "
-            f"at:\n{where}")
+            f"camera: the frame exposed at {self.exposure[1]:.2f} s is not rendered after "
+            f"{waited:.1f} s; the camera thread is at:\n{where}")
 
     def _develop(self) -> None:
         """The camera thread: render each exposure, hand it to the executor to publish."""
