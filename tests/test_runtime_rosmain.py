@@ -28,7 +28,11 @@ class Late(Node):
         if sys.argv[1] == "raise":
             raise RCLError("rcl failed while the context was valid")
         rclpy.shutdown()
-        self.pub.publish(String(data="after shutdown"))
+        try:
+            self.pub.publish(String(data="after shutdown"))
+        except RCLError:
+            print("publish refused", flush=True)  # the case under test happened
+            raise
 
 sys.exit(spin_node("late", Late, ["late"], fatal=(RuntimeError,)))
 """
@@ -42,7 +46,7 @@ def _run(ros_env: dict[str, str], case: str) -> subprocess.CompletedProcess[str]
 def test_publishing_after_a_shutdown_ends_the_node_cleanly_even_when_runtime_errors_are_fatal(
         ros_env):
     done = _run(ros_env, "shutdown")
-    assert (done.returncode, done.stderr) == (0, "")
+    assert (done.returncode, done.stdout, done.stderr) == (0, "publish refused\n", "")
 
 
 def test_an_rcl_error_while_the_context_is_valid_is_fatal(ros_env):

@@ -41,7 +41,8 @@ def spin_node(prog: str, make_node: Callable[[], N], argv: list[str], *,
     """Run the node ``make_node()`` builds until SIGINT/SIGTERM; returns the exit code.
 
     An exception of a ``fatal`` type (from building or spinning) is printed as
-    ``prog: message`` and gives ``fatal_code``. ``close(node)`` runs before the node is
+    ``prog: message`` and gives ``fatal_code``; an ``RCLError`` once the context is shut
+    down (a signal under a running callback or wait) is the shutdown, code 0. ``close(node)`` runs before the node is
     destroyed; ``no_node()`` runs instead when the node was never built.
     """
     init(argv)

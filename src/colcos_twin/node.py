@@ -257,27 +257,31 @@ class TwinNode(Node):
 
     def _check_stall(self, now: float) -> None:
         """Count, once an exposure, a frame not published CAMERA_STALL_S after its exposure
-        (a stalled camera loses every robot). Rendered, it waited for a wake-up that never
-        came: it is published now, with a warning. Still rendering, the thread is stuck:
-        an error names where it is."""
-        if self.exposure is None or self.stall_logged == self.exposure[0]:
+        (a stalled camera loses every robot). Rendered, it waits for a wake-up that is late
+        or lost: it is published now, with a warning. Still rendering, the thread is stuck
+        or slow: an error names where it is, and the frame goes out once rendered."""
+        if self.exposure is None:
             return
         waited = now - self.exposure[1]
         if waited < CAMERA_STALL_S:
             return
+        first = self.stall_logged != self.exposure[0]
         self.stall_logged = self.exposure[0]
-        self.camera_stalls += 1
+        if first:
+            self.camera_stalls += 1
         if self.developed is not None:
             self.get_logger().warning(
-                f"camera: the frame exposed at {self.exposure[1]:.2f} s was rendered but not "
-                f"published after {waited:.1f} s (its wake-up was lost); publishing it now")
+                f"camera: the frame exposed at {self.exposure[1]:.2f} s is rendered but not "
+                f"yet published after {waited:.1f} s (its wake-up is late or lost); "
+                "publishing it now")
             self._publish_frame()
             return
-        frame = sys._current_frames().get(self.camera_thread.ident or -1)
-        where = "".join(traceback.format_stack(frame)) if frame is not None else "(gone)\n"
-        self.get_logger().error(
-            f"camera: the frame exposed at {self.exposure[1]:.2f} s is not rendered after "
-            f"{waited:.1f} s; the camera thread is at:\n{where}")
+        if first:
+            frame = sys._current_frames().get(self.camera_thread.ident or -1)
+            where = "".join(traceback.format_stack(frame)) if frame is not None else "(gone)\n"
+            self.get_logger().error(
+                f"camera: the frame exposed at {self.exposure[1]:.2f} s is not rendered after "
+                f"{waited:.1f} s; the camera thread is at:\n{where}")
 
     def _develop(self) -> None:
         """The camera thread: render each exposure, hand it to the executor to publish."""

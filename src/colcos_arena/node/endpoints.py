@@ -124,7 +124,8 @@ class Endpoints:
         return topics
 
     def absent_status_listeners(self, nodes: Collection[str]) -> list[str]:
-        """The ``nodes`` not yet subscribed to ``/arena/status`` and matched."""
+        """The ``nodes`` not yet subscribed to ``/arena/status`` and matched, each labelled
+        as the time-out names it (``startup.absent_listeners``)."""
         if not nodes:
             return []
         return startup.absent_listeners(self._topic(self.status_pub), nodes)
