@@ -42,8 +42,9 @@ def spin_node(prog: str, make_node: Callable[[], N], argv: list[str], *,
 
     An exception of a ``fatal`` type (from building or spinning) is printed as
     ``prog: message`` and gives ``fatal_code``; an ``RCLError`` once the context is shut
-    down (a signal under a running callback or wait) is the shutdown, code 0. ``close(node)`` runs before the node is
-    destroyed; ``no_node()`` runs instead when the node was never built.
+    down (a signal under a running callback or wait) is the shutdown, code 0.
+    ``close(node)`` runs before the node is destroyed; ``no_node()`` runs instead when the
+    node was never built.
     """
     init(argv)
     node: N | None = None

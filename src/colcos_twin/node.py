@@ -262,25 +262,26 @@ class TwinNode(Node):
         or slow: an error names where it is, and the frame goes out once rendered."""
         if self.exposure is None:
             return
-        waited = now - self.exposure[1]
+        stamp, exposed_at = self.exposure[:2]
+        waited = now - exposed_at
         if waited < CAMERA_STALL_S:
             return
-        first = self.stall_logged != self.exposure[0]
-        self.stall_logged = self.exposure[0]
+        first = self.stall_logged != stamp
+        self.stall_logged = stamp
         if first:
             self.camera_stalls += 1
         if self.developed is not None:
             self.get_logger().warning(
-                f"camera: the frame exposed at {self.exposure[1]:.2f} s is rendered but not "
-                f"yet published after {waited:.1f} s (its wake-up is late or lost); "
-                "publishing it now")
+                f"camera: the frame exposed at {exposed_at:.2f} s is rendered but not yet "
+                f"published after {waited:.1f} s (its wake-up is late or lost); publishing it "
+                "now")
             self._publish_frame()
             return
         if first:
             frame = sys._current_frames().get(self.camera_thread.ident or -1)
             where = "".join(traceback.format_stack(frame)) if frame is not None else "(gone)\n"
             self.get_logger().error(
-                f"camera: the frame exposed at {self.exposure[1]:.2f} s is not rendered after "
+                f"camera: the frame exposed at {exposed_at:.2f} s is not rendered after "
                 f"{waited:.1f} s; the camera thread is at:\n{where}")
 
     def _develop(self) -> None:
