@@ -127,7 +127,8 @@ def test_an_absent_status_listener_is_waited_for_then_ends_the_start_up() -> Non
 def test_a_status_listener_that_comes_lets_the_trial_start() -> None:
     barrier = Barrier(created_at=0.0, startup_timeout_s=30.0,
                       status_listeners=("serial_bridge",))
-    assert barrier.check(1.0, [], [], ["serial_bridge"]) == Decision(Action.WAIT)
+    assert barrier.check(1.0, [], [], ["serial_bridge (not subscribed)"]) == Decision(
+        Action.WAIT)
     assert barrier.check(20.0, [], [], []) == Decision(Action.START)
     # Other listeners keep their own 3 s grace: a status listener does not lengthen it.
     barrier = Barrier(created_at=0.0, startup_timeout_s=30.0,

@@ -6,7 +6,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from support import ROOT
+from support import Processes
 
 # A node whose timer shuts the context down (as a signal would) and then publishes, which
 # rcl refuses with RCLError ("the publisher's context is invalid"); or, with RAISE, whose
@@ -38,17 +38,16 @@ sys.exit(spin_node("late", Late, ["late"], fatal=(RuntimeError,)))
 """
 
 
-def _run(ros_env: dict[str, str], case: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-c", _NODE, case], env=ros_env, cwd=ROOT,
-                          capture_output=True, text=True, timeout=60, check=False)
+def _run(procs: Processes, case: str) -> subprocess.CompletedProcess[str]:
+    return procs.run([sys.executable, "-c", _NODE, case], 60.0)
 
 
 def test_publishing_after_a_shutdown_ends_the_node_cleanly_even_when_runtime_errors_are_fatal(
-        ros_env):
-    done = _run(ros_env, "shutdown")
+        procs):
+    done = _run(procs, "shutdown")
     assert (done.returncode, done.stdout, done.stderr) == (0, "publish refused\n", "")
 
 
-def test_an_rcl_error_while_the_context_is_valid_is_fatal(ros_env):
-    done = _run(ros_env, "raise")
+def test_an_rcl_error_while_the_context_is_valid_is_fatal(procs):
+    done = _run(procs, "raise")
     assert (done.returncode, done.stderr) == (2, "late: rcl failed while the context was valid\n")

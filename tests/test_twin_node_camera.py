@@ -8,13 +8,12 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from support import ROOT
+from support import Processes
 
 _TWIN = """
 import dataclasses, json, sys, threading, time
@@ -92,19 +91,18 @@ ERROR = (r"camera: the frame exposed at \d+\.\d\d s is not rendered after (\d+\.
          r"camera thread is at:\n(?:.*\n)*?.*in _develop\n.*\n.*in render\n +gate\.wait\(10\.0\)")
 
 
-def _twin(ros_env: dict[str, str], faults: str, tmp_path: Path) -> tuple[dict, str]:
+def _twin(procs: Processes, faults: str, tmp_path: Path) -> tuple[dict, str]:
     script = tmp_path / "twin_case.py"  # a file, so that the stack shows its lines
     script.write_text(_TWIN, encoding="utf-8")
-    done = subprocess.run([sys.executable, str(script), faults, str(tmp_path)], env=ros_env,
-                          cwd=ROOT, capture_output=True, text=True, timeout=90, check=False)
+    done = procs.run([sys.executable, str(script), faults, str(tmp_path)], 90.0)
     assert done.returncode == 0, done.stderr
     return json.loads(done.stdout.splitlines()[-1]), done.stderr
 
 
 @pytest.mark.parametrize("faults", ["lost", "stuck", "stuck+lost"])
 def test_a_frame_not_published_in_time_is_counted_once_named_and_the_camera_goes_on(
-        ros_env, tmp_path: Path, faults):
-    report, log = _twin(ros_env, faults, tmp_path)
+        procs, tmp_path: Path, faults):
+    report, log = _twin(procs, faults, tmp_path)
     assert report["stalls"] == 1
     assert report["published"][0] == report["first"]  # the frame waited for, not lost
     assert report["published"] == sorted(set(report["published"]))
