@@ -20,12 +20,12 @@ from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import Image
 
 from colcos_interfaces_py import codec, names
 from colcos_runtime import qos
 from colcos_interfaces_py.errors import InterfaceError, MessageFormatError
+from colcos_runtime.commands import dispatch
 from colcos_runtime.parameters import reject_changes
 from colcos_runtime.rosmain import spin_node
 from colcos_rig.calibration import Calibration, calibrate
@@ -188,20 +188,19 @@ def calibrate_main(argv: list[str]) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv if argv is None else argv)
-    plain = remove_ros_args(argv)[1:]
-    if plain[:1] == ["calibrate"]:
-        return calibrate_main(plain[1:])
-    if plain[:1] == ["snapshot"]:
-        from colcos_rig.snapshot_node import snapshot_main
-        return snapshot_main(argv, plain[1:])
+def snapshot_main(argv: list[str], own: list[str]) -> int:
+    from colcos_rig.snapshot_node import snapshot_main as run
+
+    return run(argv, own)
+
+
+def tracker_main(argv: list[str], own: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="colcos-tracker", description=__doc__.splitlines()[0])
     parser.add_argument("--config", type=Path, help="rig YAML (robots: {robot_1: marker id}, "
                         "tracker, calibration, arena)")
     parser.add_argument("--calibration", type=Path, help="calibration YAML made by "
                         "'colcos-tracker calibrate'")
-    args = parser.parse_args(plain)
+    args = parser.parse_args(own)
     try:
         if args.calibration is None:
             raise CalibrationError(NO_CALIBRATION)
@@ -214,6 +213,11 @@ def main(argv: list[str] | None = None) -> int:
     return spin_node("colcos-tracker", lambda: TrackerNode(config, calibration), argv,
                      fatal=(InterfaceError,))
 
+
+def main(argv: list[str] | None = None) -> int:
+    return dispatch(sys.argv if argv is None else argv,
+                    {"calibrate": lambda _, own: calibrate_main(own),
+                     "snapshot": snapshot_main}, tracker_main)
 
 if __name__ == "__main__":
     sys.exit(main())

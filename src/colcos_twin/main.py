@@ -21,13 +21,12 @@ from pathlib import Path
 
 import yaml
 
-from rclpy.utilities import remove_ros_args
-
 from colcos_interfaces_py import names, world
 from colcos_interfaces_py.errors import InterfaceError
 from colcos_interfaces_py.settings import from_mapping
 from colcos_rig.bridge import BridgeSettings, parse_assignment
 from colcos_rig.rig_config import load_rig_config, read_rig_config
+from colcos_runtime.commands import dispatch
 from colcos_runtime.rosmain import spin_node
 from colcos_twin.camera import TwinCamera
 from colcos_twin.config import read_twin_config
@@ -127,17 +126,14 @@ def setup_of(args: argparse.Namespace) -> TwinSetup:
     return TwinSetup(rig, cfg, config, ids, args.pty, args.report)
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv if argv is None else argv)
-    plain = remove_ros_args(argv)[1:]
-    if plain[:1] == ["rig-yaml"]:
-        return rig_yaml(plain[1:])
-    if plain[:1] == ["bridge-yaml"]:
-        return bridge_yaml(plain[1:])
-    if plain[:1] == ["report"]:
-        from colcos_twin.report import report_main
-        return report_main(plain[1:])
-    args = parser().parse_args(plain)
+def report_main(argv: list[str]) -> int:
+    from colcos_twin.report import report_main as run
+
+    return run(argv)
+
+
+def twin_main(argv: list[str], own: list[str]) -> int:
+    args = parser().parse_args(own)
     try:
         setup = setup_of(args)
     except (InterfaceError, TwinError, ValueError) as err:
@@ -146,6 +142,12 @@ def main(argv: list[str] | None = None) -> int:
     return spin_node("colcos-twin", lambda: TwinNode(setup), argv,
                      fatal=(TwinError, OSError), close=TwinNode.close)
 
+
+def main(argv: list[str] | None = None) -> int:
+    return dispatch(sys.argv if argv is None else argv,
+                    {"rig-yaml": lambda _, own: rig_yaml(own),
+                     "bridge-yaml": lambda _, own: bridge_yaml(own),
+                     "report": lambda _, own: report_main(own)}, twin_main)
 
 if __name__ == "__main__":
     sys.exit(main())
