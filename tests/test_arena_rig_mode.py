@@ -16,7 +16,7 @@ from rosprobe import FakeTracker, ThreadedParticipant
 from colcos_interfaces_py import world as world_config
 from colcos_interfaces_py.release import Refusal
 from colcos_arena import placement, tracked
-from colcos_arena.screen import render
+from paper_species import render
 from colcos_interfaces_py import codec, names
 from colcos_interfaces_py.errors import ConfigError
 from colcos_interfaces_py.spec import DEFAULT_SPEC

@@ -24,7 +24,7 @@ from colcos_robot.controller import (
     fused_heading,
     steer,
     step,
-    uphill_angle,
+    unit_gradient,
 )
 
 SPEC = DEFAULT_SPEC
@@ -51,6 +51,12 @@ def _exact_uphill(bearing: float, distance: float, sigma: float) -> float:
     """
     k = SPEC.sensor_offset_m * distance / sigma ** 2
     return math.atan2(math.sinh(k * math.sin(bearing)), math.sinh(k * math.cos(bearing)))
+
+
+def uphill_angle(values: np.ndarray) -> np.ndarray:
+    """Uphill direction in the robot frame (eq. 6 with atan2): the controller's gradient."""
+    gx, gy = unit_gradient(values)
+    return np.arctan2(gy, gx)
 
 
 def _levels(blue: list[float] | None = None, red: list[float] | None = None) -> np.ndarray:

@@ -23,7 +23,7 @@ from rosgraph_msgs.msg import Clock
 from colcos_experiments import engine
 from colcos_arena import result, trajectory
 from colcos_interfaces_py.world import WorldConfig, load
-from colcos_arena.screen import render
+from paper_species import render
 from colcos_interfaces_py.qos import Qos
 from colcos_interfaces_py.screen import arena_to_screen
 from colcos_bag.writer import BagWriter

@@ -13,8 +13,9 @@ import pytest
 from colcos_arena import neighbours, placement
 from colcos_interfaces_py.world import PheromoneConfig, load
 from colcos_arena.field import cutoff_m, field, gaussian, in_reach, levels, screen_value
-from colcos_arena.screen import render, static_layer
+from colcos_arena.screen import static_layer
 from colcos_interfaces_py.screen import pixel_centre
+from paper_species import render
 
 NO_CUTOFF = 1e6  # cutoff_sigmas far beyond any arena
 

@@ -8,11 +8,11 @@ import pytest
 
 from colcos_interfaces_py.world import ArenaConfig, PheromoneConfig, Sensing, load
 from colcos_arena.field import field, levels, screen_value
-from colcos_arena.screen import render
-from colcos_interfaces_py.screen import pixel_centre, pixel_of, snap_to_pixels
-from colcos_arena.sensors import colour_levels, sensor_points
+from colcos_interfaces_py.screen import pixel_centre, pixel_of
+from colcos_arena.sensors import sensor_points
 from colcos_arena.placement import goal_positions
 from colcos_interfaces_py.spec import BLUE, DEFAULT_SPEC, GREEN, RED
+from paper_species import colour_levels, render
 
 ARENA = ArenaConfig()  # 1.43 x 0.80 m, 1920 x 1080 px
 SMALL = ArenaConfig(width_m=0.48, height_m=0.32, pixels_x=240, pixels_y=160)  # 2 mm pixels
@@ -41,7 +41,7 @@ def test_pixel_centre_round_trip(arena: ArenaConfig) -> None:
 def test_pixel_of_points_lies_within_half_a_pixel(arena: ArenaConfig) -> None:
     rng = np.random.default_rng(7)
     points = rng.random((500, 2)) * [arena.width_m, arena.height_m]
-    snapped = snap_to_pixels(points, arena)
+    snapped = pixel_centre(*pixel_of(points, arena), arena)  # where a sensor reads
     px = arena.width_m / arena.pixels_x
     py = arena.height_m / arena.pixels_y
     assert np.all(np.abs(snapped[:, 0] - points[:, 0]) <= px / 2 + 1e-12)

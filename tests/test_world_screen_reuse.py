@@ -10,11 +10,11 @@ import pytest
 from colcos_interfaces_py import world as world_config
 from colcos_arena import pheromones, screen, sensors
 from colcos_interfaces_py.world import ArenaConfig, PheromoneConfig
-from colcos_arena.screen import render
 from colcos_interfaces_py.screen import pixel_of
 from colcos_arena.trial import Simulation
 from colcos_experiments import engine
 from colcos_interfaces_py.spec import DEFAULT_SPEC, RED
+from paper_species import render
 
 ARENA = ArenaConfig()  # 1920 x 1080
 SMALL = ArenaConfig(width_m=0.48, height_m=0.32, pixels_x=240, pixels_y=160)
@@ -48,7 +48,7 @@ def test_renders_after_each_release_equal_renders_from_zero(order: list[int]) ->
 
 
 def test_a_later_source_extends_the_last_sum_in_place_and_an_earlier_one_starts_over():
-    # All made at t = 0 (screen.render): the layer keeps the robots' order, so a source
+    # All made at t = 0 (paper_species.render): the layer keeps the robots' order, so a source
     # before the last sum's last one means a sum from zero. (A run's releases come at
     # later times and so always come last: see the next test.)
     sources = np.array([[0.1, 0.1], [0.2, 0.1], [0.3, 0.2], [0.4, 0.3]])
@@ -77,7 +77,7 @@ def test_a_runs_releases_in_any_robot_order_each_extend_the_last_sum(order: list
     last = None
     for robot in order:
         sim.step += 1  # one release a step, as robots stop one after the other
-        assert sim.release(0, robot) == (True, "released")
+        assert sim.release(0, robot) is None  # released
         image = sim.image(0)
         (_, positions, total), = screen._SUMS.values()
         assert last is None or total is last  # extended in place
@@ -146,7 +146,7 @@ def test_two_species_that_follow_the_releases_each_extend_their_own_sum() -> Non
     kept = None
     for robot in (2, 0, 4):
         sim.step += 1
-        assert sim.release(0, robot) == (True, "released")
+        assert sim.release(0, robot) is None  # released
         image = sim.image(0)
         sums = {key[0].sigma_x_m: total for key, (_, _, total) in screen._SUMS.items()}
         assert sorted(sums) == [0.075, 0.09]  # the repellent's and the trail's

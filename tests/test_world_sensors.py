@@ -9,9 +9,10 @@ import pytest
 
 from colcos_interfaces_py.world import ArenaConfig, PheromoneConfig, Sensing
 from colcos_arena.field import field, levels
-from colcos_arena.sensors import colour_levels, counts, proximity, sensor_points
+from colcos_arena.sensors import counts, proximity, sensor_points
 from colcos_robot.controller import perceive
 from colcos_interfaces_py.spec import ADC_MAX, BLUE, CLEAR, DEFAULT_SPEC, GREEN, RED, RobotSpec
+from paper_species import colour_levels
 
 ARENA = ArenaConfig()  # 1.43 x 0.80 m
 SPEC = DEFAULT_SPEC

@@ -16,7 +16,7 @@ from colcos_arena import evolution
 from colcos_interfaces_py.screen import pixel_axes
 from colcos_interfaces_py.world import ArenaConfig, PheromoneConfig
 from colcos_arena.field import cutoff_m, gaussian, in_reach, levels, screen_value
-from colcos_arena.pheromones import Layer, by_channel, paper_layers
+from colcos_arena.pheromones import Layer, by_channel
 
 
 # The last sums of ``_channel_levels``, one per (spec, arena), at most _KEPT_SUMS, the
@@ -81,16 +81,6 @@ def static_layer(sources: np.ndarray, spec: PheromoneConfig, arena: ArenaConfig)
     """
     sources = np.ascontiguousarray(sources, dtype=np.float64)
     return _layer(sources.tobytes(), sources.shape[0], spec, arena)
-
-
-def render(attractive: np.ndarray, repellent: np.ndarray, repellent_active: np.ndarray,
-           attractive_spec: PheromoneConfig, repellent_spec: PheromoneConfig,
-           arena: ArenaConfig) -> np.ndarray:
-    """The screen image ``[H, W, 3]`` uint8 of one trial of the paper's two static species
-    (eq. 8 with the text's colours): :func:`render_layers` of those."""
-    layers = paper_layers(attractive_spec, repellent_spec, attractive[None], repellent[None],
-                          repellent_active[None], np.zeros((1, len(repellent))))
-    return render_layers(layers, 0.0, arena)
 
 
 def render_layers(layers: Sequence[Layer], t: float, arena: ArenaConfig) -> np.ndarray:

@@ -10,7 +10,7 @@ from colcos_arena import neighbours
 from colcos_interfaces_py.world import ArenaConfig, PheromoneConfig, Sensing
 from colcos_arena.field import levels, screen_value
 from colcos_arena.kinematics import wrap_angle
-from colcos_arena.pheromones import Layer, by_channel, paper_layers
+from colcos_arena.pheromones import Layer, by_channel
 from colcos_arena.screen import static_layer
 from colcos_interfaces_py.screen import pixel_centre, pixel_of
 from colcos_interfaces_py.spec import (
@@ -35,17 +35,6 @@ def sensor_points(poses: np.ndarray, spec: RobotSpec) -> np.ndarray:
     points *= spec.sensor_offset_m
     points += poses[..., None, :2]
     return points
-
-
-def colour_levels(points: np.ndarray, attractive: np.ndarray, repellent: np.ndarray,
-                  repellent_active: np.ndarray, attractive_spec: PheromoneConfig,
-                  repellent_spec: PheromoneConfig, arena: ArenaConfig, sensing: Sensing,
-                  spec: RobotSpec) -> np.ndarray:
-    """:func:`layer_levels` of the paper's two static species: goals ``attractive[B, G, 2]``
-    (blue) and releases ``repellent[B, N, 2]`` where ``repellent_active`` (red)."""
-    layers = paper_layers(attractive_spec, repellent_spec, attractive, repellent,
-                          repellent_active, np.zeros(repellent.shape[:2]))
-    return layer_levels(points, layers, 0.0, arena, sensing, spec)
 
 
 def layer_levels(points: np.ndarray, layers: Sequence[Layer], t: float | np.ndarray,

@@ -34,12 +34,6 @@ def pixel_centre(row: np.ndarray, col: np.ndarray, arena: ArenaConfig) -> np.nda
     return centres
 
 
-def snap_to_pixels(points: np.ndarray, arena: ArenaConfig) -> np.ndarray:
-    """The centre of the pixel under each point: where a sensor on the screen reads."""
-    row, col = pixel_of(points, arena)
-    return pixel_centre(row, col, arena)
-
-
 def pixel_axes(arena: ArenaConfig) -> tuple[np.ndarray, np.ndarray]:
     """x of every column's pixel centres ``[W]`` and y of every row's ``[H]``."""
     xs = pixel_centre(np.zeros(1, dtype=np.int64), np.arange(arena.pixels_x), arena)[..., 0]

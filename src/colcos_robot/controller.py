@@ -93,24 +93,20 @@ def after_release(new: Memory, old: Memory, taken: np.ndarray | bool) -> Memory:
                   np.where(taken, new.timer_s, old.timer_s))
 
 
-def uphill_angle(values: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Uphill direction in the robot frame from four sensor values (erratum 2 and 3).
-
-    ``values[..., j]`` is sensor j at Y+, X+, Y-, X-; the gradient's x component is
-    ``P1 - P3`` and its y component ``P0 - P2``: eq. 6 with atan2 and the sign fixed.
-    """
-    return np.arctan2(values[..., 0] - values[..., 2], values[..., 1] - values[..., 3])
-
-
 def _mean4(values: NDArray[np.float64]) -> NDArray[np.float64]:
     """Mean of the four sensors ``values[..., 4]``, added in sensor order (as ``mean`` adds
     four values; written out, it saves the reduction's set-up on small batches)."""
     return (((values[..., 0] + values[..., 1]) + values[..., 2]) + values[..., 3]) / 4.0
 
 
-def _unit_gradient(values: NDArray[np.float64]
-                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Unit vector (x, y) up the gradient; zero where the four values are level."""
+def unit_gradient(values: NDArray[np.float64]
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Unit vector (x, y) up the gradient in the robot frame (eq. 6, errata 2 and 3); zero
+    where the four values are level.
+
+    ``values[..., j]`` is sensor j at Y+, X+, Y-, X-; the gradient's x component is
+    ``P1 - P3`` and its y component ``P0 - P2``.
+    """
     gx = values[..., 1] - values[..., 3]
     gy = values[..., 0] - values[..., 2]
     norm = np.hypot(gx, gy)
@@ -130,8 +126,8 @@ def fused_heading(attractive: NDArray[np.float64],
     scale (erratum 4). Where M is zero the robot keeps straight on (0 rad).
     """
     a_mean, r_mean = _mean4(attractive), _mean4(repellent)
-    ax, ay = _unit_gradient(attractive)
-    rx, ry = _unit_gradient(repellent)
+    ax, ay = unit_gradient(attractive)
+    rx, ry = unit_gradient(repellent)
     return np.arctan2(a_mean * ay - r_mean * ry, a_mean * ax - r_mean * rx)
 
 
