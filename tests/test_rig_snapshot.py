@@ -50,3 +50,11 @@ def test_snapshot_without_a_camera_says_so(procs, tmp_path):
     bad = procs.run([str(BIN / "colcos-tracker"), "snapshot", str(tmp_path / "f.png"),
                      "--timeout", "0"], 30)
     assert bad.returncode == 2 and "expected seconds > 0" in bad.stderr
+
+
+def test_snapshot_with_an_unknown_reliability_names_it(procs, tmp_path):
+    done = procs.run([str(BIN / "colcos-tracker"), "snapshot", str(tmp_path / "f.png"),
+                      "--ros-args", "-p", "image_reliability:=often"], 30)
+    assert (done.returncode, done.stderr) == (
+        2, "colcos-tracker snapshot: parameter image_reliability 'often': expected 'reliable' "
+           "or 'best_effort'\n")

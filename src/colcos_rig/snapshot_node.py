@@ -11,16 +11,13 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Image
 
-from colcos_interfaces_py import names
-from colcos_interfaces_py.errors import InterfaceError, MessageFormatError
+from colcos_interfaces_py.errors import InterfaceError
 from colcos_runtime import rosmain
-from colcos_rig.tracker_node import camera_frame, camera_qos
+from colcos_rig.camera_image import camera_frame, declare_camera
 
 
 def frame_bgr(msg: Image) -> np.ndarray:
@@ -34,18 +31,11 @@ class SnapshotNode(Node):
 
     def __init__(self, skip: int) -> None:
         super().__init__("tracker_snapshot")
-        self.topic = str(self.declare_parameter(
-            "image_topic", names.CAMERA_IMAGE,
-            ParameterDescriptor(description="camera sensor_msgs/Image topic",
-                                read_only=True)).value)
-        reliability = str(self.declare_parameter(
-            "image_reliability", "reliable",
-            ParameterDescriptor(description="reliable or best_effort",
-                                read_only=True)).value)
+        camera = declare_camera(self)
+        self.topic = camera.topic
         self.skip = skip
         self.frame: np.ndarray | None = None
-        self.sub = self.create_subscription(Image, self.topic, self._on_image,
-                                            camera_qos(reliability))
+        self.sub = self.create_subscription(Image, self.topic, self._on_image, camera.qos)
 
     def _on_image(self, msg: Image) -> None:
         if self.frame is not None:
@@ -56,7 +46,7 @@ class SnapshotNode(Node):
         self.frame = frame_bgr(msg)
 
 
-def snapshot_main(argv: list[str], plain: list[str]) -> int:
+def snapshot_main(argv: list[str], own: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="colcos-tracker snapshot",
                                      description=__doc__.splitlines()[0])
     parser.add_argument("frame", type=Path, help="where to write the frame (PNG: lossless)")
@@ -64,35 +54,32 @@ def snapshot_main(argv: list[str], plain: list[str]) -> int:
                         help="seconds to wait for a frame (default 30)")
     parser.add_argument("--skip", type=int, default=0,
                         help="frames to let pass first (default 0)")
-    args = parser.parse_args(plain)
+    args = parser.parse_args(own)
     if not args.timeout > 0 or args.skip < 0:
         print(f"colcos-tracker snapshot: --timeout {args.timeout} / --skip {args.skip}: "
               "expected seconds > 0 and frames >= 0", file=sys.stderr)
         return 2
-    rosmain.init(argv)
-    node: SnapshotNode | None = None
+    return rosmain.spin_node(
+        "colcos-tracker snapshot", lambda: SnapshotNode(args.skip), argv,
+        fatal=(InterfaceError,),
+        spin=lambda node, executor: save_frame(node, executor, args.frame, args.timeout))
+
+
+def save_frame(node: SnapshotNode, executor: Executor, path: Path, timeout: float) -> int:
+    """Spin until the node has its frame (at most ``timeout`` s), write it; the exit code:
+    0 written, 1 no frame, 2 not writable, 130 interrupted."""
+    deadline = time.monotonic() + timeout
     try:
-        node = SnapshotNode(args.skip)
-        executor = rosmain.executor_for(node)
-        deadline = time.monotonic() + args.timeout
         while node.frame is None and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.1)
-        if node.frame is None:
-            print(f"colcos-tracker snapshot: no frame on {node.topic} in {args.timeout} s",
-                  file=sys.stderr)
-            return 1
-        if not cv2.imwrite(str(args.frame), node.frame):
-            print(f"colcos-tracker snapshot: cannot write {args.frame}", file=sys.stderr)
-            return 2
-        print(f"wrote {args.frame} ({node.frame.shape[1]}x{node.frame.shape[0]} px from "
-              f"{node.topic})")
-        return 0
-    except (InterfaceError, MessageFormatError) as err:
-        print(f"colcos-tracker snapshot: {err}", file=sys.stderr)
-        return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         return 130
-    finally:
-        if node is not None:
-            node.destroy_node()  # type: ignore[no-untyped-call]
-        rclpy.try_shutdown()
+    if node.frame is None:
+        print(f"colcos-tracker snapshot: no frame on {node.topic} in {timeout} s",
+              file=sys.stderr)
+        return 1
+    if not cv2.imwrite(str(path), node.frame):
+        print(f"colcos-tracker snapshot: cannot write {path}", file=sys.stderr)
+        return 2
+    print(f"wrote {path} ({node.frame.shape[1]}x{node.frame.shape[0]} px from {node.topic})")
+    return 0

@@ -19,7 +19,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 
 from colcos_interfaces_py import codec, names
@@ -29,9 +28,10 @@ from colcos_runtime.commands import dispatch
 from colcos_runtime.parameters import reject_changes
 from colcos_runtime.rosmain import spin_node
 from colcos_rig.calibration import Calibration, calibrate
-from colcos_rig.detection import to_grey
-from colcos_rig.errors import CalibrationError, ConfigError
+from colcos_rig.camera_image import decode_camera_image, declare_camera
+from colcos_rig.errors import CalibrationError
 from colcos_rig.rig_config import RigConfig, read_rig_config
+from colcos_rig.snapshot_node import snapshot_main
 from colcos_rig.tracker import Tracker
 
 NO_CALIBRATION = (
@@ -42,57 +42,13 @@ NO_CALIBRATION = (
     "calib.yaml'")
 
 
-def camera_frame(msg: Image) -> tuple[np.ndarray, str]:
-    """The pixels of a camera Image (mono8, rgb8 or bgr8) and their order: ``mono``
-    (``[H, W]``), ``rgb`` or ``bgr`` (``[H, W, 3]``)."""
-    if msg.encoding == "rgb8":
-        return codec.decode_rgb_image(msg), "rgb"
-    channels = {"mono8": 1, "bgr8": 3}.get(msg.encoding)
-    if channels is None:
-        raise MessageFormatError("camera image", f"encoding {msg.encoding!r}, expected "
-                                 "'mono8', 'rgb8' or 'bgr8'")
-    if msg.step != msg.width * channels or len(msg.data) != msg.height * msg.step:
-        raise MessageFormatError("camera image", f"step {msg.step} with {len(msg.data)} bytes, "
-                                 f"expected {msg.width * channels} with "
-                                 f"{msg.height * msg.width * channels}")
-    shape = (msg.height, msg.width) if channels == 1 else (msg.height, msg.width, 3)
-    frame = np.frombuffer(bytes(msg.data), dtype=np.uint8).reshape(shape)
-    return frame, "mono" if channels == 1 else "bgr"
-
-
-def decode_camera_image(msg: Image) -> np.ndarray:
-    """Grey uint8 frame of a camera Image (mono8, rgb8 or bgr8)."""
-    frame, order = camera_frame(msg)
-    return frame if order == "mono" else to_grey(frame, order)
-
-
-def camera_qos(reliability: str) -> QoSProfile:
-    """The camera subscription's QoS: keep the last frame, ``reliable`` or ``best_effort``."""
-    if reliability not in ("reliable", "best_effort"):
-        raise ConfigError(f"parameter image_reliability {reliability!r}: expected "
-                          "'reliable' or 'best_effort'")
-    return QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
-                      reliability=ReliabilityPolicy.RELIABLE if reliability == "reliable"
-                      else ReliabilityPolicy.BEST_EFFORT)
-
-
 class TrackerNode(Node):
     """Detects the robots' markers in each camera frame and publishes their poses."""
 
     def __init__(self, config: RigConfig, calibration: Calibration) -> None:
         super().__init__(names.TRACKER_NODE)
         self.tracker = Tracker(config, calibration)
-        topic = str(self.declare_parameter(
-            "image_topic", names.CAMERA_IMAGE,
-            ParameterDescriptor(description="camera sensor_msgs/Image topic (mono8, rgb8 or "
-                                "bgr8)", read_only=True)).value)
-        reliability = str(self.declare_parameter(
-            "image_reliability", "reliable",
-            ParameterDescriptor(description="QoS of the image subscription: reliable (large "
-                                "frames arrive whole; matches reliable publishers) or "
-                                "best_effort (matches any publisher)", read_only=True,
-                                additional_constraints="one of: reliable, best_effort")).value)
-        image_qos = camera_qos(reliability)
+        camera = declare_camera(self)
         self.status_period_s = float(self.declare_parameter(
             "status_period_s", 1.0,
             ParameterDescriptor(description="period of /tracker/status (also sent on every "
@@ -103,14 +59,15 @@ class TrackerNode(Node):
             for r in self.tracker.robots}
         self.status_pub = self.create_publisher(DiagnosticArray, names.NODE_STATUS,
                                                 qos.STATUS_QOS)
-        self.sub = self.create_subscription(Image, topic, self._on_image, image_qos)
+        self.sub = self.create_subscription(Image, camera.topic, self._on_image, camera.qos)
         self.timer = self.create_timer(self.status_period_s, self._publish_status)
         self.frames = 0
         self.bad_frames = 0
         self.last_stamp = 0
         self.warned: set[str] = set()
+        robots = ", ".join(f"{r}=marker {m}" for r, m in config.robots)
         self.get_logger().info(
-            f"tracking {', '.join(f'{r}=marker {m}' for r, m in config.robots)} on {topic}; "
+            f"tracking {robots} on {camera.topic}; "
             f"calibration rms {calibration.rms_error_m * 1000:.2f} mm; lost after "
             f"{config.tracker.lost_after_s} s unseen")
 
@@ -186,12 +143,6 @@ def calibrate_main(argv: list[str]) -> int:
           f"{calibration.rms_error_m * 1000:.3f} mm, max {calibration.max_error_m * 1000:.3f} mm"
           f" ({calibration.image_size[0]}x{calibration.image_size[1]} px frames)")
     return 0
-
-
-def snapshot_main(argv: list[str], own: list[str]) -> int:
-    from colcos_rig.snapshot_node import snapshot_main as run
-
-    return run(argv, own)
 
 
 def tracker_main(argv: list[str], own: list[str]) -> int:

@@ -37,21 +37,26 @@ def executor_for(node: Node) -> LeanExecutor:
 def spin_node(prog: str, make_node: Callable[[], N], argv: list[str], *,
               fatal: tuple[type[Exception], ...] = (), fatal_code: int = 2,
               close: Callable[[N], None] | None = None,
-              no_node: Callable[[], None] | None = None) -> int:
+              no_node: Callable[[], None] | None = None,
+              spin: Callable[[N, LeanExecutor], int] | None = None) -> int:
     """Run the node ``make_node()`` builds until SIGINT/SIGTERM; returns the exit code.
 
     An exception of a ``fatal`` type (from building or spinning) is printed as
     ``prog: message`` and gives ``fatal_code``; an ``RCLError`` once the context is shut
     down (a signal under a running callback or wait) is the shutdown, code 0.
     ``close(node)`` runs before the node is destroyed; ``no_node()`` runs instead when the
-    node was never built.
+    node was never built. ``spin(node, executor)``, where given, spins instead (until what
+    the node waits for, or a signal) and returns the exit code.
     """
     init(argv)
     node: N | None = None
     code = 0
     try:
         node = make_node()
-        executor_for(node).spin()
+        if spin is None:
+            executor_for(node).spin()
+        else:
+            code = spin(node, executor_for(node))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as err:
