@@ -21,10 +21,10 @@ from rosgraph_msgs.msg import Clock
 
 from colcos_bag import reader
 from colcos_bag.errors import BagError
+from colcos_bag.messages import message_class
 from colcos_bag.metadata_qos import playback_profile
 from colcos_interfaces_py.qos import Qos
 from colcos_runtime import qos as rosqos
-from colcos_bag.recorder import message_class
 
 PLAYER_NODE = "colcos_bag_player"
 CLOCK_TOPIC = "/clock"

@@ -23,7 +23,6 @@ listed topic the recorder records (others are not its business), it answers on
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
@@ -40,6 +39,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import UInt64
 
 from colcos_bag.losses import SequenceTally, custom_data
+from colcos_bag.messages import message_class
 from colcos_bag.selection import TopicSelection
 from colcos_bag.writer import BagWriter
 from colcos_interfaces_py import names
@@ -48,15 +48,6 @@ from colcos_runtime import step_barrier
 
 RECORDER_NODE = names.BAG_RECORDER_NODE
 QUEUE_DEPTH = 1000
-
-
-def message_class(typename: str) -> type[object]:
-    """The rclpy message class of ``pkg/msg/Type``."""
-    package, namespace, name = typename.split("/")
-    cls = getattr(importlib.import_module(f"{package}.{namespace}"), name)
-    if not isinstance(cls, type):
-        raise AttributeError(f"{package}.{namespace}.{name} is not a message class")
-    return cls
 
 
 class RecorderNode(Node):

@@ -39,7 +39,7 @@ from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from colcos_bag.definitions import full_definition
-from colcos_bag.recorder import message_class
+from colcos_bag.messages import message_class
 from colcos_interfaces_py import codec, names
 from colcos_runtime import qos as rosqos
 from colcos_view import foxglove_scene, graph
