@@ -137,17 +137,22 @@ def test_lost_and_tracked_again_lines() -> None:
     assert rig.lost_robots(ROBOTS, now) == ["robot_1"]
 
 
+def _tracking(sim: TrackedSimulation) -> dict[str, object]:
+    """The rig-mode block of result.json as written."""
+    return {"tracking": rig.tracking_record(sim, ROBOTS).to_json(sim.config.dt)}
+
+
 def test_the_tracking_block_of_result_json() -> None:
     sim = tracked()
     start = sim.poses.copy()
     sim.place(start)
-    assert rig.tracking_record(sim, ROBOTS) == {"tracking": {
+    assert _tracking(sim) == {"tracking": {
         "pose_timeout_s": 1.0, "lost": [],
         "robots": [{"name": r, "lost": False, "lost_since_s": None, "times_lost": 0}
                    for r in ROBOTS]}}
     sim.track(start, np.array([[0.5, 1.5]]))  # robot_2's pose is too old: lost at step 1
     sim.track(start, np.array([[0.5, 2.5]]))
-    assert rig.tracking_record(sim, ROBOTS) == {"tracking": {
+    assert _tracking(sim) == {"tracking": {
         "pose_timeout_s": 1.0, "lost": ["robot_2"],
         "robots": [{"name": "robot_1", "lost": False, "lost_since_s": None, "times_lost": 0},
                    {"name": "robot_2", "lost": True, "lost_since_s": 0.2, "times_lost": 1}]}}

@@ -145,7 +145,7 @@ def test_34_robot_processes_find_the_arena_through_the_server_that_deploy_starts
     record = json.loads((out / "result.json").read_text())
     assert len(record["robots"]) == robots
     assert [r["name"] for r in record["robots"] if r.get("lost_time_s") is not None] == []
-    batch = result.trial_record(engine.run(world_config.load(world, {}), [4]).sim, 0)
+    batch = result.trial_record(engine.run(world_config.load(world, {}), [4]).sim, 0).to_json()
     ros = result.reproducible_part(record)
     for key in batch:
         assert ros[key] == batch[key], key

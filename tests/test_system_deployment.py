@@ -59,7 +59,7 @@ def test_two_robot_lockstep_succeeds_and_equals_the_batch_engine(procs, tmp_path
     assert (tmp_path / "run" / "logs" / "robot_2.log").exists()
     # The same trial in the batch engine, same functions: the same record, bit for bit.
     cfg = world_config.load(None, {"robots.count": 2, "trial.seed": 1})
-    batch = result.trial_record(engine.run(cfg, [1]).sim, 0)
+    batch = result.trial_record(engine.run(cfg, [1]).sim, 0).to_json()
     assert result.reproducible_part(batch) == {
         k: v for k, v in result.reproducible_part(record).items() if k in batch}
 
@@ -69,7 +69,7 @@ def test_lockstep_ros_run_equals_the_batch_engine(procs, tmp_path, robots, seed)
     world = write_world(tmp_path, {"robots": {"count": robots}, "trial": {"t_out_s": 60.0}})
     _, record = deploy(procs, tmp_path / "run", "--config", str(world), "--seed", str(seed))
     cfg = world_config.load(world, {"trial.seed": seed})
-    batch = result.trial_record(engine.run(cfg, [seed]).sim, 0)
+    batch = result.trial_record(engine.run(cfg, [seed]).sim, 0).to_json()
     ros = result.reproducible_part(record)
     assert set(batch) <= set(ros)
     for key in batch:
@@ -88,7 +88,7 @@ def test_evolving_species_in_the_ros_run_equal_the_batch_engine(procs, tmp_path)
                      "points": [[0.4, 0.4, 0.0], [1.0, 0.3, 3.0]]}]})
     _, record = deploy(procs, tmp_path / "run", "--config", str(world), "--seed", "2")
     cfg = world_config.load(world, {"trial.seed": 2})
-    batch = result.trial_record(engine.run(cfg, [2]).sim, 0)
+    batch = result.trial_record(engine.run(cfg, [2]).sim, 0).to_json()
     ros = result.reproducible_part(record)
     for key in batch:
         assert ros[key] == batch[key], key
@@ -103,7 +103,7 @@ def test_the_seed_of_the_config_file_is_the_trials(procs, tmp_path):
     _, record = deploy(procs, tmp_path / "run", "--config", str(world), "--no-plot")
     assert record["seed"] == 4
     cfg = world_config.load(world)
-    batch = result.trial_record(engine.run(cfg, [4]).sim, 0)
+    batch = result.trial_record(engine.run(cfg, [4]).sim, 0).to_json()
     assert result.reproducible_part(batch) == {
         k: v for k, v in result.reproducible_part(record).items() if k in batch}
 

@@ -126,7 +126,7 @@ def test_arena_and_robots_on_two_hosts_complete_a_deployment(procs, tmp_path, tw
     assert record["success"] is True, record["reason"]
     assert [r["state"] for r in record["robots"]] == ["released", "released"]
     # The same trial as on one host: equal to the batch engine, bit for bit.
-    batch = result.trial_record(engine.run(world_config.load(world), [1]).sim, 0)
+    batch = result.trial_record(engine.run(world_config.load(world), [1]).sim, 0).to_json()
     ros = result.reproducible_part(record)
     assert {k: ros[k] for k in batch} == batch
     # Everything went over the link (the only way between the namespaces).

@@ -39,8 +39,8 @@ def test_sim_time_of_a_trial_is_where_it_ended_not_where_its_batch_ended():
     batch = engine.run(cfg, [1, 3]).sim
     for b, seed in enumerate((1, 3)):
         alone = engine.run(cfg, [seed]).sim
-        assert result.trial_record(batch, b)["sim_time_s"] == result.trial_record(
-            alone, 0)["sim_time_s"]
+        assert result.trial_record(batch, b).sim_time_s == result.trial_record(
+            alone, 0).sim_time_s
 
 
 def test_world_checks_poses_goals_and_channels():

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from colcos_arena.result import summary_lines
+from colcos_arena import result
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -16,17 +16,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     path = args.run / "result.json" if args.run.is_dir() else args.run
     try:
-        record = json.loads(path.read_text(encoding="utf-8"))
+        record = result.load(path)
     except (OSError, json.JSONDecodeError) as err:
         print(f"colcos-summary: cannot read {str(path)!r}: {err}", file=sys.stderr)
         return 1
-    try:
-        lines = summary_lines(record, str(path.parent))
-    except (KeyError, TypeError) as err:
+    except (KeyError, TypeError, ValueError) as err:
         print(f"colcos-summary: {str(path)!r} is not a result.json of this schema "
               f"(docs/interfaces.md): missing or malformed {err}", file=sys.stderr)
         return 1
-    print("\n".join(lines))
+    print("\n".join(result.summary_lines(record, str(path.parent))))
     return 0
 
 

@@ -23,14 +23,14 @@ def write(sim: Simulation, poses: trajectory.Trajectory, out_dir: Path, *,
     ``phase``, ``stopped``: as ``result.trial_record``; ``present``: in start-up, the robots
     that were there.
     """
-    record = result.trial_record(sim, 0, interrupted=interrupted, phase=phase,
-                                 stopped=stopped, extra={
-        **({"robots_present": list(present)} if present is not None else {}),
-        "wall_time_s": round(wall_s, 3), "real_time_factor": round(real_time_factor, 3),
-        "late_commands": late_commands, "resent_readings": resent_readings,
-        "rejected_messages": dict(sorted(rejected.items())),
-        **(rig.tracking_record(sim, robots) if isinstance(sim, TrackedSimulation) else {}),
-    })
+    record = result.trial_record(
+        sim, 0, interrupted=interrupted, phase=phase, stopped=stopped,
+        robots_present=tuple(present) if present is not None else None,
+        counters=result.ArenaCounters(round(wall_s, 3), round(real_time_factor, 3),
+                                      late_commands, resent_readings,
+                                      dict(sorted(rejected.items()))),
+        tracking=(rig.tracking_record(sim, robots) if isinstance(sim, TrackedSimulation)
+                  else None))
     path = result.write(record, out_dir)
     trajectory.write(poses, out_dir)
     return [*result.summary_lines(record), f"wrote {path}"]

@@ -4,10 +4,10 @@ tracked-again changes to log, and the ``tracking`` block of result.json."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
+from colcos_arena import result
 from colcos_arena.tracked import TrackedSimulation
 from colcos_interfaces_py import names
 
@@ -55,14 +55,12 @@ def changes(robots: Sequence[str], was_lost: np.ndarray, lost: np.ndarray,
     return warnings, infos
 
 
-def tracking_record(sim: TrackedSimulation, robots: Sequence[str]) -> dict[str, Any]:
-    """result.json fields of rig mode: which robots' tracked poses were lost, and when."""
-    dt = sim.config.dt
-    return {"tracking": {
-        "pose_timeout_s": sim.config.trial.pose_timeout_s,
-        "lost": lost_robots(robots, sim.pose_lost[0]),
-        "robots": [{"name": r, "lost": bool(sim.pose_lost[0, i]),
-                    "lost_since_s": (round(float(sim.pose_lost_step[0, i]) * dt, 9)
-                                     if sim.pose_lost_step[0, i] >= 0 else None),
-                    "times_lost": int(sim.losses[0, i])}
-                   for i, r in enumerate(robots)]}}
+def tracking_record(sim: TrackedSimulation, robots: Sequence[str]) -> result.Tracking:
+    """result.json's rig-mode block: which robots' tracked poses were lost, and when."""
+    return result.Tracking(
+        sim.config.trial.pose_timeout_s, tuple(lost_robots(robots, sim.pose_lost[0])),
+        tuple(result.TrackedRobot(r, bool(sim.pose_lost[0, i]),
+                                  int(sim.pose_lost_step[0, i])
+                                  if sim.pose_lost_step[0, i] >= 0 else None,
+                                  int(sim.losses[0, i]))
+              for i, r in enumerate(robots)))
