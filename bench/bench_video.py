@@ -21,9 +21,10 @@ import cv2
 import numpy as np
 
 from colcos_arena import result, trajectory
-from colcos_experiments import engine, video
-from colcos_experiments.run_view import load_run
+from colcos_experiments import engine
 from colcos_interfaces_py import world
+from colcos_view import video
+from colcos_view.run_source import load_run
 
 
 def main() -> int:

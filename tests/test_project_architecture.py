@@ -16,9 +16,11 @@ SRC = ROOT / "src"
 ROS_MESSAGES = ("rclpy", "builtin_interfaces", "geometry_msgs", "sensor_msgs", "std_msgs",
                 "std_srvs", "rosgraph_msgs", "diagnostic_msgs", "rcl_interfaces")
 NODE_ONLY = ("rclpy",)
-# The lab's and the viewers' heavy dependencies (cluster, calibration, viewers' SDKs): no
-# arena, robot, driver or bag process loads them.
-LAB_ONLY = ("dask", "distributed", "optuna", "rerun", "foxglove")
+# The lab's heavy dependencies (cluster, calibration) and the viewers' SDKs: no arena, robot,
+# driver or bag process loads them, and neither of the two loads the other's.
+LAB_ONLY = ("dask", "distributed", "optuna")
+VIEW_ONLY = ("rerun", "foxglove")
+HEAVY = LAB_ONLY + VIEW_ONLY
 
 
 @dataclass(frozen=True)
@@ -34,25 +36,24 @@ class Part:
 
 # The table docs/architecture.md shows (test_the_document_shows_this_table keeps them equal).
 PARTS = (
-    Part("contract", ("colcos_interfaces_py",), (), NODE_ONLY + LAB_ONLY),
-    Part("runtime", ("colcos_runtime",), ("contract",), LAB_ONLY),
-    Part("world", ("colcos_arena",), ("contract",), ROS_MESSAGES + LAB_ONLY),
-    Part("brain", ("colcos_robot.controller", "colcos_robot.errors"), ("contract",),
-         ROS_MESSAGES + LAB_ONLY),
+    Part("contract", ("colcos_interfaces_py",), (), NODE_ONLY + HEAVY),
+    Part("runtime", ("colcos_runtime",), ("contract",), HEAVY),
+    Part("world", ("colcos_arena",), ("contract",), ROS_MESSAGES + HEAVY),
+    Part("brain", ("colcos_robot.controller",), ("contract",),
+         ROS_MESSAGES + HEAVY),
     Part("arena node", ("colcos_arena.node", "colcos_arena.summary"),
-         ("world", "contract", "runtime"), LAB_ONLY),
+         ("world", "contract", "runtime"), HEAVY),
     Part("robot node", ("colcos_robot",),
-         ("brain", "contract", "runtime"), LAB_ONLY),
-    Part("lab", ("colcos_experiments",), ("world", "brain", "contract", "bag"), NODE_ONLY),
-    Part("bag", ("colcos_bag",), ("contract", "runtime"), LAB_ONLY),
-    Part("rig", ("colcos_rig",), ("contract", "runtime"), LAB_ONLY),
-    Part("twin", ("colcos_twin",), ("world", "rig", "contract", "runtime"), LAB_ONLY),
-    Part("viewer", ("colcos_view",), ("lab", "world", "contract", "runtime", "bag"),
-         ("dask", "distributed", "optuna")),
+         ("brain", "contract", "runtime"), HEAVY),
+    Part("lab", ("colcos_experiments",), ("world", "brain", "contract"),
+         NODE_ONLY + VIEW_ONLY),
+    Part("bag", ("colcos_bag",), ("contract", "runtime"), HEAVY),
+    Part("rig", ("colcos_rig",), ("contract", "runtime"), HEAVY),
+    Part("twin", ("colcos_twin",), ("world", "rig", "contract", "runtime"), HEAVY),
+    Part("viewer", ("colcos_view",), ("world", "brain", "contract", "runtime", "bag"),
+         LAB_ONLY),
 )
 BY_NAME = {p.name: p for p in PARTS}
-# Narrower rules inside a part: only these modules of it may import that package.
-ONLY = {"colcos_bag": ("colcos_experiments.bag_view", "colcos_view.bridge")}
 
 
 def part_of(module: str) -> Part | None:
@@ -109,9 +110,6 @@ def violations(source: str, module: str, where: str) -> list[str]:
             found.append(f"{where}:{line}: {mine.name} ({module}) imports {theirs.name} "
                          f"({name}); {mine.name} may import "
                          + (", ".join(mine.imports) or "no other part"))
-        only = ONLY.get(top)
-        if only is not None and theirs is not mine and module not in only:
-            found.append(f"{where}:{line}: only {', '.join(only)} may import {top}")
     return found
 
 
@@ -147,7 +145,17 @@ def test_every_part_owns_modules() -> None:
     ("colcos_arena.sensors", "from sensor_msgs.msg import Image\n",
      ["src/x.py:1: world imports sensor_msgs.msg, which it never may"]),
     ("colcos_experiments.sweep", "from colcos_bag.reader import read_messages\n",
-     ["src/x.py:1: only colcos_experiments.bag_view, colcos_view.bridge may import colcos_bag"]),
+     ["src/x.py:1: lab (colcos_experiments.sweep) imports bag (colcos_bag.reader); "
+      "lab may import world, brain, contract"]),
+    ("colcos_view.scene", "from colcos_experiments import engine\n",
+     ["src/x.py:1: viewer (colcos_view.scene) imports lab (colcos_experiments.engine); "
+      "viewer may import world, brain, contract, runtime, bag"]),
+    ("colcos_experiments.sweep", "from colcos_view.scene import scene_at\n",
+     ["src/x.py:1: lab (colcos_experiments.sweep) imports viewer (colcos_view.scene); "
+      "lab may import world, brain, contract"]),
+    ("colcos_experiments.engine", "import rerun\n",
+     ["src/x.py:1: lab imports rerun, which it never may"]),
+    ("colcos_view.rerun_log", "import rerun\nimport foxglove\n", []),
     ("colcos_robot.node", "from colcos_experiments import engine\n",
      ["src/x.py:1: robot node (colcos_robot.node) imports lab (colcos_experiments.engine); "
       "robot node may import brain, contract, runtime"]),

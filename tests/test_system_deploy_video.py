@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import cv2
 
-from colcos_experiments import video
-from colcos_experiments.run_view import load_run
+from colcos_view import video
+from colcos_view.run_source import load_run
 from test_system_deployment import QUICK_WORLD, deploy, write_world
 
 

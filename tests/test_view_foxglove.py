@@ -18,9 +18,9 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from colcos_bag.definitions import full_definition
-from colcos_experiments.scene import STATE_RGB
 from colcos_interfaces_py import codec, names
 from colcos_runtime import qos
+from colcos_view.scene import STATE_RGB
 from foxglove_client import FoxgloveClient, protobuf_class
 from rosprobe import ThreadedParticipant
 from sockets import descendants, free_port, listening

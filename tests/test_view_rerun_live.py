@@ -20,14 +20,13 @@ import yaml
 from sensor_msgs.msg import Image, JointState
 
 from colcos_arena import trajectory
-from colcos_experiments import rerun_log, view
-from colcos_experiments.scene import STATE_RGB
 from colcos_interfaces_py import codec, names, world
 from colcos_interfaces_py.screen import arena_to_screen
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_robot import controller
 from colcos_runtime import qos
-from colcos_view import view_main
+from colcos_view import cli, rerun_log, rerun_server
+from colcos_view.scene import STATE_RGB
 from rosprobe import ThreadedParticipant
 from sockets import descendants, free_port, listening
 from support import BIN
@@ -202,7 +201,7 @@ def test_the_live_server_listens_on_loopback_only_and_serves_the_viewer(
                                 stdout=subprocess.PIPE, stderr=err, text=True,
                                 start_new_session=True)
     procs.started.append(proc)  # type: ignore[arg-type]
-    url = view.viewer_url("127.0.0.1", web, grpc)
+    url = rerun_server.viewer_url("127.0.0.1", web, grpc)
     assert _readline(proc, 30.0) == f"open {url}\n", (tmp_path / "viewer.err").read_text()
     deadline = time.monotonic() + 20
     while (found := listening(proc.pid)) != sorted([("127.0.0.1", web), ("127.0.0.1", grpc)]):
@@ -223,7 +222,7 @@ def test_the_live_server_listens_on_loopback_only_and_serves_the_viewer(
 def _served(proxy: str, out: Path) -> list[str]:
     """The application ids of the recordings a gRPC proxy serves (``rerun download``, which
     follows the stream until stopped)."""
-    binary = view.rerun_binary()
+    binary = rerun_server.rerun_binary()
     assert binary is not None
     download = subprocess.Popen([str(binary), "download", proxy, "-o", str(out)],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -261,14 +260,14 @@ def _served(proxy: str, out: Path) -> list[str]:
 def test_usage_errors_exit_2(args: list[str], message: str,
                              capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as done:
-        view_main.main(args)
+        cli.view(args)
     assert done.value.code == 2
     assert capsys.readouterr().err.endswith(message)
 
 
 def test_a_missing_world_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     missing = tmp_path / "world.yaml"
-    assert view_main.main(["--live", "--world", str(missing)]) == 2
+    assert cli.view(["--live", "--world", str(missing)]) == 2
     assert capsys.readouterr().err == (f"colcos-view: --world {missing}: no such file "
                                        "(expected a world YAML, e.g. RUN_DIR/world.yaml)\n")
 
@@ -276,7 +275,7 @@ def test_a_missing_world_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[
 def test_a_file_that_cannot_be_written_is_named(tmp_path: Path,
                                                  capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "no-such-dir" / "live.rrd"
-    assert view_main.main(["--live", "--save", str(out)]) == 2
+    assert cli.view(["--live", "--save", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"colcos-view: --save {out}: ") and "No such file" in err
 
@@ -284,7 +283,7 @@ def test_a_file_that_cannot_be_written_is_named(tmp_path: Path,
 def test_without_live_it_is_the_finished_runs_view(capsys: pytest.CaptureFixture[str]
                                                    ) -> None:
     with pytest.raises(SystemExit) as done:
-        view_main.main([])
+        cli.view([])
     assert done.value.code == 2
     assert capsys.readouterr().err.endswith(
         "colcos-view: error: give a run directory or --bag BAG_DIR (one of them)\n")

@@ -28,7 +28,6 @@ from colcos_experiments import calibration_report, calibration_spec
 from colcos_experiments.calibration_score import measures, violations
 from colcos_experiments.calibration_spec import Param, Spec
 from colcos_experiments.errors import SweepError
-from colcos_experiments.interrupt import INTERRUPTED, sigterm_as_ctrl_c
 from colcos_experiments.stats import summarise
 from colcos_experiments.sweep import (
     Progress,
@@ -40,6 +39,7 @@ from colcos_experiments.sweep import (
 )
 from colcos_interfaces_py import world as world_config
 from colcos_interfaces_py.errors import InterfaceError
+from colcos_interfaces_py.interrupt import INTERRUPTED, sigterm_as_ctrl_c
 
 STUDY_DB = "study.db"
 SETTINGS = "calibration.json"  # in DIR: the spec and the settings --resume must match

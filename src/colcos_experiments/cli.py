@@ -10,7 +10,6 @@ from pathlib import Path
 
 from colcos_experiments import figures
 from colcos_experiments.errors import SweepError
-from colcos_experiments.interrupt import INTERRUPTED, sigterm_as_ctrl_c
 from colcos_experiments.experiments import EXPERIMENTS, Point, custom_points, paper_points
 from colcos_experiments.sweep import (
     Progress,
@@ -23,6 +22,7 @@ from colcos_experiments.sweep import (
 )
 from colcos_interfaces_py import world as world_config
 from colcos_interfaces_py.errors import InterfaceError
+from colcos_interfaces_py.interrupt import INTERRUPTED, sigterm_as_ctrl_c
 
 SETTINGS = "sweep.json"  # in the output directory: what --resume runs again
 

@@ -1,3 +1,4 @@
-"""Viewers of a running deployment: the Foxglove WebSocket bridge (``colcos-foxglove``) and
-the live Rerun view (``colcos-view --live``). ROS nodes that only watch the graph; the
-things they draw come from the lab's scene model (``colcos_experiments.scene``)."""
+"""The viewers: everything that draws a run, a bag or a running graph. A run directory or a
+bag is read into one view of a run (``run_source``, ``bag_source``); its figures, video and
+Rerun recording, and the live Rerun view and Foxglove bridge (ROS nodes that only watch the
+graph), all draw from one scene model (``colcos_view.scene``). Entry points: ``cli``."""

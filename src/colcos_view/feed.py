@@ -1,6 +1,6 @@
 """A viewer node's live scene: it subscribes to the topics the scene model draws from
 (tracked poses, wheel commands, ``/arena/status``, the screen) while some view wants it,
-and keeps a :class:`~colcos_experiments.scene.LiveScene` up to date; on request it also
+and keeps a :class:`~colcos_view.scene.LiveScene` up to date; on request it also
 keeps each robot's wheel commands and colour-sensor readings as time series."""
 
 from __future__ import annotations
@@ -18,11 +18,11 @@ from rclpy.subscription import Subscription
 from sensor_msgs.msg import Image, JointState
 
 from colcos_arena import placement
-from colcos_experiments.scene import LiveScene
 from colcos_interfaces_py import codec, names, world
 from colcos_interfaces_py.errors import MessageFormatError
 from colcos_interfaces_py.spec import SENSOR_COUNT
 from colcos_runtime import qos as rosqos
+from colcos_view.scene import LiveScene
 
 DEPTH = 10
 _ROBOT_TOPIC = re.compile(rf"^/(robot_[1-9][0-9]*)/({names.TRACKED_POSE}|{names.WHEEL_CMD}"

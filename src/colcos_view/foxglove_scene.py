@@ -33,8 +33,8 @@ from foxglove.messages import (
     Vector3,
 )
 
-from colcos_experiments.scene import FREE_GOAL_RGB, HELD_GOAL_RGB, STATE_RGB, Scene
 from colcos_interfaces_py import names
+from colcos_view.scene import FREE_GOAL_RGB, HELD_GOAL_RGB, STATE_RGB, Scene
 
 ROBOT_HEIGHT_M = 0.02
 SENSOR_DOT_M = 0.004

@@ -17,13 +17,9 @@ logs what is left, closes the recording and stops the server.
 from __future__ import annotations
 
 import argparse
-import ctypes
 import dataclasses
-import signal
-import subprocess
 import sys
 import tempfile
-import urllib.parse
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,28 +31,18 @@ from rclpy.clock_type import ClockType
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
-from colcos_experiments import rerun_log
-from colcos_experiments.interrupt import sigterm_as_ctrl_c
-from colcos_experiments.scene import LiveScene
-from colcos_experiments.view import (
-    GRPC_PORT,
-    HOST,
-    WEB_PORT,
-    rerun_binary,
-    stop_server,
-    viewer_url,
-    wait_listening,
-)
 from colcos_interfaces_py import names, world
 from colcos_interfaces_py.errors import ConfigError
+from colcos_interfaces_py.interrupt import sigterm_as_ctrl_c
 from colcos_runtime.rosmain import spin_node
-from colcos_view import graph
-from colcos_view.feed import SceneFeed, live_scene
+from colcos_view import graph, rerun_log
 from colcos_view.arguments import positive, tcp_port
+from colcos_view.feed import SceneFeed, live_scene
+from colcos_view.rerun_server import GRPC_PORT, HOST, WEB_PORT, RerunServer, rerun_binary
+from colcos_view.scene import LiveScene
 
 PROG = "colcos-view"
 FLUSH_TIMEOUT_S = 10.0  # at the end: how long the last of the recording may take to go out
-_PR_SET_PDEATHSIG = 1  # prctl(2): the signal a child gets when its parent dies
 
 
 @dataclass(frozen=True)
@@ -171,34 +157,6 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def _start_server(binary: Path, host: str, web_port: int, grpc_port: int,
-                  log: Path) -> subprocess.Popen[bytes]:
-    """The rerun server (web viewer and gRPC proxy on ``host``), once its web port answers.
-
-    Raises:
-        OSError: it exited or did not listen (the message has the tail of its output).
-    """
-    command = [str(binary), "--serve-web", "--bind", host, "--web-viewer-port",
-               str(web_port), "--port", str(grpc_port)]
-    # The child gets SIGTERM when colcos-view dies, however it dies (Linux); prctl is looked
-    # up here, so that the child between fork and exec only calls it.
-    prctl = ctypes.CDLL(None, use_errno=True).prctl
-    with open(log, "wb") as out:
-        server = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT,
-                                  preexec_fn=lambda: prctl(_PR_SET_PDEATHSIG, signal.SIGTERM))
-    if not wait_listening(host, web_port, server):
-        stop_server(server)
-        tail = log.read_text(errors="replace").strip().splitlines()[-3:]
-        raise OSError(f"the rerun server did not listen on {host}:{web_port}: "
-                      + " / ".join(tail))
-    return server
-
-
-def _proxy_of(url: str) -> str:
-    """The gRPC proxy (``rerun+http://HOST:PORT/proxy``) the viewer's ``url`` opens."""
-    return urllib.parse.parse_qs(urllib.parse.urlsplit(url).query)["url"][0]
-
-
 def _live_scene(world_file: Path | None) -> tuple[LiveScene, int]:
     """The live scene of ``--world`` and its robot count (0 without a world)."""
     if world_file is None:
@@ -260,15 +218,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: no rerun executable (rerun_cli): {rerun_log.INSTALL}", file=sys.stderr)
         return 2
     with tempfile.TemporaryDirectory(prefix="colcos-view-live-") as tmp:
-        server: subprocess.Popen[bytes] | None = None
+        server: RerunServer | None = None
         try:
             with sigterm_as_ctrl_c():
-                server = _start_server(binary, args.host, args.port, args.grpc_port,
-                                       Path(tmp) / "rerun.log")
-                url = viewer_url(args.host, args.port, args.grpc_port)
+                server = RerunServer.start(binary, args.host, args.port, args.grpc_port,
+                                           Path(tmp) / "rerun.log")
                 rec = rr.RecordingStream(rerun_log.APPLICATION)  # its threads after the fork
-                rec.connect_grpc(_proxy_of(url), default_blueprint=layout)
-            return spin(rec, url)
+                rec.connect_grpc(server.proxy_url, default_blueprint=layout)
+            return spin(rec, server.viewer_url)
         except OSError as err:
             print(f"{PROG}: {err}", file=sys.stderr)
             return 1
@@ -276,8 +233,7 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         finally:
             if server is not None:
-                stop_server(server)
-
+                server.stop()
 
 if __name__ == "__main__":
     sys.exit(main())

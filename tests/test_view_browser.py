@@ -16,10 +16,10 @@ import pytest
 from browser import CHROMIUM, poll_screenshots
 from engine_runs import engine_run_dir
 from sockets import free_port
-from colcos_experiments import scene, view
-from colcos_experiments.run_view import load_run
 from colcos_interfaces_py.screen import arena_to_screen
 from colcos_interfaces_py.world import ArenaConfig
+from colcos_view import rerun_server, scene
+from colcos_view.run_source import load_run
 from support import BIN
 
 if not CHROMIUM.is_file():
@@ -98,7 +98,7 @@ def test_the_browser_shows_the_screen_goals_and_robots_where_the_run_left_them(
     try:
         assert proc.stdout is not None
         url = proc.stdout.readline().removeprefix("open ").strip()
-        assert url == view.viewer_url("127.0.0.1", web, grpc)
+        assert url == rerun_server.viewer_url("127.0.0.1", web, grpc)
         shot = poll_screenshots(url, devtools, drawn)
     finally:
         os.killpg(proc.pid, signal.SIGTERM)

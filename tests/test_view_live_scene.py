@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from colcos_arena.sensors import sensor_points
-from colcos_experiments import scene
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_interfaces_py.world import ArenaConfig
+from colcos_view import scene
 
 GOALS = np.array([[0.2, 0.3], [0.6, 0.3], [0.4, 1.1]])
 

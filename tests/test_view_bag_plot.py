@@ -27,7 +27,7 @@ from paper_species import render
 from colcos_interfaces_py.qos import Qos
 from colcos_interfaces_py.screen import arena_to_screen
 from colcos_bag.writer import BagWriter
-from colcos_experiments import bag_view, plot, run_figures, run_view, video, view
+from colcos_view import bag_source, plot, rerun_finished, run_figures, run_source, video
 from colcos_interfaces_py import codec, names
 from colcos_interfaces_py.settings import replace_path
 from colcos_interfaces_py.spec import DEFAULT_SPEC
@@ -157,9 +157,9 @@ def _png(path: Path) -> np.ndarray:
 # --- reading the bag -----------------------------------------------------------------------
 def test_paths_from_the_bag_equal_the_trajectory_written(run_dir: Path,
                                                          config: WorldConfig) -> None:
-    bag = bag_view.load_bag(run_dir / "bag")
+    bag = bag_source.load_bag(run_dir / "bag")
     written = trajectory.read(run_dir)
-    from_csv = run_view.load_run(run_dir)
+    from_csv = run_source.load_run(run_dir)
     path = bag.view.path
     assert bag.dropped_stamps == 0
     assert path.times.tolist() == written.times.tolist()
@@ -179,8 +179,8 @@ def test_paths_from_the_bag_equal_the_trajectory_written(run_dir: Path,
 
 def test_screen_is_the_recorded_image_of_each_moment(run_dir: Path,
                                                      trial: engine.BatchRun) -> None:
-    bag = bag_view.load_bag(run_dir / "bag").view
-    rendered = run_view.load_run(run_dir)
+    bag = bag_source.load_bag(run_dir / "bag").view
+    rendered = run_source.load_run(run_dir)
     first, second = (int(s) for s in trial.sim.release_step[0])
     assert bag.screens is not None
     # The trial ends in the step of the second release: no image shows it.
@@ -189,14 +189,14 @@ def test_screen_is_the_recorded_image_of_each_moment(run_dir: Path,
     # The arena renders a release in the step after it: the bag's screen at row k is the
     # screen rendered with the releases of rows < k.
     for k in (0, 1, first, first + 1, first + 2, second - 1, second):
-        np.testing.assert_array_equal(run_view.screen_at(bag, k),
-                                      run_view.screen_at(rendered, max(k - 1, 0)), err_msg=str(k))
-    assert np.any(run_view.screen_at(bag, first + 1)[..., 0] > 0)
-    assert not np.any(run_view.screen_at(bag, first)[..., 0])
+        np.testing.assert_array_equal(run_source.screen_at(bag, k),
+                                      run_source.screen_at(rendered, max(k - 1, 0)), err_msg=str(k))
+    assert np.any(run_source.screen_at(bag, first + 1)[..., 0] > 0)
+    assert not np.any(run_source.screen_at(bag, first)[..., 0])
 
 
 def test_sensor_trace_has_every_reading_once_and_every_command(run_dir: Path) -> None:
-    bag = bag_view.load_bag(run_dir / "bag")
+    bag = bag_source.load_bag(run_dir / "bag")
     steps = len(bag.view.path.times)
     counts, commands = readings(steps)
     kept = [k for k in range(steps) if k != MALFORMED_STEP]
@@ -207,7 +207,7 @@ def test_sensor_trace_has_every_reading_once_and_every_command(run_dir: Path) ->
     np.testing.assert_array_equal(trace.levels, counts[kept, :, :3] / 128.0)
     assert trace.command_times.tolist() == trace.times.tolist()
     np.testing.assert_array_equal(trace.commands, commands[kept])
-    assert trace.release_time_s == run_view.load_run(run_dir).path.times[
+    assert trace.release_time_s == run_source.load_run(run_dir).path.times[
         np.argmax(bag.view.path.released[:, 0])]
 
 
@@ -215,7 +215,7 @@ def test_a_missing_pose_leaves_out_that_stamp(tmp_path: Path, config: WorldConfi
                                               trial: engine.BatchRun,
                                               capsys: pytest.CaptureFixture[str]) -> None:
     bag = write_run(tmp_path, config, trial, skip_pose=("robot_2", 5))
-    run = bag_view.load_bag(bag)
+    run = bag_source.load_bag(bag)
     written = trajectory.read(tmp_path)
     assert run.dropped_stamps == 1
     assert run.view.path.times.tolist() == [t for k, t in enumerate(written.times.tolist())
@@ -234,9 +234,9 @@ def test_main_with_a_bag_writes_three_figures_without_rendering(
     def no_render(*args: object) -> None:
         raise AssertionError("the bag's screen is recorded, not rendered")
 
-    monkeypatch.setattr(run_view, "render_layers", no_render)
+    monkeypatch.setattr(run_source, "render_layers", no_render)
     shown: list[np.ndarray] = []
-    original = run_view.screen_at
+    original = run_source.screen_at
     monkeypatch.setattr(run_figures, "screen_at", lambda view, k: shown.append(
         original(view, k)) or shown[-1])
     assert plot.main(["--bag", str(run_dir / "bag")]) == 0
@@ -248,7 +248,7 @@ def test_main_with_a_bag_writes_three_figures_without_rendering(
     assert _png(out / "trajectories.png").shape == (720, 1200, 4)
     assert _png(out / "heatmap.png").shape == (720, 1200, 4)
     assert _png(out / "sensors_robot_1.png").shape == (960, 1200, 4)
-    view = bag_view.load_bag(run_dir / "bag").view
+    view = bag_source.load_bag(run_dir / "bag").view
     assert view.screens is not None
     np.testing.assert_array_equal(shown[0], view.screens.images[-1])  # the end by default
     assert sorted(p.name for p in run_dir.iterdir()) == ["bag", "bag-plots", "result.json",
@@ -260,11 +260,11 @@ def test_a_bags_video_shows_its_recorded_screens_without_rendering(
     def no_render(*args: object) -> None:
         raise AssertionError("the bag's screen is recorded, not rendered")
 
-    monkeypatch.setattr(run_view, "render_layers", no_render)
+    monkeypatch.setattr(run_source, "render_layers", no_render)
     out = tmp_path / "v"
     assert plot.main(["--bag", str(run_dir / "bag"), "-o", str(out), "--video", "--speedup",
                       "40", "--fps", "5"]) == 0
-    view = bag_view.load_bag(run_dir / "bag").view
+    view = bag_source.load_bag(run_dir / "bag").view
     assert view.screens is not None
     times = view.path.times
     capture = cv2.VideoCapture(str(out / "trial.mp4"))
@@ -298,9 +298,9 @@ def test_colcos_view_of_a_bag_logs_one_robots_sensors_and_commands(
         original(self, entity, indexes, columns, **kwargs)
 
     monkeypatch.setattr(rr.RecordingStream, "send_columns", spy)
-    assert view.main(["--bag", str(run_dir / "bag"), "--robot", "1", "--save",
+    assert rerun_finished.main(["--bag", str(run_dir / "bag"), "--robot", "1", "--save",
                       str(tmp_path / "bag.rrd")]) == 0
-    trace = bag_view.load_bag(run_dir / "bag", 1).trace
+    trace = bag_source.load_bag(run_dir / "bag", 1).trace
     readings, commands = len(trace.times), len(trace.command_times)
     assert readings > 0 and commands > 0
     assert sent == {**{f"/series/robot_1/sensors/{j}_{c}": readings
@@ -318,14 +318,14 @@ def test_main_at_and_robot_and_run(run_dir: Path, tmp_path: Path,
     bag.symlink_to(run_dir / "bag")
     assert plot.main(["--bag", str(bag), "-o", str(tmp_path / "x")]) == 2  # no result.json
     shown: list[np.ndarray] = []
-    original = run_view.screen_at
+    original = run_source.screen_at
     monkeypatch.setattr(run_figures, "screen_at", lambda view, k: shown.append(
         original(view, k)) or shown[-1])
     first = int(trial.sim.release_step[0, 0])
     figs = tmp_path / "figs"
     assert plot.main(["--bag", str(bag), "--run", str(run_dir), "--at",
                       repr((first + 1) * 0.2), "-o", str(figs)]) == 0
-    view = bag_view.load_bag(run_dir / "bag").view
+    view = bag_source.load_bag(run_dir / "bag").view
     assert view.screens is not None
     np.testing.assert_array_equal(shown[0], view.screens.images[1])  # after one release
     assert sorted(p.name for p in figs.iterdir()) == ["heatmap.png", "sensors_robot_1.png",
@@ -384,7 +384,7 @@ def test_plot_of_a_recorded_deployment_equals_its_run_directory(procs, tmp_path)
     out = tmp_path / "run"
     record = deploy(procs, out, "--config", str(world))
     steps = expected_steps(record)
-    bag = bag_view.load_bag(out / "bag")
+    bag = bag_source.load_bag(out / "bag")
     written = trajectory.read(out)
     assert bag.dropped_stamps == 0 and bag.trace.malformed == 0
     path = bag.view.path
@@ -393,10 +393,10 @@ def test_plot_of_a_recorded_deployment_equals_its_run_directory(procs, tmp_path)
     np.testing.assert_array_equal(path.poses[..., :2], written.poses[..., :2])
     np.testing.assert_allclose(path.poses[..., 2], written.poses[..., 2], rtol=0, atol=1e-12)
     np.testing.assert_array_equal(path.released, written.released)
-    rendered = run_view.load_run(out)
+    rendered = run_source.load_run(out)
     for k in range(steps):
-        np.testing.assert_array_equal(run_view.screen_at(bag.view, k),
-                                      run_view.screen_at(rendered, max(k - 1, 0)), err_msg=str(k))
+        np.testing.assert_array_equal(run_source.screen_at(bag.view, k),
+                                      run_source.screen_at(rendered, max(k - 1, 0)), err_msg=str(k))
     assert bag.trace.times.tolist() == path.times.tolist()
     assert bag.trace.command_times.tolist() == path.times.tolist()
     assert np.all(np.abs(bag.trace.commands) <= DEFAULT_SPEC.max_wheel_speed_rad_s)

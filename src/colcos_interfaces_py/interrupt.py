@@ -1,5 +1,6 @@
-"""SIGTERM as Ctrl-C for the lab's long commands: both end a sweep, a study or a server the
-same way (what is finished stays; the exit status says interrupted)."""
+"""How a long command is stopped, for every command that is no ROS node (a sweep, a study, a
+viewer's server): SIGTERM ends it as Ctrl-C does (what is finished stays), and its exit
+status says interrupted."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """What a view of a deployment draws at one moment: the scene model.
 
-Built from a run as its figures see it (``run_view.RunView``: a run directory or a bag with
+Built from a run as its figures see it (``run_source.RunView``: a run directory or a bag with
 the run's result.json): the arena's outline, the goals with their occupants, every robot's
 body, heading, sensor points, trail and state, the sim time, the released count and the
 screen image. Every drawn view (the video, the figures' overlays) takes its things from here,
@@ -20,10 +20,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from colcos_arena.sensors import sensor_points
-from colcos_experiments.run_view import RobotEvents, RunView, screen_at
 from colcos_interfaces_py import names
 from colcos_interfaces_py.spec import DEFAULT_SPEC, RobotSpec
 from colcos_interfaces_py.world import ArenaConfig
+from colcos_view.run_source import RobotEvents, RunView, screen_at
 
 MOVING, STOPPED, RELEASED, UNRESPONSIVE = "moving", "stopped", "released", "unresponsive"
 LOST = "lost"  # rig mode: no tracked pose (a live view only: result.json has no such event)

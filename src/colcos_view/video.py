@@ -16,9 +16,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from colcos_experiments.run_view import RunView, screen_key
-from colcos_experiments.scene import FREE_GOAL_RGB, STATE_RGB, Scene, scene_at
 from colcos_interfaces_py.screen import arena_to_screen
+from colcos_view.run_source import RunView, screen_key
+from colcos_view.scene import FREE_GOAL_RGB, STATE_RGB, Scene, scene_at
 
 SPEEDUP = 10.0  # sim seconds per video second
 FPS = 30.0

@@ -2,7 +2,7 @@
 
 A run directory (written by the arena) holds ``result.json`` and ``trajectory.csv``; its
 screen at a trajectory row is rendered by the World's renderer from the goals and the
-releases made by then. A bag's view (``bag_view``) carries the recorded images instead.
+releases made by then. A bag's view (``bag_source``) carries the recorded images instead.
 """
 
 from __future__ import annotations

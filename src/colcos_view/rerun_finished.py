@@ -4,7 +4,7 @@
     colcos-view --bag BAG_DIR [--run RUN_DIR] [--robot I] [...]
     colcos-view RUN_DIR --save run.rrd        # a file for Rerun's desktop viewer; no server
 
-It logs the run (``colcos_experiments.rerun_log``: the screen, goals, robots with their
+It logs the run (``colcos_view.rerun_log``: the screen, goals, robots with their
 states, sensors and trails, the released count and a log of state changes; from a bag also
 one robot's sensors and wheel commands) on a ``sim_time`` timeline, then serves it with the
 ``rerun`` command of the rerun-sdk wheel: its web viewer over HTTP and its gRPC proxy, both
@@ -14,22 +14,14 @@ bound to ``--host`` (127.0.0.1 unless given), and prints the URL to open. Ctrl-C
 from __future__ import annotations
 
 import argparse
-import importlib.util
-import socket
-import subprocess
 import sys
 import tempfile
-import time
-import urllib.parse
 from pathlib import Path
 
-from colcos_experiments.interrupt import sigterm_as_ctrl_c
-from colcos_experiments.bag_view import READ_ERRORS, add_source_arguments, load_source
-from colcos_experiments.rerun_log import INSTALL, log_run
-
-HOST = "127.0.0.1"
-WEB_PORT, GRPC_PORT = 9090, 9876  # Rerun's own defaults
-READY_TIMEOUT_S = 30.0
+from colcos_interfaces_py.interrupt import sigterm_as_ctrl_c
+from colcos_view.bag_source import READ_ERRORS, add_source_arguments, load_source
+from colcos_view.rerun_log import INSTALL, log_run
+from colcos_view.rerun_server import GRPC_PORT, HOST, WEB_PORT, RerunServer, rerun_binary
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -48,75 +40,20 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def viewer_url(host: str, web_port: int, grpc_port: int) -> str:
-    """The address that opens the web viewer on the served recording."""
-    shown = f"[{host}]" if ":" in host else host
-    source = urllib.parse.quote(f"rerun+http://{shown}:{grpc_port}/proxy", safe="")
-    return f"http://{shown}:{web_port}/?url={source}"
-
-
-def rerun_binary() -> Path | None:
-    """The rerun executable of the rerun-sdk wheel (``rerun_cli/rerun``), not the ``rerun``
-    script, which runs it as a child that outlives the script when the script is killed."""
-    spec = importlib.util.find_spec("rerun_cli")
-    if spec is None or spec.origin is None:
-        return None
-    binary = Path(spec.origin).parent / "rerun"
-    return binary if binary.is_file() else None
-
-
-def serve_command(rrd: Path, host: str, web_port: int, grpc_port: int,
-                  binary: Path) -> list[str]:
-    """The command that serves ``rrd`` to web viewers on ``host`` only."""
-    return [str(binary), "--serve-web", str(rrd), "--bind", host, "--web-viewer-port",
-            str(web_port), "--port", str(grpc_port)]
-
-
-def wait_listening(host: str, port: int, server: subprocess.Popen[bytes]) -> bool:
-    deadline = time.monotonic() + READY_TIMEOUT_S
-    while time.monotonic() < deadline and server.poll() is None:
-        try:
-            with socket.create_connection((host, port), timeout=0.5):
-                return True
-        except OSError:
-            time.sleep(0.2)
-    return False
-
-
 def serve(rrd: Path, host: str, web_port: int, grpc_port: int, binary: Path) -> int:
     """Serve ``rrd`` until Ctrl-C or SIGTERM; the exit status."""
-    log = rrd.with_suffix(".log")
-    with open(log, "wb") as out:
-        server = subprocess.Popen(serve_command(rrd, host, web_port, grpc_port, binary),
-                                  stdout=out, stderr=subprocess.STDOUT)
     with sigterm_as_ctrl_c():
         try:
-            if not wait_listening(host, web_port, server):
-                server.terminate()
-                server.wait(timeout=10)
-                tail = log.read_text(errors="replace").strip().splitlines()[-3:]
-                print(f"colcos-view: the rerun server did not listen on {host}:{web_port}: "
-                      + " / ".join(tail), file=sys.stderr)
-                return 1
-            print(f"open {viewer_url(host, web_port, grpc_port)}", flush=True)
-            print("colcos-view: serving; Ctrl-C stops", file=sys.stderr, flush=True)
-            server.wait()
-            return 0 if server.returncode == 0 else 1
+            with RerunServer.start(binary, host, web_port, grpc_port, rrd.with_suffix(".log"),
+                                   rrd) as server:
+                print(f"open {server.viewer_url}", flush=True)
+                print("colcos-view: serving; Ctrl-C stops", file=sys.stderr, flush=True)
+                return 0 if server.wait() == 0 else 1
+        except OSError as err:
+            print(f"colcos-view: {err}", file=sys.stderr)
+            return 1
         except KeyboardInterrupt:
             return 0
-        finally:
-            stop_server(server)
-
-
-def stop_server(server: subprocess.Popen[bytes]) -> None:
-    """SIGTERM the rerun server, SIGKILL after 5 s; reaped either way."""
-    if server.poll() is None:
-        server.terminate()
-        try:
-            server.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            server.kill()
-            server.wait()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -18,7 +18,11 @@ import numpy as np
 from colcos_arena.trajectory import Trajectory
 from colcos_bag.errors import BagError
 from colcos_bag.reader import bag_info, read_messages
-from colcos_experiments.run_view import (
+from colcos_interfaces_py import codec, names
+from colcos_interfaces_py.errors import MessageFormatError
+from colcos_interfaces_py.spec import DEFAULT_SPEC, SENSOR_COUNT
+from colcos_robot import controller
+from colcos_view.run_source import (
     RunView,
     Screens,
     load_run,
@@ -26,12 +30,8 @@ from colcos_experiments.run_view import (
     run_title,
     view_of,
 )
-from colcos_interfaces_py import codec, names
-from colcos_interfaces_py.errors import MessageFormatError
-from colcos_interfaces_py.spec import DEFAULT_SPEC, SENSOR_COUNT
-from colcos_robot import controller
 
-# What load_bag and run_view.load_run raise for a bag or run directory they cannot read.
+# What load_bag and run_source.load_run raise for a bag or run directory they cannot read.
 READ_ERRORS: tuple[type[Exception], ...] = (OSError, ValueError, BagError)
 _POSE_TOPIC = re.compile(rf"^/(robot_[1-9][0-9]*)/{names.TRACKED_POSE}$")
 

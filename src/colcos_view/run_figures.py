@@ -17,23 +17,31 @@ import matplotlib
 import numpy as np
 
 from colcos_arena.sensors import sensor_points
-from colcos_experiments.figures import save
-from colcos_experiments.run_view import RunView, releases_at, screen_at
 from colcos_interfaces_py.spec import BLUE, DEFAULT_SPEC, RED
 from colcos_interfaces_py.world import ArenaConfig
+from colcos_view.run_source import RunView, releases_at, screen_at
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
 if TYPE_CHECKING:  # a bag's trace; drawing needs no bag reader
-    from colcos_experiments.bag_view import SensorTrace
+    from colcos_view.bag_source import SensorTrace
 
 HALF_WIDTH = math.sqrt(2.0 * math.log(2.0))  # half width at half maximum, in sigmas
 ARROW_EVERY_S = 10.0
 # Sensor j sits at Y+, X+, Y-, X- of the robot frame (spec.SENSOR_ANGLES_RAD); X+ is forward.
 SENSOR_LABELS = ("sensor 0 (left)", "sensor 1 (front)", "sensor 2 (right)", "sensor 3 (back)")
+
+
+def save(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` as a PNG (tight layout, 120 dpi, as the sweep's figures) and close it."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
 
 
 def _arena_axes(ax: Axes, arena: ArenaConfig) -> None:

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from colcos_experiments import rerun_log, scene, view
-from colcos_experiments.run_view import load_run, screen_key
 from colcos_interfaces_py.screen import arena_to_screen
+from colcos_view import rerun_finished, rerun_log, rerun_server, scene
+from colcos_view.run_source import load_run, screen_key
 from engine_runs import engine_run_dir
 from sockets import free_port, listening
 from support import BIN
@@ -123,13 +123,13 @@ def test_the_recording_file_verifies_and_holds_every_entity(
 
 
 def test_viewer_url_and_serve_command_bind_the_given_host() -> None:
-    assert view.viewer_url("127.0.0.1", 9090, 9876) == (
+    assert rerun_server.viewer_url("127.0.0.1", 9090, 9876) == (
         "http://127.0.0.1:9090/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A9876%2Fproxy")
-    assert view.viewer_url("::1", 80, 81) == (
+    assert rerun_server.viewer_url("::1", 80, 81) == (
         "http://[::1]:80/?url=rerun%2Bhttp%3A%2F%2F%5B%3A%3A1%5D%3A81%2Fproxy")
-    binary = view.rerun_binary()
+    binary = rerun_server.rerun_binary()
     assert binary is not None and binary.name == "rerun" and binary.parent.name == "rerun_cli"
-    assert view.serve_command(Path("/r/run.rrd"), "127.0.0.1", 1, 2, binary) == [
+    assert rerun_server.serve_command(Path("/r/run.rrd"), "127.0.0.1", 1, 2, binary) == [
         str(binary), "--serve-web", "/r/run.rrd", "--bind", "127.0.0.1", "--web-viewer-port",
         "1", "--port", "2"]
 
@@ -137,7 +137,7 @@ def test_viewer_url_and_serve_command_bind_the_given_host() -> None:
 def test_save_writes_the_file_and_serves_nothing(run_dir: Path, tmp_path: Path,
                                                  capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "x.rrd"
-    assert view.main([str(run_dir), "--save", str(out)]) == 0
+    assert rerun_finished.main([str(run_dir), "--save", str(out)]) == 0
     assert capsys.readouterr().out == f"wrote {out}\n"
     assert out.stat().st_size > 10_000
 
@@ -151,14 +151,14 @@ def test_save_writes_the_file_and_serves_nothing(run_dir: Path, tmp_path: Path,
 def test_usage_errors_exit_2(args: list[str], message: str,
                              capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as done:
-        view.main(args)
+        rerun_finished.main(args)
     assert done.value.code == 2
     assert capsys.readouterr().err.endswith(f"colcos-view: error: {message}\n")
 
 
 def test_a_directory_without_a_run_is_named(tmp_path: Path,
                                             capsys: pytest.CaptureFixture[str]) -> None:
-    assert view.main([str(tmp_path)]) == 2
+    assert rerun_finished.main([str(tmp_path)]) == 2
     assert capsys.readouterr().err == (f"colcos-view: {tmp_path}: no result.json (not a run "
                                        "directory?)\n")
 
@@ -171,7 +171,7 @@ def test_the_server_listens_on_loopback_only_and_serves_the_viewer(run_dir: Path
     try:
         assert proc.stdout is not None
         line = proc.stdout.readline()  # printed once the viewer's port answers
-        assert line == f"open {view.viewer_url('127.0.0.1', web, grpc)}\n"
+        assert line == f"open {rerun_server.viewer_url('127.0.0.1', web, grpc)}\n"
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline:  # the gRPC port opens beside the web one
             found = listening(proc.pid)

@@ -26,14 +26,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from colcos_experiments.run_view import RunView, screen_key
-from colcos_experiments.scene import FREE_GOAL_RGB, HELD_GOAL_RGB, STATE_RGB, Scene, scene_at
 from colcos_interfaces_py.screen import arena_to_screen
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_robot import controller
+from colcos_view.run_source import RunView, screen_key
+from colcos_view.scene import FREE_GOAL_RGB, HELD_GOAL_RGB, STATE_RGB, Scene, scene_at
 
 if TYPE_CHECKING:
-    from colcos_experiments.bag_view import SensorTrace
+    from colcos_view.bag_source import SensorTrace
 
 APPLICATION = "colcos"
 TIMELINE = "sim_time"

@@ -17,7 +17,7 @@ directory, where deploy.sh puts it).
 
 With ``--video`` it also writes ``trial.mp4``: the trial at ``--speedup`` times real time
 (default 10) and ``--fps`` frames per second (default 30), drawn from the scene model
-(``colcos_experiments.video``).
+(``colcos_view.video``).
 """
 
 from __future__ import annotations
@@ -26,9 +26,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from colcos_experiments import video
-from colcos_experiments.bag_view import READ_ERRORS, add_source_arguments, load_source
-from colcos_experiments.run_figures import draw_heatmap, draw_sensor_traces, draw_trajectories
+from colcos_view import video
+from colcos_view.bag_source import READ_ERRORS, add_source_arguments, load_source
+from colcos_view.run_figures import draw_heatmap, draw_sensor_traces, draw_trajectories
 
 BAG_FIGURES = "bag-plots"  # default output folder of --bag, inside the run directory
 VIDEO = "trial.mp4"

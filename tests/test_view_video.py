@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from colcos_arena.trajectory import Trajectory
-from colcos_experiments import plot, scene, video
-from colcos_experiments.run_view import RobotEvents, RunView, load_run
 from colcos_interfaces_py.screen import arena_to_screen
 from colcos_interfaces_py.world import load
+from colcos_view import plot, scene, video
+from colcos_view.run_source import RobotEvents, RunView, load_run
 from engine_runs import engine_run_dir
 
 
