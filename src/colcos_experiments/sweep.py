@@ -15,6 +15,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from colcos_arena import result
 from colcos_experiments import cluster as dask_cluster
 from colcos_experiments import engine
 from colcos_interfaces_py.world import WorldConfig
@@ -67,9 +68,9 @@ def ros_rows(point: Point, seeds: Sequence[int], out: Path) -> list[dict[str, An
             if done.returncode != 0:
                 raise SweepError(f"deployment {run_dir} failed with status {done.returncode}; "
                                  f"see {run_dir / 'logs'}")
-            record = json.loads((run_dir / "result.json").read_text())
-            rows.append(_row(point, seed, record["success"], record["finishing_time_s"],
-                             record["failure"], record["reason"]))
+            record = result.load(run_dir)
+            rows.append(_row(point, seed, record.success, record.finishing_time_s,
+                             record.failure, record.reason))
     return rows
 
 
