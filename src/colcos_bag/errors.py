@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from colcos_interfaces_py.errors import InterfaceError
 
-class BagError(Exception):
+
+class BagError(InterfaceError):
     """Base class: a bag cannot be written, read, played or recovered."""
 
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 
 class InterfaceError(Exception):
-    """Base class: a message or name does not follow the colcos contract."""
+    """Base of every colcos error (each package's base class derives from it); raised itself
+    for a message or name that does not follow the colcos contract."""
 
 
 class MessageFormatError(InterfaceError):

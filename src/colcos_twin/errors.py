@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from colcos_interfaces_py.errors import ConfigError
+from colcos_interfaces_py.errors import ConfigError, InterfaceError
 
 
-class TwinError(Exception):
+class TwinError(InterfaceError):
     """Base of the twin's errors."""
 
 

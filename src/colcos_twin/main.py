@@ -136,7 +136,7 @@ def twin_main(argv: list[str], own: list[str]) -> int:
     args = parser().parse_args(own)
     try:
         setup = setup_of(args)
-    except (InterfaceError, TwinError, ValueError) as err:
+    except (InterfaceError, ValueError) as err:
         print(f"colcos-twin: {err}", file=sys.stderr)
         return 2
     return spin_node("colcos-twin", lambda: TwinNode(setup), argv,
