@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import re
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -202,3 +203,105 @@ def test_the_document_names_only_modules_that_exist() -> None:
     named = set(re.findall(r"`(colcos_[a-z_]+(?:\.[a-z_]+)+)", text))
     functions = {n for n in named if n not in modules and n.rsplit(".", 1)[0] in modules}
     assert sorted(named - modules - functions) == []
+
+
+def module_imports(source: str, module: str, is_package: bool,
+                   modules: Collection[str]) -> list[tuple[int, str]]:
+    """(line, module) of every colcos module that ``source`` imports, lazy and type-only
+    imports too: relative ones resolved, ``from pkg import mod`` to ``pkg.mod`` where that
+    is a module, else to the longest prefix of the name that is one."""
+    package = module if is_package else module.rpartition(".")[0]
+
+    def known(name: str) -> str | None:
+        while name and name not in modules:
+            name = name.rpartition(".")[0]
+        return name or None
+
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            targets = [known(alias.name) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                up = package.split(".")[:len(package.split(".")) - node.level + 1]
+                base = ".".join(up + ([base] if base else []))
+            targets = [known(f"{base}.{alias.name}") if f"{base}.{alias.name}" in modules
+                       else known(base) for alias in node.names]
+        else:
+            continue
+        out += [(node.lineno, t) for t in targets if t is not None and t != module]
+    return sorted(out)
+
+
+def import_circles(graph: Mapping[str, Mapping[str, str]]) -> list[str]:
+    """Each import circle of ``graph`` (module -> {imported module: "file:line"}) as
+    ``a -> b -> a (file:line, file:line)``: the shortest circle through each module that
+    lies on one, each circle once, starting at its least module."""
+    circles = set()
+    for start in sorted(graph):
+        # Breadth first from start's imports back to start: the shortest circle through it.
+        paths = {start: [start]}
+        frontier = [start]
+        found: list[str] | None = None
+        while frontier and found is None:
+            step = []
+            for here in frontier:
+                for there in sorted(graph.get(here, {})):
+                    if there == start:
+                        found = paths[here] + [start]
+                        break
+                    if there not in paths:
+                        paths[there] = paths[here] + [there]
+                        step.append(there)
+                if found is not None:
+                    break
+            frontier = step
+        if found is not None:
+            ring = found[:-1]
+            least = ring.index(min(ring))
+            ring = ring[least:] + ring[:least]
+            circles.add(tuple(ring + [ring[0]]))
+    return [" -> ".join(c) + " (" + ", ".join(graph[a][b] for a, b in zip(c, c[1:])) + ")"
+            for c in sorted(circles)]
+
+
+def src_import_graph() -> dict[str, dict[str, str]]:
+    """Every colcos module of src/ -> {module it imports: "file:line" of the first such
+    import}."""
+    files = {module_name(p): p for p in source_files()}
+    graph: dict[str, dict[str, str]] = {}
+    for module, path in files.items():
+        edges = graph.setdefault(module, {})
+        where = str(path.relative_to(ROOT))
+        for line, target in sorted(module_imports(path.read_text(encoding="utf-8"), module,
+                                                  path.name == "__init__.py", files)):
+            edges.setdefault(target, f"{where}:{line}")
+    return graph
+
+
+def test_no_module_of_src_is_in_an_import_circle() -> None:
+    assert import_circles(src_import_graph()) == []
+
+
+def test_the_import_graph_resolves_relative_lazy_and_from_package_imports() -> None:
+    modules = {"colcos_a", "colcos_a.b", "colcos_a.c", "colcos_a.sub", "colcos_a.sub.d"}
+    source = ("import colcos_a.b.thing\nfrom colcos_a import c, helper\n"
+              "def f():\n    from . import d\n    from .d import x\n"
+              "from ..b import nothing\nimport numpy\n")
+    assert module_imports(source, "colcos_a.sub.e", False, modules) == [
+        (1, "colcos_a.b"), (2, "colcos_a"), (2, "colcos_a.c"), (4, "colcos_a.sub.d"),
+        (5, "colcos_a.sub.d"), (6, "colcos_a.b")]
+    assert module_imports("from . import d\n", "colcos_a.sub", True, modules) == [
+        (1, "colcos_a.sub.d")]
+
+
+def test_a_circle_is_named_with_each_import_once() -> None:
+    graph = {"a": {"b": "src/a.py:3"}, "b": {"c": "src/b.py:5", "a": "src/b.py:9"},
+             "c": {"a": "src/c.py:2", "d": "src/c.py:4"}, "d": {}, "e": {"e2": "src/e.py:1"},
+             "e2": {"e": "src/e2.py:8"}}
+    assert import_circles(graph) == [
+        "a -> b -> a (src/a.py:3, src/b.py:9)",
+        "a -> b -> c -> a (src/a.py:3, src/b.py:5, src/c.py:2)",
+        "e -> e2 -> e (src/e.py:1, src/e2.py:8)"]
+    assert import_circles({"a": {"b": "x:1"}, "b": {"c": "y:1"}, "c": {}}) == []
