@@ -78,6 +78,7 @@ def test_an_assignment_to_an_unknown_goal_is_left_out() -> None:
     view = live()
     view.set_status({"assigned_goals": "robot_1:7, robot_2:x, robot_3:0"})
     assert [g.occupant for g in view.scene().goals] == ["robot_3", None, None]
+    assert view.refused == 1  # robot_2:x; robot_1's goal 7 is not the world's
 
 
 def test_every_state_has_a_colour() -> None:

@@ -66,7 +66,9 @@ TWIN_NODE = "twin"
 TWIN_TRUTH = f"/{TWIN_NODE}/true_poses"
 SERIAL_BRIDGE_STATUS = f"/{SERIAL_BRIDGE_NODE}/status"
 
-_ROBOT_RE = re.compile(r"^robot_([1-9][0-9]*)$")
+_ROBOT = r"robot_([1-9][0-9]*)"  # a robot's name; its number in the group
+_ROBOT_RE = re.compile(rf"^{_ROBOT}$")
+_ROBOT_TOPIC_RE = re.compile(rf"^/({_ROBOT})/([^/]+)$")
 
 
 def robot_name(index: int) -> str:
@@ -87,6 +89,14 @@ def robot_index(name: str) -> int:
 def robot_topic(robot: str, relative: str) -> str:
     """Absolute name of a robot's topic or service, e.g. ``/robot_3/wheel_cmd``."""
     return f"/{robot.strip('/')}/{relative}"
+
+
+def split_robot_topic(topic: str) -> tuple[str, str] | None:
+    """Inverse of :func:`robot_topic` for a name of the graph: ``/robot_3/wheel_cmd`` is
+    ``("robot_3", "wheel_cmd")``; None for a name that is no robot's topic (``/arena/status``,
+    ``/robot_0/wheel_cmd``, ``/robot_3/a/b``)."""
+    match = _ROBOT_TOPIC_RE.match(topic)
+    return None if match is None else (match.group(1), match.group(3))
 
 
 def base_link(robot: str) -> str:

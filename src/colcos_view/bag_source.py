@@ -8,7 +8,6 @@ the world (arena, pheromones, goals, release times) from the run's ``result.json
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,7 +32,6 @@ from colcos_view.run_source import (
 
 # What load_bag and run_source.load_run raise for a bag or run directory they cannot read.
 READ_ERRORS: tuple[type[Exception], ...] = (OSError, ValueError, BagError)
-_POSE_TOPIC = re.compile(rf"^/(robot_[1-9][0-9]*)/{names.TRACKED_POSE}$")
 
 
 @dataclass(frozen=True)
@@ -78,7 +76,8 @@ def load_bag(bag: Path, robot: int = 1, run_dir: Path | None = None) -> BagRun:
     info = bag_info(bag)
     run_dir = bag.absolute().parent if run_dir is None else Path(run_dir)
     record = read_record(run_dir, f"give the run directory of bag {bag} with --run")
-    present = {m.group(1) for t in info.topics if (m := _POSE_TOPIC.match(t.name))}
+    present = {split[0] for t in info.topics
+               if (split := names.split_robot_topic(t.name)) and split[1] == names.TRACKED_POSE}
     robots = [names.robot_name(i + 1) for i in range(len(record["robots"]))]
     if sorted(present) != sorted(robots):
         raise BagError(f"bag {str(bag)!r} has tracked poses of {sorted(present)}, expected "

@@ -5,7 +5,6 @@ keeps each robot's wheel commands and colour-sensor readings as time series."""
 
 from __future__ import annotations
 
-import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,8 +24,7 @@ from colcos_runtime import qos as rosqos
 from colcos_view.scene import LiveScene
 
 DEPTH = 10
-_ROBOT_TOPIC = re.compile(rf"^/(robot_[1-9][0-9]*)/({names.TRACKED_POSE}|{names.WHEEL_CMD}"
-                          rf"|{names.COLOUR_SENSORS})$")
+SCENE_LEAVES = (names.TRACKED_POSE, names.WHEEL_CMD, names.COLOUR_SENSORS)  # of each robot
 
 
 @dataclass(frozen=True)
@@ -81,13 +79,13 @@ class SceneFeed:
         command."""
         wanted: dict[str, tuple[type, Callable[..., None]]] = {}
         for topic in topics:
-            match = _ROBOT_TOPIC.match(topic)
-            if match is not None and match.group(2) == names.COLOUR_SENSORS:
+            split = names.split_robot_topic(topic)
+            robot, leaf = split if split is not None and split[1] in SCENE_LEAVES else ("", "")
+            if leaf == names.COLOUR_SENSORS:
                 if sensors:
-                    wanted[topic] = (Image, self._reading(match.group(1)))
-            elif scene and match is not None:
-                robot = match.group(1)
-                if match.group(2) == names.TRACKED_POSE:
+                    wanted[topic] = (Image, self._reading(robot))
+            elif scene and leaf:
+                if leaf == names.TRACKED_POSE:
                     wanted[topic] = (PoseStamped, self._pose(robot))
                     if self.series:
                         wanted[names.robot_topic(robot, names.WHEEL_CMD)] = (

@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from colcos_interfaces_py import names
 from colcos_interfaces_py.screen import arena_to_screen
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_robot import controller
@@ -80,7 +81,7 @@ def log_run(view: RunView, rrd: Path, trace: SensorTrace | None = None) -> int:
     rr = rerun_sdk()
     rec = rr.RecordingStream(APPLICATION)
     rec.save(str(rrd), default_blueprint=blueprint(
-        () if trace is None else (_robot_number(trace.robot),)))
+        () if trace is None else (names.robot_index(trace.robot),)))
     shown: tuple[int, bytes, int] | None = None
     states: dict[str, str] = {}
     for index, t in enumerate(view.path.times):
@@ -145,7 +146,7 @@ def log_levels(rec: Any, rr: Any, robot: str, times: np.ndarray, levels: np.ndar
     """A robot's colour sensors as time series: the blue and red levels ``levels[T, 4, 3]``
     (0-255 screen scale, R, G, B) of each sensor at ``times[T]`` (``sim_time``: seconds, or
     ``timedelta64``)."""
-    base = f"/series/robot_{_robot_number(robot)}"
+    base = f"/series/robot_{names.robot_index(robot)}"
     column = rr.TimeColumn(TIMELINE, duration=times)
     for j in range(levels.shape[1]):
         for channel, name in ((2, "blue"), (0, "red")):
@@ -165,14 +166,10 @@ def log_commands(rec: Any, rr: Any, robot: str, times: np.ndarray, commands: np.
     """A robot's wheel commands ``commands[C, 2]`` (left, right, rad/s) at ``times[C]``
     (``sim_time``: seconds, or ``timedelta64``)."""
     stamps = rr.TimeColumn(TIMELINE, duration=times)
-    base = f"/series/robot_{_robot_number(robot)}"
+    base = f"/series/robot_{names.robot_index(robot)}"
     for k, side in enumerate(("left", "right")):
         rec.send_columns(f"{base}/wheels/{side}", indexes=[stamps],
                          columns=rr.Scalars.columns(scalars=commands[:, k]))
-
-
-def _robot_number(name: str) -> int:
-    return int(name.rsplit("_", 1)[1])
 
 
 def _log_trace(rec: Any, rr: Any, trace: SensorTrace) -> None:

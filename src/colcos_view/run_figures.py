@@ -17,6 +17,7 @@ import matplotlib
 import numpy as np
 
 from colcos_arena.sensors import sensor_points
+from colcos_interfaces_py import names
 from colcos_interfaces_py.spec import BLUE, DEFAULT_SPEC, RED
 from colcos_interfaces_py.world import ArenaConfig
 from colcos_view.run_source import RunView, releases_at, screen_at
@@ -109,7 +110,7 @@ def draw_heatmap(view: RunView, out: Path, at_s: float | None = None) -> Path:
         ax.plot([x, x + DEFAULT_SPEC.radius_m * math.cos(th)],
                 [y, y + DEFAULT_SPEC.radius_m * math.sin(th)], "-", color="white", lw=1.2)
         ax.plot(sensors[i, :, 0], sensors[i, :, 1], ".", color="yellow", ms=3)
-        ax.annotate(name.replace("robot_", ""), (x, y), color="white", fontsize=7,
+        ax.annotate(str(names.robot_index(name)), (x, y), color="white", fontsize=7,
                     ha="center", va="center")
     drawn = ", ".join(["blue attractive", "red repellent",
                        *(f"{s.channel.value} {s.name}" for s in view.species if s.enabled)])

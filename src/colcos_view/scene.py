@@ -15,12 +15,13 @@ own mode (wandering, guided) is not on any topic, so no view shows it.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 from colcos_arena.sensors import sensor_points
-from colcos_interfaces_py import names
+from colcos_interfaces_py import names, status_format
 from colcos_interfaces_py.spec import DEFAULT_SPEC, RobotSpec
 from colcos_interfaces_py.world import ArenaConfig
 from colcos_view.run_source import RobotEvents, RunView, screen_at
@@ -118,10 +119,6 @@ def scene_at(view: RunView, index: int, spec: RobotSpec = DEFAULT_SPEC, image: b
                  screen_at(view, index) if image else None)
 
 
-def _robot_list(value: str) -> list[str]:
-    return [name.strip() for name in value.split(",") if name.strip()]
-
-
 class LiveScene:
     """The scene of a running deployment, from its messages as they arrive (no ROS here: a
     viewer decodes them and hands over the values).
@@ -132,7 +129,8 @@ class LiveScene:
     wheel commands: ``released`` when done with the repellent on, ``stopped`` when done in the
     ablation or when its last command is zero, ``unresponsive`` or ``lost`` as the arena says,
     ``moving`` otherwise. Goals come from the world (``goals``); ``assigned_goals`` says who
-    holds which.
+    holds which. A list entry that is not of its format (``status_format``) is left out and
+    counted (``refused``); an assignment to a goal the world does not have is left out.
     """
 
     def __init__(self, arena: ArenaConfig, goals: np.ndarray, *, repellent: bool = True,
@@ -148,7 +146,9 @@ class LiveScene:
         self.poses: dict[str, np.ndarray] = {}
         self.trails: dict[str, deque[tuple[float, float, float]]] = {}
         self.still: set[str] = set()  # robots whose last wheel command is zero
-        self.status: dict[str, str] = {}
+        self.lists: dict[str, tuple[str, ...]] = {}  # status key: its robots
+        self.holders: dict[int, str] = {}  # goal: the robot holding it
+        self.refused = 0  # status list entries not of their format, so far
         self.image: np.ndarray | None = None
 
     def pose(self, robot: str, time_s: float, pose: tuple[float, float, float]) -> None:
@@ -170,41 +170,44 @@ class LiveScene:
         else:
             self.still.discard(robot)
 
-    def set_status(self, values: dict[str, str]) -> None:
+    def set_status(self, values: Mapping[str, str]) -> None:
         """The key-values of ``/arena/status``."""
-        self.status = dict(values)
+        self.lists = {}
+        for key in (names.STATUS_UNRESPONSIVE_ROBOTS, names.STATUS_LOST,
+                    names.STATUS_DONE_ROBOTS):
+            robots = status_format.parse_robots(values.get(key, ""))
+            self.lists[key] = robots.values
+            self.refused += len(robots.refused)
+        assigned = status_format.parse_goal_assignments(
+            values.get(names.STATUS_ASSIGNED_GOALS, ""))
+        self.holders = {}
+        for robot, goal in assigned.values:
+            if goal < len(self.goals):
+                self.holders.setdefault(goal, robot)
+        self.refused += len(assigned.refused)
 
     def set_image(self, image: np.ndarray) -> None:
         """The screen image (``[H, W, 3]`` uint8)."""
         self.image = image
 
     def state(self, robot: str) -> str:
-        if robot in _robot_list(self.status.get(names.STATUS_UNRESPONSIVE_ROBOTS, "")):
+        if robot in self.lists.get(names.STATUS_UNRESPONSIVE_ROBOTS, ()):
             return UNRESPONSIVE
-        if robot in _robot_list(self.status.get(names.STATUS_LOST, "")):
+        if robot in self.lists.get(names.STATUS_LOST, ()):
             return LOST
-        if robot in _robot_list(self.status.get(names.STATUS_DONE_ROBOTS, "")):
+        if robot in self.lists.get(names.STATUS_DONE_ROBOTS, ()):
             return RELEASED if self.repellent else STOPPED
         return STOPPED if robot in self.still else MOVING
 
     def scene(self) -> Scene:
         """What to draw now."""
         robots = []
-        for name in sorted(self.poses, key=_robot_order):
+        for name in sorted(self.poses, key=names.robot_index):
             pose = self.poses[name]
             trail = np.array([p[1:] for p in self.trails[name]], dtype=np.float64)
             robots.append(RobotScene(name, pose.copy(), sensor_points(pose, self.spec),
                                      trail.reshape(-1, 2), self.state(name)))
-        holders: dict[int, str] = {}
-        for entry in _robot_list(self.status.get(names.STATUS_ASSIGNED_GOALS, "")):
-            name, _, goal = entry.rpartition(":")
-            if goal.isdigit() and int(goal) < len(self.goals):
-                holders.setdefault(int(goal), name)
-        goals = tuple(GoalScene(g.copy(), holders.get(k)) for k, g in enumerate(self.goals))
+        goals = tuple(GoalScene(g.copy(), self.holders.get(k))
+                      for k, g in enumerate(self.goals))
         return Scene(self.time_s, self.arena, goals, tuple(robots), self.spec.radius_m,
                      self.image)
-
-
-def _robot_order(name: str) -> tuple[int, str]:
-    digits = name.rpartition("_")[2]
-    return (int(digits) if digits.isdigit() else 0, name)

@@ -16,6 +16,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from colcos_interfaces_py import names
 from colcos_interfaces_py.screen import arena_to_screen
 from colcos_view.run_source import RunView, screen_key
 from colcos_view.scene import FREE_GOAL_RGB, STATE_RGB, Scene, scene_at
@@ -85,7 +86,7 @@ def draw(scene: Scene, screen_bgr: np.ndarray) -> np.ndarray:
         cv2.line(frame, tuple(centre), tuple(px(tip)), colour, 2, cv2.LINE_AA)
         for point in px(robot.sensors):
             cv2.circle(frame, tuple(point), 1, (0, 0, 0), -1)
-        cv2.putText(frame, robot.name.removeprefix("robot_"), tuple(centre + radius + 2),
+        cv2.putText(frame, str(names.robot_index(robot.name)), tuple(centre + radius + 2),
                     cv2.FONT_HERSHEY_SIMPLEX, 0.4, colour, 1, cv2.LINE_AA)
     text = f"t = {scene.time_s:6.1f} s   released {scene.released}/{len(scene.robots)}"
     cv2.putText(frame, text, (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 255), 1,
