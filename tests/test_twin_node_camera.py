@@ -21,7 +21,7 @@ from pathlib import Path
 from colcos_interfaces_py import world
 from colcos_rig.rig_config import load_rig_config
 from colcos_runtime import rosmain
-from colcos_twin import node as twin
+from colcos_twin import loop, node as twin
 from colcos_twin.camera import TwinCamera
 from colcos_twin.config import read_twin_config
 
@@ -30,16 +30,16 @@ cfg = world.load(None, {"robots.count": 2, "goals.grid": [2, 1]})
 rig = load_rig_config({"arena": dataclasses.asdict(cfg.arena),
                        "robots": {"robot_1": 10, "robot_2": 11}})
 small = ["camera.image_width_px=640", "camera.image_height_px=360", "camera.focal_px=550"]
-setup = twin.TwinSetup(rig, cfg, read_twin_config(None, small), {"robot_1": 1, "robot_2": 2},
+setup = loop.TwinSetup(rig, cfg, read_twin_config(None, small), {"robot_1": 1, "robot_2": 2},
                        tmp / "radio")
-twin.CAMERA_STALL_S = 1.0
+loop.CAMERA_STALL_S = 1.0
 gate = threading.Event()
 first: list[int] = []  # the stamp of the first exposure
 real_render = TwinCamera.render
 
 def render(self, *args, **kwargs):
     if not first:
-        first.append(node.exposure[0])
+        first.append(node.exposure.stamp)
         if "stuck" in faults:
             gate.wait(10.0)  # a render that does not return (until the gate opens)
     return real_render(self, *args, **kwargs)
@@ -79,8 +79,8 @@ spin(2.0)
 before_release = len(published)
 gate.set()
 spin(2.0)
-print(json.dumps({"stalls": node.camera_stalls, "first": first[0], "published": published,
-                  "before_release": before_release}))
+print(json.dumps({"stalls": node.loop.camera_stalls, "first": first[0],
+                  "published": published, "before_release": before_release}))
 node.close()
 node.destroy_node()
 """

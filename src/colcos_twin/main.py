@@ -31,7 +31,8 @@ from colcos_runtime.rosmain import spin_node
 from colcos_twin.camera import TwinCamera
 from colcos_twin.config import read_twin_config
 from colcos_twin.errors import TwinConfigError, TwinError
-from colcos_twin.node import TwinNode, TwinSetup
+from colcos_twin.loop import TwinSetup
+from colcos_twin.node import TwinNode
 
 
 def parser() -> argparse.ArgumentParser:
