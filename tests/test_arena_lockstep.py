@@ -8,17 +8,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from colcos_arena.node.lockstep import _RESEND_S, Deadline, Fit, Lockstep, Loss
-from colcos_arena.node.recording import RecorderBarrier, Request, Wait
+from colcos_arena.node.answers import _RESEND_S, Answers, Deadline, Fit, Loss
+from colcos_arena.node.step_barrier import Request, StepBarrier, Wait
 from colcos_interfaces_py.world import Timing
 
 DT_NS = 200_000_000
 ALL = np.ones(2, dtype=bool)
 
 
-def lockstep(n: int = 2, **kwargs: object) -> Lockstep:
+def answers(n: int = 2, **kwargs: object) -> Answers:
     kwargs = {"response_timeout_s": 0.5, "startup_timeout_s": 1.0, **kwargs}
-    steps = Lockstep(n, **kwargs)  # type: ignore[arg-type]
+    steps = Answers(n, **kwargs)  # type: ignore[arg-type]
     steps.start(0.0)
     return steps
 
@@ -28,7 +28,7 @@ def test_resend_schedule_is_a_quarter_second() -> None:
 
 
 def test_a_step_completes_with_the_last_answer() -> None:
-    steps = lockstep()
+    steps = answers()
     steps.published(0, ALL, 0.0)
     assert steps.answer(1) is False
     assert steps.answer(1) is False  # a repeat changes nothing
@@ -38,7 +38,7 @@ def test_a_step_completes_with_the_last_answer() -> None:
 
 
 def test_a_robot_that_never_answers_is_resent_to_then_lost_after_the_startup_timeout() -> None:
-    steps = lockstep()
+    steps = answers()
     steps.published(0, ALL, 0.0)
     assert steps.answer(0) is False
     found = {j / 8: steps.check(j / 8) for j in range(1, 10)}
@@ -54,7 +54,7 @@ def test_a_robot_that_never_answers_is_resent_to_then_lost_after_the_startup_tim
 
 
 def test_a_late_watchdog_resends_once_and_the_schedule_restarts_each_step() -> None:
-    steps = lockstep()
+    steps = answers()
     steps.published(0, ALL, 0.0)
     assert steps.check(0.375) == Deadline(resend=(0, 1))
     assert steps.check(0.375) == Deadline()
@@ -68,7 +68,7 @@ def test_a_late_watchdog_resends_once_and_the_schedule_restarts_each_step() -> N
 
 
 def test_a_robot_that_answered_before_is_lost_after_the_response_timeout() -> None:
-    steps = lockstep()
+    steps = answers()
     steps.published(0, ALL, 0.0)
     steps.answer(0)
     assert steps.answer(1) is True
@@ -82,7 +82,7 @@ def test_a_robot_that_answered_before_is_lost_after_the_response_timeout() -> No
 
 
 def test_a_late_answer_to_the_lost_stamp_is_dropped_and_a_newer_one_rejoins() -> None:
-    steps = lockstep()
+    steps = answers()
     steps.published(0, ALL, 0.0)
     steps.answer(0)
     steps.answer(1)
@@ -102,7 +102,7 @@ def test_a_late_answer_to_the_lost_stamp_is_dropped_and_a_newer_one_rejoins() ->
 
 
 def test_every_robot_lost_in_one_step() -> None:
-    steps = lockstep(3)
+    steps = answers(3)
     every = np.ones(3, dtype=bool)
     steps.published(0, every, 0.0)
     for i in range(3):
@@ -118,7 +118,7 @@ def test_every_robot_lost_in_one_step() -> None:
 
 
 def test_one_robot() -> None:
-    steps = lockstep(1)
+    steps = answers(1)
     one = np.ones(1, dtype=bool)
     steps.published(0, one, 0.0)
     assert steps.check(0.25) == Deadline(resend=(0,))
@@ -128,13 +128,13 @@ def test_one_robot() -> None:
 
 
 def test_lockstep_rejects_every_stamp_but_the_latest() -> None:
-    steps = lockstep()
+    steps = answers()
     steps.published(3 * DT_NS, ALL, 0.0)
     assert [steps.fit(s * DT_NS) for s in (2, 3, 4)] == [Fit.WRONG, Fit.CURRENT, Fit.WRONG]
 
 
 def test_realtime_takes_older_stamps_as_late_and_waits_for_no_answer() -> None:
-    steps = lockstep(timing=Timing.REALTIME)
+    steps = answers(timing=Timing.REALTIME)
     steps.published(3 * DT_NS, ALL, 0.0)
     assert [steps.fit(s * DT_NS) for s in (2, 3, 4)] == [Fit.LATE, Fit.CURRENT, Fit.WRONG]
     assert steps.answer(0) is False
@@ -143,7 +143,7 @@ def test_realtime_takes_older_stamps_as_late_and_waits_for_no_answer() -> None:
 
 
 def test_realtime_loses_a_robot_silent_for_the_response_timeout_from_the_start() -> None:
-    steps = lockstep(timing=Timing.REALTIME)  # started at 0; never answered: no 1 s grace
+    steps = answers(timing=Timing.REALTIME)  # started at 0; never answered: no 1 s grace
     steps.published(DT_NS, ALL, 0.125)
     steps.heard(0, 0.25)
     assert steps.silent(0.5, ALL) == ()  # exactly 0.5 s silent: not yet
@@ -160,7 +160,7 @@ STARTUP_S = 4.0
 
 def test_rig_mode_gives_a_robot_the_startup_timeout_until_it_first_answers() -> None:
     # Its readings come from the bridge, which passes them once it hears the start.
-    steps = lockstep(timing=Timing.REALTIME, check_stamps=False, startup_timeout_s=STARTUP_S)
+    steps = answers(timing=Timing.REALTIME, check_stamps=False, startup_timeout_s=STARTUP_S)
     steps.published(DT_NS, ALL, 0.0)
     assert steps.limits_s().tolist() == [STARTUP_S, STARTUP_S]
     steps.heard(0, 3.0)
@@ -173,7 +173,7 @@ def test_rig_mode_gives_a_robot_the_startup_timeout_until_it_first_answers() -> 
 
 
 def test_rig_mode_stamps_are_the_robots_own() -> None:
-    steps = lockstep(timing=Timing.REALTIME, check_stamps=False)
+    steps = answers(timing=Timing.REALTIME, check_stamps=False)
     steps.published(3 * DT_NS, ALL, 0.0)
     assert [steps.fit(s * DT_NS) for s in (2, 3, 4)] == [Fit.CURRENT] * 3
     steps.silent(1.125, ALL)  # both lost at 3 * DT_NS (never answered: the 1 s start-up)
@@ -181,12 +181,12 @@ def test_rig_mode_stamps_are_the_robots_own() -> None:
     assert steps.heard_at.tolist() == [1.125, 0.0]
 
 
-# --- the recorder in the barrier (colcos_arena.node.recording) --------------------------
+# --- the recorder in the barrier (colcos_arena.node.step_barrier) --------------------------
 TOPICS = ("/clock", "/robot_1/colour_sensors", "/robot_1/wheel_cmd")
 
 
-def barrier(**kwargs: float) -> RecorderBarrier:
-    return RecorderBarrier(TOPICS, **{"timeout_s": 0.5, **kwargs})
+def barrier(**kwargs: float) -> StepBarrier:
+    return StepBarrier(TOPICS, **{"timeout_s": 0.5, **kwargs})
 
 
 def test_a_step_waits_for_the_recorder_to_confirm_every_count() -> None:

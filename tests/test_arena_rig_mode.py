@@ -63,12 +63,12 @@ def test_tracked_simulation_loses_and_finds_a_stale_robot():
     assert rig.poses.tolist() == [[moved[0, 0].tolist(), start[0, 1].tolist()]]
     assert rig.pose_lost.tolist() == [[False, True]]
     assert (rig.pose_lost_step.tolist(), rig.losses.tolist()) == ([[-1, 1]], [[0, 1]])
-    assert rig.release(0, 1) == (False, Refusal.POSE_LOST.value)
+    assert rig.release(0, 1) is Refusal.POSE_LOST
     rig.track(moved, np.array([[0.1, 0.5]]))  # 0.5 s is within the timeout: tracked again
     assert rig.pose_lost.tolist() == [[False, False]]
     assert rig.poses.tolist() == moved.tolist()
     assert (rig.pose_lost_step.tolist(), rig.losses.tolist()) == ([[-1, -1]], [[0, 1]])
-    assert rig.release(0, 1) == (True, "released")
+    assert rig.release(0, 1) is None  # released
     assert rig.release_xy[0, 1].tolist() == moved[0, 1, :2].tolist()
 
 

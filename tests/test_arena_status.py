@@ -11,9 +11,15 @@ from colcos_arena.tracked import TrackedSimulation
 from colcos_arena.trial import Simulation
 from colcos_interfaces_py import world
 from colcos_interfaces_py.spec import DEFAULT_SPEC
+from colcos_interfaces_py.release import Refusal, message
 
 ROBOTS = ["robot_1", "robot_2"]
 WORLD = {"robots.count": 2, "goals.grid": [2, 1]}
+
+
+def wire(refusal: Refusal | None) -> tuple[bool, str]:
+    """The release service's answer as the Trigger response carries it."""
+    return refusal is None, message(refusal)
 
 
 def simulation(**overrides: object) -> Simulation:
@@ -73,8 +79,8 @@ def test_status_names_the_done_robots_and_the_goal_each_holds() -> None:
     sim = simulation(**{"robots.count": 3})
     sim.poses[0, 2, :2] = sim.goals[0, 1]  # robot_3 on goal 1; robot_1 on no goal
     sim.poses[0, 0, :2] = sim.goals[0].mean(axis=0) + [0.0, 0.3]
-    assert sim.release(0, 2) == (True, "released")
-    assert sim.release(0, 0) == (True, "released")
+    assert wire(sim.release(0, 2)) == (True, "released")
+    assert wire(sim.release(0, 0)) == (True, "released")
     values = status.values(sim, running=True, real_time_factor=1.0, late_commands=0,
                            rejected=0)
     assert (values["robots_done"], values["goals_occupied"], values["done_robots"],

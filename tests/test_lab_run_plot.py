@@ -11,8 +11,8 @@ import pytest
 from colcos_experiments import engine
 from colcos_arena import result, trajectory, placement
 from colcos_interfaces_py.world import WorldConfig, load
-from colcos_arena.trajectory import COLUMNS, Recorder, Trajectory
-from colcos_experiments import plot, run_view
+from colcos_arena.trajectory import COLUMNS, PoseLog, Trajectory
+from colcos_view import plot, run_source
 from colcos_interfaces_py.settings import replace_path
 
 HEADER = ",".join(COLUMNS) + "\n"
@@ -22,7 +22,7 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 # --- the recorder and the file ------------------------------------------------------------
 
 def test_recorder_keeps_one_row_per_time_the_last_add_wins() -> None:
-    rec = Recorder()
+    rec = PoseLog()
     first = np.array([[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]])
     rec.add(0.0, first, np.array([False, False]))
     rec.add(0.2, first + 1.0, np.array([False, False]))
@@ -147,7 +147,7 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory,
 def test_load_run_reads_the_world_and_the_path(run_dir: tuple[Path, engine.BatchRun],
                                                config: WorldConfig) -> None:
     out, run = run_dir
-    view = run_view.load_run(out)
+    view = run_source.load_run(out)
     assert view.arena == config.arena
     assert view.attractive == config.attractive and view.repellent == config.repellent
     np.testing.assert_array_equal(view.goals, placement.goal_positions(config))
@@ -162,29 +162,29 @@ def test_load_run_reads_the_world_and_the_path(run_dir: tuple[Path, engine.Batch
 def test_releases_at_gives_where_each_robot_was_when_released(
         run_dir: tuple[Path, engine.BatchRun]) -> None:
     out, run = run_dir
-    view = run_view.load_run(out)
+    view = run_source.load_run(out)
     first, second = (int(s) for s in run.sim.release_step[0])
-    xy, active = run_view.releases_at(view, -1)
+    xy, active = run_source.releases_at(view, -1)
     assert active.tolist() == [True, True]
     np.testing.assert_array_equal(xy, run.sim.release_xy[0])
-    xy, active = run_view.releases_at(view, (first + second) // 2)  # robot_1 released first
+    xy, active = run_source.releases_at(view, (first + second) // 2)  # robot_1 released first
     assert active.tolist() == [True, False]
     np.testing.assert_array_equal(xy[0], run.sim.release_xy[0, 0])
-    assert run_view.releases_at(view, first)[1].tolist() == [True, False]  # from its own row
-    assert run_view.releases_at(view, first - 1)[1].tolist() == [False, False]
-    assert run_view.releases_at(view, 0)[1].tolist() == [False, False]
+    assert run_source.releases_at(view, first)[1].tolist() == [True, False]  # from its own row
+    assert run_source.releases_at(view, first - 1)[1].tolist() == [False, False]
+    assert run_source.releases_at(view, 0)[1].tolist() == [False, False]
 
 
 def _spy_render(monkeypatch: pytest.MonkeyPatch) -> list[tuple[np.ndarray, np.ndarray]]:
     calls: list[tuple[np.ndarray, np.ndarray]] = []
-    original = run_view.render_layers
+    original = run_source.render_layers
 
     def spy(layers: list, t: float, arena: object) -> np.ndarray:
         repellent = layers[1]  # after the goals' attractive layer
         calls.append((repellent.sources[0].copy(), repellent.active[0].copy()))
         return original(layers, t, arena)
 
-    monkeypatch.setattr(run_view, "render_layers", spy)
+    monkeypatch.setattr(run_source, "render_layers", spy)
     return calls
 
 
@@ -237,9 +237,9 @@ def test_the_heat_map_of_an_evolving_world_is_the_arenas_image_at_that_time(
     result.write(result.trial_record(run.sim, 0), tmp_path)
     trajectory.write(trajectory.from_batch(run.trajectory, run.sim.release_step, cfg.dt),
                      tmp_path)
-    view = run_view.load_run(tmp_path)
+    view = run_source.load_run(tmp_path)
     assert [s.name for s in view.species] == ["patch"]
-    assert (run_view.screen_at(view, -1) == run.sim.image(0)).all()
+    assert (run_source.screen_at(view, -1) == run.sim.image(0)).all()
 
 
 def test_the_heat_map_uses_the_recorded_release_times_not_the_first_released_row(
@@ -254,6 +254,6 @@ def test_the_heat_map_uses_the_recorded_release_times_not_the_first_released_row
     last = run.trajectory.shape[0] - 1
     late = np.where(run.sim.release_step >= 0, np.minimum(run.sim.release_step + 1, last), -1)
     trajectory.write(trajectory.from_batch(run.trajectory, late, cfg.dt), tmp_path)
-    view = run_view.load_run(tmp_path)
+    view = run_source.load_run(tmp_path)
     assert view.release_s == tuple(round(float(k) * cfg.dt, 9) for k in run.sim.release_step[0])
-    assert (run_view.screen_at(view, -1) == run.sim.image(0)).all()
+    assert (run_source.screen_at(view, -1) == run.sim.image(0)).all()

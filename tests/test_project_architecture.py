@@ -160,7 +160,7 @@ def test_every_part_owns_modules() -> None:
     ("colcos_robot.node", "from colcos_experiments import engine\n",
      ["src/x.py:1: robot node (colcos_robot.node) imports lab (colcos_experiments.engine); "
       "robot node may import brain, contract, runtime"]),
-    ("colcos_arena.node.lockstep", "from colcos_arena import trial\nfrom . import status\n",
+    ("colcos_arena.node.answers", "from colcos_arena import trial\nfrom . import status\n",
      []),
     ("colcos_robot.node", "def f():\n    import distributed\n",
      ["src/x.py:2: robot node imports distributed, which it never may"]),

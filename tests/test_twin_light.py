@@ -53,7 +53,7 @@ def test_default_sensors_read_what_the_arena_senses_on_its_own_image() -> None:
     # Robots on the goals and beside them, one released (red on the screen).
     sim.poses[0, :4, :2] = goals[:4] + np.array([[0.0, 0.0], [0.01, 0.0], [0.0, -0.02],
                                                  [0.03, 0.01]])
-    assert sim.release(0, 0) == (True, "released")
+    assert sim.release(0, 0) is None  # released
     counts, _ = sim.readings()
     frame = sim.image()
     twin = light.Light(DEFAULT_SPEC, config.arena, SensorSettings(), np.random.default_rng(0))

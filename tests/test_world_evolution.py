@@ -139,7 +139,7 @@ def test_screen_and_sensors_agree_for_an_evolving_world() -> None:
     sim = Simulation(cfg, [1], DEFAULT_SPEC)
     sim.poses[0, :, :2] = [[0.5, 0.4], [0.9, 0.35]]
     sim.wheels[:] = 0.0
-    assert sim.release(0, 0) == (True, "released")
+    assert sim.release(0, 0) is None  # released
     for _ in range(40):
         sim.advance()
     image = sim.image(0)
@@ -167,7 +167,7 @@ def test_a_repellent_that_evaporates_fades_on_the_screen() -> None:
     cfg = _world(**{"repellent.half_life_s": 10.0})
     sim = Simulation(cfg, [1], DEFAULT_SPEC)
     sim.poses[0, 0, :2] = [0.3, 0.3]
-    assert sim.release(0, 0)[0]
+    assert sim.release(0, 0) is None  # released
     row, col = 1080 - int(0.3 / 0.8 * 1080) - 1, int(0.3 / 1.43 * 1920)
     seen = []
     for _ in range(2):
@@ -231,9 +231,9 @@ def test_species_sources_follow_goals_and_releases() -> None:
                           {"name": "r", "source": "release", "channel": "green"}])
     sim = Simulation(cfg, [1], DEFAULT_SPEC)
     sim.step = 3
-    assert sim.release(0, 1) == (True, "released")
+    assert sim.release(0, 1) is None  # released
     sim.step = 5
-    assert sim.release(0, 0) == (True, "released")
+    assert sim.release(0, 0) is None  # released
     layers = pheromones.layers(cfg, sim.goals, sim.release_xy, sim.released,
                                sim.release_step * cfg.dt)
     assert [(lay.channel, lay.fixed) for lay in layers] == [(BLUE, True), (RED, False),
@@ -274,7 +274,7 @@ def test_screen_sensors_read_the_shown_image_analytic_ones_the_field_now(sensing
     cfg = _world(**{"repellent.half_life_s": 5.0, "trial.sensing": sensing})
     sim = Simulation(cfg, [1], DEFAULT_SPEC)
     sim.poses[0, 0] = [0.3, 0.3, 0.0]
-    assert sim.release(0, 0)[0]
+    assert sim.release(0, 0) is None  # released
     sim.poses[0, 1] = [0.36, 0.3, 0.0]  # 6 cm away, standing still
     seen = []
     for _ in range(6):  # steps 0..5: the image is re-rendered at step 5 (1 s)

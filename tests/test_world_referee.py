@@ -10,9 +10,15 @@ from colcos_arena.referee import Verdict, assign_goals, deployed, occupancy, ver
 from colcos_arena.trial import Simulation
 from colcos_arena.placement import goal_positions
 from colcos_interfaces_py.spec import DEFAULT_SPEC
+from colcos_interfaces_py.release import Refusal, message
 
 T, F = True, False
 GOALS = np.array([[[0.5, 0.5], [0.75, 0.5], [0.5, 0.25]]])
+
+
+def wire(refusal: Refusal | None) -> tuple[bool, str]:
+    """The release service's answer as the Trigger response carries it."""
+    return refusal is None, message(refusal)
 
 
 def test_assign_goals_within_tolerance() -> None:
@@ -125,17 +131,17 @@ def test_simulation_judges_success_on_hand_made_state() -> None:
     sim = _two_robot_sim()
     sim.poses[0, :, :2] = sim.goals[0][::-1] + [[0.05, 0.0], [0.0, -0.1]]
     sim.apply(np.zeros((1, 2, 2)))
-    assert sim.release(0, 0) == (True, "released")
-    assert sim.release(0, 0) == (False, "already released")
+    assert wire(sim.release(0, 0)) == (True, "released")
+    assert wire(sim.release(0, 0)) == (False, "already released")
     sim.judge()
     assert not sim.finished[0]  # robot_2 has not released yet
-    assert sim.release(0, 1) == (True, "released")
+    assert wire(sim.release(0, 1)) == (True, "released")
     sim.judge()
     assert sim.finished[0] and sim.success[0] and sim.finish_step[0] == 0
     assert sim.assigned().tolist() == [[1, 0]]
     assert sim.verdict(0) == Verdict(True, "every goal holds exactly one released robot",
                                      ((1,), (0,)))
-    assert sim.release(0, 1) == (False, "trial already finished")
+    assert wire(sim.release(0, 1)) == (False, "trial already finished")
 
 
 def test_simulation_time_out_verdict() -> None:
@@ -145,11 +151,11 @@ def test_simulation_time_out_verdict() -> None:
     wheels[0, 1] = 1.0
     for _ in range(5):  # 5 Hz: t_out 1 s is step 5
         sim.apply(wheels)
-        assert sim.release(0, 1) == (False, "moving: the last applied command was not zero")
+        assert wire(sim.release(0, 1)) == (False, "moving: the last applied command was not zero")
         sim.judge()
         assert not sim.finished[0]
         sim.advance()
-    assert sim.release(0, 0) == (True, "released")
+    assert wire(sim.release(0, 0)) == (True, "released")
     sim.apply(wheels)
     sim.judge()
     assert sim.finished[0] and not sim.success[0] and sim.finish_step[0] == 5
@@ -160,10 +166,10 @@ def test_simulation_unresponsive_robot_verdict() -> None:
     sim = _two_robot_sim()
     sim.poses[0, 0, :2] = sim.goals[0, 1]
     sim.apply(np.zeros((1, 2, 2)))
-    assert sim.release(0, 0) == (True, "released")
+    assert wire(sim.release(0, 0)) == (True, "released")
     sim.mark_unresponsive(0, 1)
-    assert sim.release(0, 1) == (False, "marked unresponsive")
-    assert sim.release(0, 5) == (False, "unknown robot")
+    assert wire(sim.release(0, 1)) == (False, "marked unresponsive")
+    assert wire(sim.release(0, 5)) == (False, "unknown robot")
     sim.judge()
     assert sim.finished[0] and not sim.success[0]  # everyone settled, goal 0 empty
     assert sim.verdict(0).reason == "unresponsive: robot_2; no robot on goal 0"
@@ -172,6 +178,6 @@ def test_simulation_unresponsive_robot_verdict() -> None:
 def test_simulation_release_refused_when_repellent_disabled() -> None:
     cfg = load(None, {"robots.count": 2, "repellent.enabled": False})
     sim = Simulation(cfg, [3], DEFAULT_SPEC)
-    assert sim.release(0, 0) == (False, "repellent disabled in this world")
+    assert wire(sim.release(0, 0)) == (False, "repellent disabled in this world")
     with pytest.raises(ValueError, match=r"wheel commands \(2, 2\), expected \(1, 2, 2\)"):
         sim.apply(np.zeros((2, 2)))

@@ -33,8 +33,8 @@ class Trajectory:
         return [robot_name(i + 1) for i in range(self.poses.shape[1])]
 
 
-class Recorder:
-    """Collects one trial's poses step by step (the arena node's side)."""
+class PoseLog:
+    """One trial's poses, logged step by step (the arena node's side)."""
 
     def __init__(self) -> None:
         self._times: list[float] = []

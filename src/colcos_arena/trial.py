@@ -4,7 +4,7 @@ The arena node runs a batch of one; the batch engine runs many. Both drive it th
 once per control step k (time t_k = k * dt):
 
     counts, ranges = sim.readings()        # what the robots sense at t_k
-    ok, why = sim.release(b, i)            # a stopped robot's release request (any order;
+    refusal = sim.release(b, i)            # a stopped robot's release request (any order;
                                            # release_all: many at once)
     sim.apply(wheels)                      # the robots' commands answering t_k
     sim.judge()                            # referee at t_k; finished trials stop here
@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from colcos_arena import collisions, kinematics, pheromones, placement, referee, sensors
 from colcos_arena.field import FEW_SOURCES
 from colcos_arena.screen import render_layers
-from colcos_interfaces_py.release import RELEASED, Refusal
+from colcos_interfaces_py.release import Refusal
 from colcos_interfaces_py.spec import RobotSpec
 from colcos_interfaces_py.world import Sensing, WorldConfig
 
@@ -145,11 +145,10 @@ class Simulation:
             return self.time_s
         return pheromones.image_steps(self.config, self.step, release_step) * self.config.dt
 
-    def release(self, trial: int, robot: int) -> tuple[bool, str]:
+    def release(self, trial: int, robot: int) -> Refusal | None:
         """Write repellent at robot ``robot`` (0-based)'s tracked pose, if it may release:
-        the release service's answer ``(success, message)``."""
-        refused = self.release_all(np.array([trial]), np.array([robot]))[0]
-        return (False, refused.value) if refused is not None else (True, RELEASED)
+        the release service's answer, its refusal or None (released)."""
+        return self.release_all(np.array([trial]), np.array([robot]))[0]
 
     def release_all(self, trials: np.ndarray, robots: np.ndarray) -> list[Refusal | None]:
         """:meth:`release` for many requests (distinct robots) at once: each one's refusal,

@@ -94,8 +94,7 @@ def run(config: WorldConfig, seeds: Sequence[int], spec: RobotSpec = DEFAULT_SPE
         if asked[0].size:
             taken = np.ones_like(release)
             for b, i, refusal in zip(*asked, sim.release_all(*asked)):
-                ok = refusal is None
-                taken[b, i] = release_service.taken(ok, "" if ok else refusal.value)
+                taken[b, i] = release_service.taken(refusal)
             new_memory = controller.after_release(new_memory, memory, taken)
         memory = new_memory
         sim.apply(wheels)  # finished trials keep their last command

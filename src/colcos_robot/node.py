@@ -181,14 +181,22 @@ class RobotNode(Node):
         self._send(stamp, float(wheels[0]), float(wheels[1]))
 
     def _on_released(self, future: Future, stamp: int, new_memory: Memory) -> None:
+        """The arena's answer: taken, or (refused, no answer, an answer of no known kind) the
+        robot asks again at its next reading."""
         self.releasing = False
-        answer = future.result()
-        taken = answer is not None and release.taken(answer.success, answer.message)
+        response = future.result()
+        taken, why = False, "no answer"
+        if response is not None:
+            try:
+                refusal = release.answer(response.success, response.message)
+            except MessageFormatError as err:
+                why = str(err)
+            else:
+                taken, why = release.taken(refusal), release.message(refusal)
         self.memory = controller.after_release(new_memory, self.memory, taken)
         if taken:
-            self.get_logger().info(f"{self.name}: released repellent ({answer.message})")
+            self.get_logger().info(f"{self.name}: released repellent ({why})")
         else:
-            why = answer.message if answer is not None else "no answer"
             self.get_logger().warning(f"{self.name}: release refused ({why}); will retry")
         self._send(stamp, 0.0, 0.0)
 

@@ -38,7 +38,8 @@ def spin_node(prog: str, make_node: Callable[[], N], argv: list[str], *,
               fatal: tuple[type[Exception], ...] = (), fatal_code: int = 2,
               close: Callable[[N], None] | None = None,
               no_node: Callable[[], None] | None = None,
-              spin: Callable[[N, LeanExecutor], int] | None = None) -> int:
+              spin: Callable[[N, LeanExecutor], int] | None = None,
+              interrupted: Callable[[N | None], int] | None = None) -> int:
     """Run the node ``make_node()`` builds until SIGINT/SIGTERM; returns the exit code.
 
     An exception of a ``fatal`` type (from building or spinning) is printed as
@@ -46,7 +47,9 @@ def spin_node(prog: str, make_node: Callable[[], N], argv: list[str], *,
     down (a signal under a running callback or wait) is the shutdown, code 0.
     ``close(node)`` runs before the node is destroyed; ``no_node()`` runs instead when the
     node was never built. ``spin(node, executor)``, where given, spins instead (until what
-    the node waits for, or a signal) and returns the exit code.
+    the node waits for, or a signal) and returns the exit code. ``interrupted(node)``, where
+    given, records the shutdown by a signal (``node`` None: not built yet) and returns the
+    exit code.
     """
     init(argv)
     node: N | None = None
@@ -58,13 +61,15 @@ def spin_node(prog: str, make_node: Callable[[], N], argv: list[str], *,
         else:
             code = spin(node, executor_for(node))
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        if interrupted is not None:
+            code = interrupted(node)
     except Exception as err:
         # A callback that publishes while a signal shuts the context down fails with "the
         # publisher's context is invalid": that is the shutdown, not an error, even where
         # ``fatal`` names RuntimeError (RCLError's base).
         if isinstance(err, RCLError) and not rclpy.ok():
-            pass
+            if interrupted is not None:
+                code = interrupted(node)
         elif isinstance(err, fatal):
             print(f"{prog}: {err}", file=sys.stderr)
             code = fatal_code

@@ -34,7 +34,7 @@ class Endpoints:
     Rig mode (``rig``): no readings or pose publishers (the robots and the tracker publish
     those), a tracked_pose subscription per robot instead. ``on_step_recorded``: the
     recorder is in the lockstep barrier (the request publisher and the answer subscription,
-    ``colcos_arena.node.recording``).
+    ``colcos_arena.node.step_barrier``).
     """
 
     def __init__(self, node: Node, robots: Sequence[str], *, rig: bool,

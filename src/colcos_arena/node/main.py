@@ -12,8 +12,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.utilities import remove_ros_args
 
 from colcos_arena import placement, result
@@ -28,7 +26,6 @@ from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_runtime import rosmain
 
 _INTERRUPTED = 130
-_LINGER_S = 0.3  # after the end: let the last responses and the final status go out
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:
@@ -111,41 +108,22 @@ def main(argv: list[str] | None = None) -> int:
         print(f"robots {config.robots.count}\nseed {config.trial.seed}\n"
               f"timing {config.trial.timing.value}")
         return 0
-    rosmain.init(argv)
-    node = None
-    code = 1
-    interrupted = False
-    try:
-        node = ArenaNode(config, args.out, tuple(args.wait_for_listener),
-                         wait_for_recorder=args.wait_for_recorder, pace=args.pace,
-                         status_listeners=tuple(args.wait_for_status_listener))
-        executor = rosmain.executor_for(node)
-        executor.spin_until_future_complete(node.finished)
-        interrupted = not node.finished.done()  # the context was shut down by a signal
-        if not interrupted:
-            node.linger(executor, _LINGER_S)
-    except InterfaceError as err:
-        print(f"colcos-arena: {err}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        interrupted = True
-    except Exception:
-        if rclpy.ok():
-            raise  # a real crash: exit 1 with the traceback, no result.json
-        interrupted = True  # a signal shut the context down under a running callback
-    finally:
-        if node is not None:
-            if interrupted:  # SIGINT / SIGTERM: record what happened so far
-                node.interrupt()
-                code = _INTERRUPTED
-            elif node.finished.done():
-                code = node.finished.result()
-            node.destroy_node()
-        elif interrupted:  # a signal while the node was being built: still in start-up
-            record_interruption(config, args.out, "start-up")
-            code = _INTERRUPTED
-        rclpy.try_shutdown()
-    return code
+    out = args.out
+
+    def interrupted(node: ArenaNode | None) -> int:
+        """SIGINT / SIGTERM: record what happened so far (still in start-up while the node
+        was being built)."""
+        if node is None:
+            record_interruption(config, out, "start-up")
+        else:
+            node.interrupt()
+        return _INTERRUPTED
+
+    return rosmain.spin_node(
+        "colcos-arena", lambda: ArenaNode(
+            config, out, tuple(args.wait_for_listener), wait_for_recorder=args.wait_for_recorder,
+            pace=args.pace, status_listeners=tuple(args.wait_for_status_listener)),
+        argv, fatal=(InterfaceError,), spin=ArenaNode.run, interrupted=interrupted)
 
 
 if __name__ == "__main__":

@@ -7,8 +7,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from colcos_arena.node.effects import Effect, Level, Log, SendStatus
 from colcos_arena.trial import Simulation
-from colcos_interfaces_py import names
+from colcos_interfaces_py import names, status_format
+from colcos_interfaces_py.world import WorldConfig
 
 
 class Periodic:
@@ -25,6 +27,51 @@ class Periodic:
             return False
         self.next_s = time_s + self.period_s
         return True
+
+
+class Reporter:
+    """``/arena/status`` and the progress line on their schedules, and the counters they and
+    result.json report: late commands and rejected messages by kind (the first of each kind
+    is logged)."""
+
+    def __init__(self, status_period_s: float, progress_period_s: float) -> None:
+        self.status_due = Periodic(status_period_s)
+        self.progress_due = Periodic(progress_period_s)
+        self.late_commands = 0
+        self.rejected: dict[str, int] = {}
+
+    def reject(self, kind: str, what: str) -> list[Effect]:
+        """Count a rejected message of ``kind``; the first of each kind is logged."""
+        first = kind not in self.rejected
+        self.rejected[kind] = self.rejected.get(kind, 0) + 1
+        return [Log(Level.WARNING, f"rejected {what}")] if first else []
+
+    def status(self, sim: Simulation, *, running: bool, real_time_factor: float,
+               lost: Sequence[str] | None, stamp: int, force: bool = False) -> list[Effect]:
+        """The status (and the progress line) if due at the trial's sim time, or ``force``d;
+        ``lost``: as :func:`values`."""
+        if not self.status_due.due(sim.time_s, force):
+            return []
+        out: list[Effect] = [SendStatus(values(
+            sim, running=running, real_time_factor=real_time_factor,
+            late_commands=self.late_commands, rejected=sum(self.rejected.values()), lost=lost),
+            warns(sim, lost or ()), stamp)]
+        if self.progress_due.due(sim.time_s, force):
+            out.append(Log(Level.INFO, progress_line(sim, real_time_factor)))
+        return out
+
+
+def opening_lines(config: WorldConfig, *, rig: bool, recorder_waits: bool,
+                  recorder_joins: bool) -> list[str]:
+    """What the arena says when it is up: the trial it runs (and, where the recorder takes
+    part but is not waited for, that it is not)."""
+    trial = config.trial
+    lines = ["real time waits for no one, the recorder neither: it counts what it missed "
+             "(colcos-bag info)"] if recorder_joins and not recorder_waits else []
+    source = "rig mode: tracked poses" if rig else f"{trial.sensing.value} sensing"
+    return [*lines, f"arena: {config.robots.count} robots, seed {trial.seed}, "
+            f"{trial.timing.value}, {source}, dt {config.dt} s, T_out {trial.t_out_s} s; "
+            "waiting for robots"]
 
 
 def real_time_factor(sim_time_s: float, wall_s: float) -> float:
@@ -58,13 +105,13 @@ def values(sim: Simulation, *, running: bool, real_time_factor: float, late_comm
         "real_time_factor": f"{real_time_factor:.2f}", "late_commands": str(late_commands),
         "rejected_messages": str(rejected),
         names.STATUS_DONE_ROBOTS: _names(done),
-        names.STATUS_ASSIGNED_GOALS: ", ".join(
-            f"{names.robot_name(int(i) + 1)}:{int(assigned[i])}" for i in done
+        names.STATUS_ASSIGNED_GOALS: status_format.format_goal_assignments(
+            (names.robot_name(int(i) + 1), int(assigned[i])) for i in done
             if assigned[i] >= 0),
         names.STATUS_UNRESPONSIVE_ROBOTS: _names(np.flatnonzero(~sim.responsive[0])),
     }
     if lost is not None:
-        out[names.STATUS_LOST] = ", ".join(lost)
+        out[names.STATUS_LOST] = status_format.format_robots(lost)
     if sim.finished[0]:
         out["success"] = str(bool(sim.success[0])).lower()
         out["reason"] = sim.verdict(0).reason
@@ -72,7 +119,7 @@ def values(sim: Simulation, *, running: bool, real_time_factor: float, late_comm
 
 
 def _names(indices: np.ndarray) -> str:
-    return ", ".join(names.robot_name(int(i) + 1) for i in indices)
+    return status_format.format_robots(names.robot_name(int(i) + 1) for i in indices)
 
 
 def warns(sim: Simulation, lost: Sequence[str] = ()) -> bool:

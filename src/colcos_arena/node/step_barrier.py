@@ -1,15 +1,16 @@
-"""The recorder as a member of the lockstep barrier (``colcos-arena --wait-for-recorder``).
+"""The step barrier: with ``colcos-arena --wait-for-recorder``, a lockstep step is over only
+once the recorder has every message of it.
 
-A lockstep step is over only once the recorder has every message of it. The arena counts
-every message it publishes and every wheel command it takes, per topic; once every robot
-has answered step k it sends these counts to the recorder (``names.STEP_SENT``) and goes on
-to step k+1 only when the recorder confirms (``names.STEP_RECORDED``) that it has taken at
-least as many messages on each of those topics. A confirmation carries the sum of the
-counts it confirms: counts only grow, so a sum at least that of the request answers it.
-The request is sent again every ``resend_s`` (a request or an answer sent across a
-discovery race is lost); a recorder silent for ``timeout_s`` is no longer waited for (an
-error for the log), and is waited for again once a confirmation of it arrives.
-Wall times are arguments (``now``, seconds on one monotonic clock).
+The arena counts every message it publishes and every wheel command it takes, per topic;
+once every robot has answered step k it sends these counts to the recorder
+(``names.STEP_SENT``) and goes on to step k+1 only when the recorder confirms
+(``names.STEP_RECORDED``) that it has taken at least as many messages on each of those
+topics. A confirmation carries the sum of the counts it confirms: counts only grow, so a sum
+at least that of the request answers it. The request is sent again every ``resend_s`` (a
+request or an answer sent across a discovery race is lost); a recorder silent for
+``timeout_s`` is no longer waited for (an error for the log), and is waited for again once a
+confirmation of it arrives. Wall times are arguments (``now``, seconds on one monotonic
+clock).
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from __future__ import annotations
 import enum
 from collections.abc import Iterable
 from dataclasses import dataclass
+
+from colcos_arena.node.effects import AskRecorder, Effect, Level, Log
 
 _RESEND_S = 0.25  # the request again this often while the recorder has not confirmed it
 
@@ -37,7 +40,7 @@ class Request:
     total: int
 
 
-class RecorderBarrier:
+class StepBarrier:
     """Counts what the arena sent and took, and waits for the recorder to confirm it."""
 
     def __init__(self, topics: Iterable[str], *, timeout_s: float,
@@ -97,3 +100,24 @@ class RecorderBarrier:
             self.resent += 1
             return Wait.RESEND
         return Wait.WAIT
+
+    def asked(self, now: float, stamp: int) -> list[Effect]:
+        """:meth:`ask` at ``now`` for the step stamped ``stamp`` (ns), as the effect to carry
+        out (none: nothing to wait for)."""
+        request = self.ask(now)
+        return [] if request is None else [AskRecorder(request.counts, stamp)]
+
+    def watch(self, now: float, stamp: int) -> tuple[bool, list[Effect]]:
+        """While a request of the step stamped ``stamp`` is out: send it again, or give up
+        on the recorder (an error for the log); True if given up on (the step may go on)."""
+        request = self.request
+        if request is None:
+            return False, []
+        wait = self.check(now)
+        if wait is Wait.RESEND:
+            return False, [AskRecorder(request.counts, stamp)]
+        if wait is Wait.LOSE:
+            return True, [Log(Level.ERROR, (
+                f"the recorder did not confirm t = {stamp / 1e9:.3f} s within "
+                f"{self.timeout_s} s: no longer waited for (the bag may miss messages)"))]
+        return False, []

@@ -50,7 +50,7 @@ class Deadline:
     complete: bool = False
 
 
-class Lockstep:
+class Answers:
     """The answers of ``n`` robots to the readings the arena sends at each step."""
 
     def __init__(self, n: int, *, response_timeout_s: float, startup_timeout_s: float,
