@@ -78,7 +78,7 @@ def load_bag(bag: Path, robot: int = 1, run_dir: Path | None = None) -> BagRun:
     record = read_record(run_dir, f"give the run directory of bag {bag} with --run")
     present = {split[0] for t in info.topics
                if (split := names.split_robot_topic(t.name)) and split[1] == names.TRACKED_POSE}
-    robots = [names.robot_name(i + 1) for i in range(len(record["robots"]))]
+    robots = [names.robot_name(i + 1) for i in range(len(record.robots))]
     if sorted(present) != sorted(robots):
         raise BagError(f"bag {str(bag)!r} has tracked poses of {sorted(present)}, expected "
                        f"{robots} (the {len(robots)} robots of {run_dir / 'result.json'})")
@@ -118,8 +118,9 @@ def load_bag(bag: Path, robot: int = 1, run_dir: Path | None = None) -> BagRun:
     common = sorted(set.intersection(*(set(p) for p in poses)))
     dropped = len(set.union(*(set(p) for p in poses))) - len(common)
     times = np.array([_stamp_s(s, origin) for s in common])
-    release_ns = [None if r.get("release_time_s") is None
-                  else round(r["release_time_s"] * 1e9) for r in record["robots"]]
+    dt_ns = round(record.control_period_s * 1e9)
+    release_ns = [None if r.release_step is None else r.release_step * dt_ns
+                  for r in record.robots]
     released = np.array([[rel is not None and s - origin >= rel for rel in release_ns]
                          for s in common], dtype=bool).reshape(len(common), len(robots))
     path = Trajectory(times, np.array([[p[s] for p in poses] for s in common],
@@ -127,12 +128,12 @@ def load_bag(bag: Path, robot: int = 1, run_dir: Path | None = None) -> BagRun:
                       released)
     screens = Screens(np.array([_stamp_s(s, origin) for s in sorted(images)]),
                       tuple(images[s] for s in sorted(images)))
-    shape = (record["arena"]["pixels_y"], record["arena"]["pixels_x"], 3)
+    shape = (record.arena.pixels_y, record.arena.pixels_x, 3)
     if screens.images[0].shape != shape:
         raise BagError(f"bag {str(bag)!r}: pheromone image {screens.images[0].shape}, but the "
                        f"arena of {run_dir / 'result.json'} has {shape}")
     view = view_of(record, path, f"{run_title(record)} (from the bag)", screens)
-    rel = record["robots"][robot - 1]["release_time_s"]
+    rel = record.seconds(record.robots[robot - 1].release_step)
     trace = SensorTrace(
         name, np.array([_stamp_s(s, origin) for s in sorted(readings)]),
         controller.perceive(np.array([readings[s] for s in sorted(readings)], dtype=np.uint16

@@ -10,15 +10,15 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from colcos_arena import pheromones
+from colcos_arena import result as result_file
 from colcos_arena import trajectory as trajectory_file
+from colcos_arena.result import RobotResult, TrialRecord
 from colcos_arena.screen import render_layers
 from colcos_arena.trajectory import Trajectory
-from colcos_interfaces_py.settings import from_mapping
 from colcos_interfaces_py.world import (
     ArenaConfig,
     PheromoneConfig,
@@ -54,10 +54,11 @@ class RobotEvents:
     responsive: bool = True
 
     @classmethod
-    def of(cls, entry: dict[str, Any]) -> RobotEvents:
-        return cls(entry.get("stop_time_s"), entry.get("release_time_s"),
-                   entry.get("lost_time_s"), entry.get("rejoined_time_s"), entry.get("goal"),
-                   bool(entry.get("responsive", True)))
+    def of(cls, robot: RobotResult, record: TrialRecord) -> RobotEvents:
+        """A robot's events in result.json's seconds."""
+        s = record.seconds
+        return cls(s(robot.stop_step), s(robot.release_step), s(robot.lost_step),
+                   s(robot.rejoin_step), robot.goal, robot.responsive)
 
 
 @dataclass(frozen=True)
@@ -78,8 +79,13 @@ class RunView:
     species: tuple[SpeciesConfig, ...] = ()  # further species (result.json)
     control_period_s: float = 0.2
     image_period_s: float = 1.0
-    release_s: tuple[float | None, ...] = ()  # each robot's release time (result.json)
+    release_steps: tuple[int | None, ...] = ()  # each robot's release step (result.json)
     events: tuple[RobotEvents, ...] = ()  # each robot's events (result.json)
+
+    @property
+    def release_s(self) -> tuple[float | None, ...]:
+        """Each robot's release time (s) as result.json writes it; None: never."""
+        return tuple(result_file.seconds(k, self.control_period_s) for k in self.release_steps)
 
     @property
     def world(self) -> WorldConfig:
@@ -90,47 +96,41 @@ class RunView:
                                              image_period_s=self.image_period_s))
 
 
-def read_record(run_dir: Path, hint: str = "") -> dict[str, Any]:
-    """A run directory's ``result.json``, with the world the figures need.
+def read_record(run_dir: Path, hint: str = "") -> TrialRecord:
+    """A run directory's ``result.json`` (:func:`colcos_arena.result.load`).
 
     Raises:
         FileNotFoundError: no result.json (``hint`` says what to give instead).
-        ValueError: it lacks the arena, the pheromones or the goals.
+        ValueError: it is not a result.json record (the error names the field).
     """
     result_path = run_dir / "result.json"
     if not result_path.is_file():
         raise FileNotFoundError(f"{run_dir}: no result.json ({hint or 'not a run directory?'})")
-    record: dict[str, Any] = json.loads(result_path.read_text(encoding="utf-8"))
-    for key in ("arena", "pheromones", "goals"):
-        if key not in record:
-            raise ValueError(f"{result_path}: no {key!r} (written by an older colcos?)")
-    return record
+    try:
+        return result_file.load(result_path)
+    except KeyError as err:
+        raise ValueError(f"{result_path}: no {err.args[0]!r} (written by an older colcos?)"
+                         ) from err
+    except (TypeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{result_path}: {err}") from err
 
 
-def run_title(record: dict[str, Any]) -> str:
+def run_title(record: TrialRecord) -> str:
     """The figures' title of a result.json record: seed, robots, outcome, T_f."""
-    outcome = "success" if record["success"] else "failure"
-    t_f = record.get("finishing_time_s")
-    return (f"seed {record['seed']}, {len(record['robots'])} robots: {outcome}"
+    outcome = "success" if record.success else "failure"
+    t_f = record.finishing_time_s
+    return (f"seed {record.seed}, {len(record.robots)} robots: {outcome}"
             + (f", T_f = {t_f:.1f} s" if t_f is not None else ""))
 
 
-def view_of(record: dict[str, Any], path: Trajectory, title: str,
+def view_of(record: TrialRecord, path: Trajectory, title: str,
             screens: Screens | None = None) -> RunView:
     """The view of a result.json record with the robots' ``path``."""
-    return RunView(from_mapping(ArenaConfig, record["arena"], "arena"),
-                   from_mapping(PheromoneConfig, record["pheromones"]["attractive"],
-                                "pheromones.attractive"),
-                   from_mapping(PheromoneConfig, record["pheromones"]["repellent"],
-                                "pheromones.repellent"),
-                   np.array([g["position"] for g in record["goals"]], dtype=np.float64),
-                   path, title, screens,
-                   tuple(from_mapping(SpeciesConfig, one, f"pheromones.species[{i}]")
-                         for i, one in enumerate(record["pheromones"].get("species", []))),
-                   float(record.get("control_period_s", 0.2)),
-                   float(record.get("image_period_s", 1.0)),
-                   tuple(r.get("release_time_s") for r in record.get("robots", [])),
-                   tuple(RobotEvents.of(r) for r in record.get("robots", [])))
+    return RunView(record.arena, record.attractive, record.repellent,
+                   np.array([g.position for g in record.goals], dtype=np.float64),
+                   path, title, screens, record.species, record.control_period_s,
+                   record.image_period_s, tuple(r.release_step for r in record.robots),
+                   tuple(RobotEvents.of(r, record) for r in record.robots))
 
 
 def load_run(run_dir: Path) -> RunView:
@@ -173,11 +173,12 @@ def screen_at(view: RunView, index: int) -> np.ndarray:
     xy, active = releases_at(view, index)
     world = view.world
     dt = world.dt
-    if len(view.release_s) == active.size:  # when each release was made (the arena's record)
-        made = np.array([np.nan if s is None else s for s in view.release_s])
+    if len(view.release_steps) == active.size:  # when each was made (the arena's record)
+        made = np.array([0 if k is None else k for k in view.release_steps], dtype=np.int64)
     else:  # no record: the first row that shows it (the node records a release a row late)
-        made = view.path.times[np.argmax(view.path.released, axis=0)]
-    steps = np.where(active, np.rint(np.nan_to_num(made) / dt), -1).astype(np.int64)
+        made = np.rint(view.path.times[np.argmax(view.path.released, axis=0)] / dt
+                       ).astype(np.int64)
+    steps = np.where(active, made, -1)
     layers = pheromones.layers(world, view.goals[None], xy[None], active[None],
                                (steps * dt)[None])
     step = round(float(view.path.times[index]) / dt)
