@@ -145,8 +145,10 @@ def test_save_writes_the_file_and_serves_nothing(run_dir: Path, tmp_path: Path,
 @pytest.mark.parametrize("args, message", [
     ([], "give a run directory or --bag BAG_DIR (one of them)"),
     (["RUN", "--robot", "2"], "--run and --robot go with --bag"),
-    (["RUN", "--port", "0"], "--port 0: expected a TCP port, 1 to 65535"),
-    (["RUN", "--grpc-port", "70000"], "--grpc-port 70000: expected a TCP port, 1 to 65535"),
+    (["RUN", "--port", "0"], "argument --port: '0': expected a TCP port 1-65535"),
+    (["RUN", "--grpc-port", "70000"],
+     "argument --grpc-port: '70000': expected a TCP port 1-65535"),
+    (["RUN", "--port", "http"], "argument --port: 'http': expected a TCP port 1-65535"),
 ])
 def test_usage_errors_exit_2(args: list[str], message: str,
                              capsys: pytest.CaptureFixture[str]) -> None:

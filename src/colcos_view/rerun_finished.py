@@ -19,6 +19,7 @@ import tempfile
 from pathlib import Path
 
 from colcos_interfaces_py.interrupt import sigterm_as_ctrl_c
+from colcos_view.arguments import tcp_port
 from colcos_view.bag_source import READ_ERRORS, add_source_arguments, load_source
 from colcos_view.rerun_log import INSTALL, log_run
 from colcos_view.rerun_server import GRPC_PORT, HOST, WEB_PORT, RerunServer, rerun_binary
@@ -33,9 +34,9 @@ def _parser() -> argparse.ArgumentParser:
                    "this file and exit (for Rerun's desktop viewer: rerun FILE.rrd)")
     p.add_argument("--host", default=HOST, help=f"address the servers bind to (default {HOST}"
                    "; another address makes the run visible to that network)")
-    p.add_argument("--port", type=int, default=WEB_PORT, help="the web viewer's HTTP port "
+    p.add_argument("--port", type=tcp_port(1), default=WEB_PORT, help="the web viewer's HTTP port "
                    f"(default {WEB_PORT})")
-    p.add_argument("--grpc-port", type=int, default=GRPC_PORT, help="the gRPC port the "
+    p.add_argument("--grpc-port", type=tcp_port(1), default=GRPC_PORT, help="the gRPC port the "
                    f"viewer reads the recording from (default {GRPC_PORT})")
     return p
 
@@ -59,9 +60,6 @@ def serve(rrd: Path, host: str, web_port: int, grpc_port: int, binary: Path) -> 
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
-    for flag, port in (("--port", args.port), ("--grpc-port", args.grpc_port)):
-        if not 1 <= port <= 65535:
-            parser.error(f"{flag} {port}: expected a TCP port, 1 to 65535")
     try:
         view, run = load_source(parser, args)
     except READ_ERRORS as err:
