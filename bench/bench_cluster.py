@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from colcos_experiments.experiments import paper_points
-from colcos_experiments.sweep import run_points
+from colcos_experiments.sweep import TrialRow, run_points
 from colcos_interfaces_py import world as world_config
 
 
@@ -43,7 +43,7 @@ def main() -> int:
           f"{platform.node()}, {os.cpu_count()} CPUs, commit {_commit()}, "
           f"{time.strftime('%Y-%m-%d')}", flush=True)
     best = {"local": float("inf"), "dask": float("inf")}
-    rows: dict[str, list[dict[str, object]]] = {}
+    rows: dict[str, list[TrialRow]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for repeat in range(args.repeats):
             for name, cluster in (("local", None), ("dask", f"local:{args.workers}")):

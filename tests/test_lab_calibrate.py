@@ -21,6 +21,7 @@ from colcos_experiments.calibration_score import (
 from colcos_experiments.calibration_spec import load
 from colcos_experiments.errors import SweepError
 from colcos_experiments.stats import summarise
+from colcos_experiments.sweep import Outcome
 from colcos_interfaces_py import world as world_config
 from support import ROOT
 
@@ -28,9 +29,8 @@ from support import ROOT
 def point(experiment, params, successes, trials, times=()):
     """A point's summary as a sweep writes it: ``successes`` of ``trials``, T_f ``times``."""
     times = list(times) or [100.0] * successes
-    rows = [{"success": True, "finishing_time_s": t, "failure": ""} for t in times]
-    rows += [{"success": False, "finishing_time_s": None, "failure": "time-out"}] * (
-        trials - successes)
+    rows = [Outcome(0, True, t, "", "") for t in times]
+    rows += [Outcome(0, False, None, "time-out", "")] * (trials - successes)
     return {"experiment": experiment, "params": params, **summarise(rows)}
 
 

@@ -12,7 +12,7 @@ from colcos_experiments import cli, figures
 from colcos_experiments.errors import SweepError
 from colcos_experiments.experiments import custom_points, paper_points
 from colcos_experiments.stats import finishing_times, summarise, wilson
-from colcos_experiments.sweep import run_points
+from colcos_experiments.sweep import Outcome, TrialLog, TrialRow, read_rows, run_points
 from colcos_interfaces_py.seeding import trial_seeds
 
 
@@ -28,9 +28,8 @@ def test_wilson_interval_known_values():
 
 
 def test_summary_of_a_hand_made_table():
-    rows = [{"success": True, "finishing_time_s": t, "failure": ""} for t in (10.0, 20.0, 60.0)]
-    rows += [{"success": False, "finishing_time_s": None, "failure": f}
-             for f in ("time-out", "time-out", "crowded")]
+    rows = [Outcome(0, True, t, "", "") for t in (10.0, 20.0, 60.0)]
+    rows += [Outcome(0, False, None, f, "") for f in ("time-out", "time-out", "crowded")]
     s = summarise(rows)
     assert (s["trials"], s["successes"], s["success_rate"]) == (6, 3, 0.5)
     assert s["t_f"] == {"n": 3, "mean": 30.0, "median": 20.0, "std": pytest.approx(26.457513),
@@ -79,7 +78,7 @@ def test_same_seed_gives_the_same_rows(tmp_path):
     two = run_points(points, 3, 7, 2, "batch", tmp_path)
     assert one == two
     seeds = trial_seeds(7, 3)
-    assert [(r["robots.count"], r["seed"]) for r in one] == [
+    assert [(r.params["robots.count"], r.seed) for r in one] == [
         (2, seeds[0]), (2, seeds[1]), (2, seeds[2]), (4, seeds[0]), (4, seeds[1]), (4, seeds[2])]
 
 
@@ -137,10 +136,11 @@ def test_cli_rejects_bad_options(tmp_path, capsys):
     assert "custom needs --spec FILE" in capsys.readouterr().err
 
 
-def _rows(experiment: str, key: str, value: object, successes: int, trials: int) -> list[dict]:
-    return [{"experiment": experiment, key: value, "success": k < successes,
-             "finishing_time_s": 30.0 + k if k < successes else None,
-             "failure": "" if k < successes else "time-out"} for k in range(trials)]
+def _rows(experiment: str, key: str, value: object, successes: int, trials: int
+          ) -> list[TrialRow]:
+    return [TrialRow(experiment, {key: value}, k, k < successes,
+                     30.0 + k if k < successes else None,
+                     "" if k < successes else "time-out", "") for k in range(trials)]
 
 
 @pytest.mark.parametrize("counts", [
@@ -150,7 +150,7 @@ def _rows(experiment: str, key: str, value: object, successes: int, trials: int)
 ])
 def test_figures_are_drawn_for_every_outcome(tmp_path, counts):
     summary = {"points": []}
-    rows: list[dict] = []
+    rows: list[TrialRow] = []
     for i, (k, n) in enumerate(counts):
         for experiment, key, value in (("swarm-size", "robots", 2 * i + 2),
                                        ("diffusion", "sigma_a_m", 0.05 + 0.01 * i),
@@ -160,7 +160,7 @@ def test_figures_are_drawn_for_every_outcome(tmp_path, counts):
             rows += mine
             summary["points"].append({"experiment": experiment, "params": {key: value},
                                       **summarise(mine)})
-    written = figures.draw(summary, rows, tmp_path)
+    written = figures.draw(summary["points"], rows, tmp_path)
     assert sorted(p.name for p in written) == ["ablation.png", "custom.png", "diffusion.png",
                                                "swarm-size.png"]
     assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in written)
@@ -185,9 +185,9 @@ def test_a_trials_seed_reruns_that_trial_alone(tmp_path):
     rows = run_points(points, 4, 11, 1, "batch", tmp_path)  # base seed 11: no other test's
     for row in rows:
         config = world_config.load(None, {"robots.count": 3, "trial.t_out_s": 60.0,
-                                          "trial.seed": row["seed"]})
+                                          "trial.seed": row.seed})
         sim = engine.run(config, [config.trial.seed]).sim
-        assert (bool(sim.success[0]), sim.verdict(0).reason) == (row["success"], row["reason"])
+        assert (bool(sim.success[0]), sim.verdict(0).reason) == (row.success, row.reason)
 
 
 def test_a_resumed_sweep_runs_only_the_missing_trials_and_equals_a_whole_one(tmp_path):
@@ -195,7 +195,7 @@ def test_a_resumed_sweep_runs_only_the_missing_trials_and_equals_a_whole_one(tmp
     spec.write_text("base: {trial.t_out_s: 40}\ngrid: {robots.count: [2, 3]}\n")
     points = custom_points(spec, world_config.load(None))
     whole = run_points(points, 4, 13, 1, "batch", tmp_path)
-    done = [r for r in whole if r["robots.count"] == 3] + whole[:1]  # a world and one trial
+    done = [r for r in whole if r.params["robots.count"] == 3] + whole[:1]  # a world and one trial
     ran: list[int] = []
     resumed = run_points(points, 4, 13, 1, "batch", tmp_path, ran.append, done_rows=done)
     assert resumed == whole and sum(ran) == len(whole) - len(done)
@@ -282,3 +282,71 @@ def test_resume_refuses_settings_and_a_directory_without_a_sweep(tmp_path, capsy
     assert "expected the output directory of a colcos-sweep run" in capsys.readouterr().err
     assert cli.main([]) == 2
     assert "expected an experiment (or --resume DIR)" in capsys.readouterr().err
+
+
+# Lines of the seed-1 paper sweep's trials.csv, as colcos-sweep writes it.
+PAPER_CSV = '''\
+experiment,repellent,robots,sigma_a_m,sigma_r_m,seed,success,finishing_time_s,failure,reason
+ablation,True,,,,537266697,True,191.4,,every goal holds exactly one released robot
+ablation,True,,,,690637451,True,90.0,,every goal holds exactly one released robot
+ablation,False,,,,1451639359,False,,time-out,"time-out with robot_3, robot_4 not stopped; \
+no robot on goal 0, 1"
+swarm-size,,4,,,1087463817,False,,time-out,time-out with robot_1 not released; no robot on goal 1
+diffusion,,,0.05,0.065,2519510352,True,141.4,,every goal holds exactly one released robot
+diffusion,,,0.05,0.065,40545
+'''
+RELEASED = "every goal holds exactly one released robot"
+
+
+def test_a_trials_csv_of_the_paper_sweep_reads_back_as_rows_of_its_points(tmp_path):
+    path = tmp_path / "trials.csv"
+    path.write_text(PAPER_CSV, encoding="utf-8")
+    points = paper_points("paper", world_config.load(None))
+    rows = read_rows(path, points)
+    assert rows == [
+        TrialRow("ablation", {"repellent": True}, 537266697, True, 191.4, "", RELEASED),
+        TrialRow("ablation", {"repellent": True}, 690637451, True, 90.0, "", RELEASED),
+        TrialRow("ablation", {"repellent": False}, 1451639359, False, None, "time-out",
+                 "time-out with robot_3, robot_4 not stopped; no robot on goal 0, 1"),
+        TrialRow("swarm-size", {"robots": 4}, 1087463817, False, None, "time-out",
+                 "time-out with robot_1 not released; no robot on goal 1"),
+        TrialRow("diffusion", {"sigma_a_m": 0.05, "sigma_r_m": 0.065}, 2519510352, True, 141.4,
+                 "", RELEASED)]  # the line cut short is left out
+    assert [[p for p in points if r.belongs_to(p)] for r in rows] == [
+        [points[0]], [points[0]], [points[1]], [points[3]], [points[8]]]
+    # Written again, the rows are the file's finished lines, byte for byte.
+    log = TrialLog(tmp_path / "again.csv", points, rows)
+    log.close()
+    assert (tmp_path / "again.csv").read_bytes() == PAPER_CSV.replace("\n", "\r\n").rsplit(
+        "diffusion,,,0.05,0.065,40545", 1)[0].encode()
+
+
+def test_a_row_as_cells_and_back():
+    points = custom_points_of({"repellent.half_life_s": [None, 30.0], "robots.count": [2]})
+    row = TrialRow.of(points[1], Outcome(7, False, None, "time-out", "a, \"quoted\" reason"))
+    assert row == TrialRow("custom", {"repellent.half_life_s": 30.0, "robots.count": 2}, 7,
+                           False, None, "time-out", "a, \"quoted\" reason")
+    assert row.cells() == {"experiment": "custom", "repellent.half_life_s": "30.0",
+                           "robots.count": "2", "seed": "7", "success": "False",
+                           "finishing_time_s": "", "failure": "time-out",
+                           "reason": "a, \"quoted\" reason"}
+    assert TrialRow.from_cells(row.cells(), points) == row
+    won = TrialRow.of(points[0], Outcome(8, True, 12.5, "time-out", "done"))
+    assert (won.failure, won.cells()["repellent.half_life_s"], won.cells()["finishing_time_s"]) \
+        == ("", "", "12.5")  # a success has no failure; None is an empty cell
+    assert TrialRow.from_cells(won.cells(), points) == won
+    assert TrialRow.from_cells({**won.cells(), "success": "yes"}, points) is None
+    assert TrialRow.from_cells({**won.cells(), "reason": None}, points) is None  # cut short
+    assert TrialRow.from_cells({**won.cells(), "robots.count": "3"}, points) is None
+    assert (won.belongs_to(points[0]), won.belongs_to(points[1])) == (True, False)
+
+
+def custom_points_of(grid: dict[str, list[object]]):
+    """The points of a custom grid on the paper's world."""
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = Path(tmp) / "spec.yaml"
+        spec.write_text(json.dumps({"grid": grid}))
+        return custom_points(spec, world_config.load(None))

@@ -16,7 +16,6 @@ import sys
 import time
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -25,14 +24,15 @@ import optuna
 from optuna.trial import FrozenTrial, Trial, TrialState
 
 from colcos_experiments import calibration_report, calibration_spec
-from colcos_experiments.calibration_score import measures, violations
+from colcos_experiments.calibration_score import Finalist, Scored, measures, violations
 from colcos_experiments.calibration_spec import Param, Spec
 from colcos_experiments.errors import SweepError
-from colcos_experiments.stats import summarise
 from colcos_experiments.sweep import (
     Progress,
     TrialLog,
+    TrialRow,
     default_workers,
+    point_summary,
     read_rows,
     run_points,
     write_outputs,
@@ -47,29 +47,19 @@ _SAMPLER_KEY = 3  # SeedSequence spawn key of the sampler streams (trials use 2)
 _MAX_INVALID = 100  # candidates in a row whose world is refused before the study stops
 
 
-@dataclass(frozen=True)
-class Scored:
-    """One candidate's sweep: point summaries, trend measures, constraints, objectives."""
-
-    summaries: list[dict[str, Any]]
-    measures: dict[str, float | None]
-    violations: list[float]
-    objectives: list[float]
-
-
 def score(spec: Spec, params: dict[str, Any], trials: int, seed: int, workers: int,
           out: Path, cluster: str | None = None,
           progress: Callable[[int], None] | None = None,
-          done_rows: Sequence[dict[str, Any]] = (),
-          on_rows: Callable[[list[dict[str, Any]]], None] | None = None
-          ) -> tuple[Scored, list[dict[str, Any]]]:
+          done_rows: Sequence[TrialRow] = (),
+          on_rows: Callable[[list[TrialRow]], None] | None = None
+          ) -> tuple[Scored, list[TrialRow]]:
     """Run the spec's points on the candidate's world; its score and the trial rows."""
     world = spec.world(params)
     points = spec.points(world)
     rows = run_points(points, trials, seed, workers, "batch", out, progress,
                       done_rows=done_rows, on_rows=on_rows, cluster=cluster)
-    summaries = [{"experiment": p.experiment, "params": p.params,
-                  **summarise(rows[i * trials:(i + 1) * trials])} for i, p in enumerate(points)]
+    summaries = [point_summary(p, rows[i * trials:(i + 1) * trials])
+                 for i, p in enumerate(points)]
     scored = Scored(summaries, measures(summaries), violations(summaries, spec.constraints),
                     [o.value(summaries, world.trial.t_out_s) for o in spec.objectives])
     return scored, rows
@@ -152,7 +142,7 @@ def run_study(spec: Spec, study: optuna.Study, out: Path, workers: int,
 
 
 def run_finalist(spec: Spec, trial: FrozenTrial, out: Path, workers: int,
-                 cluster: str | None = None) -> dict[str, Any]:
+                 cluster: str | None = None) -> Finalist:
     """Re-run a candidate at the finalists' trials and seed into ``out/finalists/`` (its
     trials.csv, summary.json and world.yaml; a finished or partial run is resumed)."""
     trials, seed = spec.finalists.trials_per_point, spec.finalists.trial_seed
@@ -173,9 +163,7 @@ def run_finalist(spec: Spec, trial: FrozenTrial, out: Path, workers: int,
             "seed": seed, "engine": "batch"}
     write_outputs(points, rows, where, meta)
     world_config.save(world, where / "world.yaml")
-    return {"candidate": trial.number, "params": trial.params, "summaries": scored.summaries,
-            "measures": scored.measures, "constraints": scored.violations,
-            "objectives": scored.objectives}
+    return Finalist(trial.number, trial.params, scored)
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -20,10 +20,11 @@ from optuna.trial import FrozenTrial, TrialState  # noqa: E402
 
 from colcos_experiments.calibration_score import (  # noqa: E402
     TRENDS,
-    Summary,
+    Finalist,
     find_point,
     measures,
 )
+from colcos_experiments.stats import PointSummary  # noqa: E402
 from colcos_interfaces_py import world as world_config  # noqa: E402
 
 if TYPE_CHECKING:
@@ -191,7 +192,8 @@ def _cell(value: float | None) -> str:
 
 
 def _table(spec: Spec, rows: Sequence[tuple[str, dict[str, Any], Sequence[float],
-                                             Sequence[float], Sequence[Summary]]]) -> list[str]:
+                                             Sequence[float], Sequence[PointSummary]]]
+           ) -> list[str]:
     """Markdown: one row per candidate with its objectives, trend measures and S_r / T_f."""
     header = ["candidate", "parameters", *(o.label for o in spec.objectives),
               *(f"{k} ({_number(v)})" for k, v in spec.constraints.items()), "broken"]
@@ -205,12 +207,12 @@ def _table(spec: Spec, rows: Sequence[tuple[str, dict[str, Any], Sequence[float]
     return lines
 
 
-def _points(summaries: Sequence[Summary]) -> str:
+def _points(summaries: Sequence[PointSummary]) -> str:
     return "; ".join(f"{s['experiment']} {_params(s['params'])}: S_r {s['success_rate']:.2f}, "
                      f"T_f median {_number(s['t_f']['median'], 4)}" for s in summaries)
 
 
-def write(spec: Spec, study: optuna.Study, finals: Sequence[dict[str, Any]], out: Path
+def write(spec: Spec, study: optuna.Study, finals: Sequence[Finalist], out: Path
           ) -> list[Path]:
     """Write every output of the study into ``out``; the paths written."""
     trials = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
@@ -239,9 +241,9 @@ def write(spec: Spec, study: optuna.Study, finals: Sequence[dict[str, Any]], out
     if finals:
         lines += ["", f"## Finalists ({spec.finalists.trials_per_point} trials a point, "
                   f"trial seed {spec.finalists.trial_seed})", ""]
-        lines += _table(spec, [(f"#{f['candidate']}", f["params"], f["objectives"],
-                                f["constraints"], f["summaries"]) for f in finals])
-        lines += [""] + [f"- #{f['candidate']}: {_points(f['summaries'])}" for f in finals]
+        lines += _table(spec, [(f"#{f.candidate}", f.params, f.scored.objectives,
+                                f.scored.violations, f.scored.summaries) for f in finals])
+        lines += [""] + [f"- #{f.candidate}: {_points(f.scored.summaries)}" for f in finals]
     best = order[0] if order else None
     if best is not None:
         n6 = find_point(best.user_attrs["summaries"], "swarm-size", {"robots": 6})

@@ -11,16 +11,18 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 
-Summary = dict[str, Any]
+from colcos_experiments.stats import PointKey, PointSummary
+
 UNMEASURED = 1.0  # the violation of a trend that cannot be measured
+RigStat = Literal["success_rate", "mean", "median"]  # S_r, or T_f's mean or median (s)
+P = TypeVar("P", bound=PointKey)
 
 
-def find_point(summaries: Sequence[Summary], experiment: str, params: dict[str, Any]
-               ) -> Summary | None:
+def find_point(summaries: Sequence[P], experiment: str, params: dict[str, Any]) -> P | None:
     """The summary of ``experiment`` whose params include ``params`` (numbers compared to
     1e-9), or None."""
     def same(a: Any, b: Any) -> bool:
@@ -32,12 +34,12 @@ def find_point(summaries: Sequence[Summary], experiment: str, params: dict[str, 
         k in s["params"] and same(s["params"][k], v) for k, v in params.items())), None)
 
 
-def _success(summaries: Sequence[Summary], experiment: str, **params: Any) -> float | None:
+def _success(summaries: Sequence[PointSummary], experiment: str, **params: Any) -> float | None:
     point = find_point(summaries, experiment, params)
     return None if point is None else float(point["success_rate"])
 
 
-def _series(summaries: Sequence[Summary], experiment: str, key: str
+def _series(summaries: Sequence[PointSummary], experiment: str, key: str
             ) -> list[tuple[float, float, float | None]]:
     """(x, S_r, mean T_f) of the experiment's points, by ``params[key]``."""
     return sorted((float(s["params"][key]), float(s["success_rate"]), s["t_f"]["mean"])
@@ -78,9 +80,9 @@ class Trend:
     experiment: str
     sense: str  # "max": the measure must be <= the threshold; "min": >=
     meaning: str
-    of: Callable[[Sequence[Summary]], float | None] = field(repr=False, compare=False)
+    of: Callable[[Sequence[PointSummary]], float | None] = field(repr=False, compare=False)
 
-    def violation(self, summaries: Sequence[Summary], threshold: float) -> float:
+    def violation(self, summaries: Sequence[PointSummary], threshold: float) -> float:
         value = self.of(summaries)
         if value is None:
             return UNMEASURED
@@ -108,12 +110,31 @@ _TREND_LIST = (
 TRENDS = {f"{t.measure}_{t.sense}": t for t in _TREND_LIST}
 
 
-def measures(summaries: Sequence[Summary]) -> dict[str, float | None]:
+def measures(summaries: Sequence[PointSummary]) -> dict[str, float | None]:
     """Every trend's measure (None where it cannot be measured)."""
     return {t.measure: t.of(summaries) for t in _TREND_LIST}
 
 
-def violations(summaries: Sequence[Summary], thresholds: dict[str, float]) -> list[float]:
+@dataclass(frozen=True)
+class Scored:
+    """One candidate's sweep: point summaries, trend measures, constraints, objectives."""
+
+    summaries: list[PointSummary]
+    measures: dict[str, float | None]
+    violations: list[float]  # Optuna's constraint values (<= 0: the trend holds)
+    objectives: list[float]
+
+
+@dataclass(frozen=True)
+class Finalist:
+    """A candidate re-run at the finalists' trials and seed, and its score there."""
+
+    candidate: int  # the study's trial number
+    params: dict[str, Any]
+    scored: Scored
+
+
+def violations(summaries: Sequence[PointSummary], thresholds: dict[str, float]) -> list[float]:
     """Optuna's constraint values, in the order of ``thresholds`` (<= 0: the trend holds)."""
     return [TRENDS[key].violation(summaries, value) for key, value in thresholds.items()]
 
@@ -124,7 +145,7 @@ class RigCell:
 
     experiment: str
     params: dict[str, Any]
-    stat: str  # "success_rate", "mean" or "median" (T_f, s)
+    stat: RigStat
     value: float
 
 
@@ -146,7 +167,7 @@ class Objective:
             return f"median T_f ({self.experiment} {where}), s"
         return f"distance to the rig table ({len(self.rig)} values)"
 
-    def value(self, summaries: Sequence[Summary], t_out_s: float) -> float:
+    def value(self, summaries: Sequence[PointSummary], t_out_s: float) -> float:
         """The objective; a missing T_f (no successful trial) counts as ``t_out_s``."""
         if self.kind == "median_t_f":
             point = find_point(summaries, self.experiment, self.params)

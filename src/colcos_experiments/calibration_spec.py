@@ -15,9 +15,10 @@ from typing import Any
 
 import yaml
 
-from colcos_experiments.calibration_score import TRENDS, Objective, RigCell, find_point
+from colcos_experiments.calibration_score import TRENDS, Objective, RigCell, RigStat, find_point
 from colcos_experiments.errors import SweepError
 from colcos_experiments.experiments import PAPER_EXPERIMENTS, Point, custom_points, paper_points
+from colcos_experiments.stats import PointKey
 from colcos_interfaces_py import world as world_config
 from colcos_interfaces_py.errors import ConfigError
 from colcos_interfaces_py.world import WorldConfig
@@ -27,7 +28,8 @@ KEYS = ("name", "config", "base", "experiments", "grid_spec", "params", "enqueue
         "objectives", "finalists")
 KINDS = ("float", "int", "categorical")
 SAMPLERS = ("tpe", "random")
-RIG_VALUES = {"success_rate": "success_rate", "t_f_mean_s": "mean", "t_f_median_s": "median"}
+RIG_VALUES: dict[str, RigStat] = {"success_rate": "success_rate", "t_f_mean_s": "mean",
+                                  "t_f_median_s": "median"}
 
 
 @dataclass(frozen=True)
@@ -178,8 +180,8 @@ def _objective(item: Any, i: int, points: list[Point], root: Path) -> Objective:
     if kind == "median_t_f":
         experiment = data.get("experiment", "swarm-size")
         params = _mapping(data.get("params", {"robots": 6}), f"{where}.params")
-        if find_point([{"experiment": p.experiment, "params": p.params} for p in points],
-                      experiment, params) is None:
+        keys: list[PointKey] = [{"experiment": p.experiment, "params": p.params} for p in points]
+        if find_point(keys, experiment, params) is None:
             raise _fail(where, {"experiment": experiment, "params": params}, "a point of "
                         "the study: " + "; ".join(f"{p.experiment} {p.label}" for p in points))
         return Objective("median_t_f", experiment, dict(params))

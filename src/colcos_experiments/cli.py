@@ -156,10 +156,10 @@ def main(argv: list[str] | None = None) -> int:
     meta = {"experiment": args.experiment, "trials_per_point": args.trials,
             "seed": args.seed, "engine": args.engine,
             "wall_time_s": round(time.monotonic() - start, 2)}
-    summary = write_outputs(points, rows, out, meta)
+    summaries = write_outputs(points, rows, out, meta)
     if not args.no_figures:
-        figures.draw(summary, rows, out / "figures")
-    for p in summary["points"]:
+        figures.draw(summaries, rows, out / "figures")
+    for p in summaries:
         t_f = p["t_f"]["mean"]
         print(f"{p['experiment']:>10} {json.dumps(p['params']):<40} S_r {p['success_rate']:.2f} "
               f"[{p['wilson_95'][0]:.2f}, {p['wilson_95'][1]:.2f}]  T_f mean "

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import matplotlib
 
@@ -12,19 +12,22 @@ import matplotlib.pyplot as plt
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from colcos_experiments.stats import PointSummary
+from colcos_experiments.sweep import TrialRow
 
-def _points(summary: dict[str, Any], experiment: str) -> list[dict[str, Any]]:
-    return [p for p in summary["points"] if p["experiment"] == experiment]
+
+def _points(summaries: Sequence[PointSummary], experiment: str) -> list[PointSummary]:
+    return [p for p in summaries if p["experiment"] == experiment]
 
 
-def _wilson_bars(points: list[dict[str, Any]]) -> list[list[float]]:
+def _wilson_bars(points: list[PointSummary]) -> list[list[float]]:
     """Error bar lengths (below, above) of each point's S_r to its Wilson interval."""
     return [[max(0.0, p["success_rate"] - p["wilson_95"][0]) for p in points],
             [max(0.0, p["wilson_95"][1] - p["success_rate"]) for p in points]]
 
 
-def _sr_tf(ax_sr: Axes, ax_tf: Axes, xs: list[float], points: list[dict[str, Any]],
-           rows: list[dict[str, Any]], key: str, xlabel: str) -> None:
+def _sr_tf(ax_sr: Axes, ax_tf: Axes, xs: list[float], points: list[PointSummary],
+           rows: Sequence[TrialRow], key: str, xlabel: str) -> None:
     sr = [p["success_rate"] for p in points]
     ax_sr.errorbar(xs, sr, yerr=_wilson_bars(points), fmt="o-", color="tab:red", capsize=3,
                    label="S_r (95 % Wilson)")
@@ -32,8 +35,9 @@ def _sr_tf(ax_sr: Axes, ax_tf: Axes, xs: list[float], points: list[dict[str, Any
     ax_sr.set_ylabel("success rate S_r", color="tab:red")
     ax_sr.set_xlabel(xlabel)
     for x, p in zip(xs, points):
-        times = [r["finishing_time_s"] for r in rows if r["experiment"] == p["experiment"]
-                 and r.get(key) == p["params"][key] and r["success"]]
+        times = [t for r in rows if r.experiment == p["experiment"]
+                 and r.params.get(key) == p["params"][key] and (t := r.finishing_time_s)
+                 is not None and r.success]
         ax_tf.plot([x] * len(times), times, ".", color="tab:blue", alpha=0.35, ms=4)
     means = [p["t_f"]["mean"] for p in points]
     ax_tf.plot([x for x, m in zip(xs, means) if m is not None],
@@ -50,11 +54,12 @@ def _label(value: object) -> str:
     return str(value)
 
 
-def draw(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path) -> list[Path]:
-    """Write one PNG per experiment present in the summary; return their paths."""
+def draw(summaries: Sequence[PointSummary], rows: Sequence[TrialRow], out: Path
+         ) -> list[Path]:
+    """Write one PNG per experiment among the points' ``summaries``; return their paths."""
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    ablation = _points(summary, "ablation")
+    ablation = _points(summaries, "ablation")
     if ablation:
         fig, ax = plt.subplots(figsize=(4.5, 3.5))
         labels = ["both pheromones" if p["params"]["repellent"] else "attractive only"
@@ -69,7 +74,7 @@ def draw(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path) -> list
         written.append(save(fig, out / "ablation.png"))
     for name, key, xlabel, scale in (("swarm-size", "robots", "number of robots N", 1.0),
                                      ("diffusion", "sigma_a_m", "sigma_A (cm)", 100.0)):
-        points = _points(summary, name)
+        points = _points(summaries, name)
         if not points:
             continue
         fig, ax_sr = plt.subplots(figsize=(5.5, 3.8))
@@ -78,8 +83,8 @@ def draw(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path) -> list
         _sr_tf(ax_sr, ax_tf, xs, points, rows, key, xlabel)
         ax_sr.set_title(f"{name}: {points[0]['trials']} trials per point")
         written.append(save(fig, out / f"{name}.png"))
-    for name in dict.fromkeys(p["experiment"] for p in summary["points"]):
-        points = _points(summary, name)
+    for name in dict.fromkeys(p["experiment"] for p in summaries):
+        points = _points(summaries, name)
         keys = list(points[0]["params"])
         if name in ("ablation", "swarm-size", "diffusion") or len(keys) != 1:
             continue  # a custom grid of one key: S_r and T_f against its values, in order

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol, TypedDict
 
 import numpy as np
 
@@ -30,7 +30,50 @@ def wilson(successes: int, trials: int, z: float = Z_95) -> tuple[float, float]:
     return lo, hi
 
 
-def finishing_times(times: Sequence[float]) -> dict[str, Any]:
+class Trial(Protocol):
+    """What a summary reads of a trial (a sweep's ``TrialRow``)."""
+
+    @property
+    def success(self) -> bool: ...
+    @property
+    def finishing_time_s(self) -> float | None: ...
+    @property
+    def failure(self) -> str: ...
+
+
+class Times(TypedDict):
+    """Finishing times of the successful trials (:func:`finishing_times`); null without."""
+
+    n: int
+    mean: float | None
+    median: float | None
+    std: float | None  # the sample's; null below 2 trials
+    below_mean: float | None  # the fraction of times below the mean
+
+
+class Summary(TypedDict):
+    """A set of trials (:func:`summarise`)."""
+
+    trials: int
+    successes: int
+    success_rate: float
+    wilson_95: list[float]  # [low, high]
+    t_f: Times
+    failures: dict[str, int]  # failed trials by the referee's word, the words sorted
+
+
+class PointKey(TypedDict):
+    """Which sweep point: its experiment and parameters (as ``Point``'s)."""
+
+    experiment: str
+    params: dict[str, Any]
+
+
+class PointSummary(PointKey, Summary):
+    """The summary of a sweep point, an entry of summary.json's ``points``."""
+
+
+def finishing_times(times: Sequence[float | None]) -> Times:
     """Mean, median, sample std (null below 2 trials) and count of T_f values."""
     values = np.asarray([t for t in times if t is not None], dtype=np.float64)
     if values.size == 0:
@@ -41,17 +84,17 @@ def finishing_times(times: Sequence[float]) -> dict[str, Any]:
             "below_mean": float((values < mean).mean())}
 
 
-def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Summary of one point's trial rows (``success``, ``finishing_time_s``, ``failure``)."""
+def summarise(rows: Sequence[Trial]) -> Summary:
+    """Summary of one point's trial rows."""
     n = len(rows)
-    k = sum(1 for r in rows if r["success"])
+    k = sum(1 for r in rows if r.success)
     lo, hi = wilson(k, n)
     failures: dict[str, int] = {}
     for r in rows:
-        if not r["success"]:
-            failures[r["failure"]] = failures.get(r["failure"], 0) + 1
+        if not r.success:
+            failures[r.failure] = failures.get(r.failure, 0) + 1
     return {"trials": n, "successes": k, "success_rate": k / n, "wilson_95": [lo, hi],
-            "t_f": finishing_times([r["finishing_time_s"] for r in rows if r["success"]]),
+            "t_f": finishing_times([r.finishing_time_s for r in rows if r.success]),
             "failures": dict(sorted(failures.items()))}
 
 

@@ -11,7 +11,8 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +22,7 @@ from colcos_experiments import engine
 from colcos_interfaces_py.world import WorldConfig
 from colcos_experiments.errors import SweepError
 from colcos_experiments.experiments import Point
-from colcos_experiments.stats import summarise
+from colcos_experiments.stats import PointSummary, summarise
 from colcos_interfaces_py import world as world_config
 from colcos_interfaces_py.seeding import trial_seeds
 
@@ -29,32 +30,89 @@ CHUNK = 100  # trials per batch-engine call (a batch runs until its slowest tria
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def batch_outcomes(config: WorldConfig, seeds: Sequence[int]) -> list[dict[str, Any]]:
+@dataclass(frozen=True)
+class Outcome:
+    """How one seeded trial ended: the referee's verdict and its finishing time."""
+
+    seed: int
+    success: bool
+    finishing_time_s: float | None  # T_f; None on a failure
+    failure: str  # the referee's one word for a failure
+    reason: str
+
+
+@dataclass(frozen=True)
+class TrialRow:
+    """One trial of a sweep point: a line of trials.csv."""
+
+    experiment: str
+    params: dict[str, Any]  # the point's (:attr:`Point.params`)
+    seed: int
+    success: bool
+    finishing_time_s: float | None  # T_f; None on a failure
+    failure: str  # "" on success
+    reason: str
+
+    @classmethod
+    def of(cls, point: Point, outcome: Outcome) -> TrialRow:
+        """The row of ``outcome``, a trial of ``point``."""
+        return cls(point.experiment, point.params, outcome.seed, outcome.success,
+                   outcome.finishing_time_s, "" if outcome.success else outcome.failure,
+                   outcome.reason)
+
+    def belongs_to(self, point: Point) -> bool:
+        """Whether this is a trial of ``point``."""
+        return self.experiment == point.experiment and all(
+            self.params.get(k) == v for k, v in point.params.items())
+
+    def cells(self) -> dict[str, str]:
+        """The row as trials.csv holds it: its text in each of its columns."""
+        return {"experiment": self.experiment, **{k: _cell(v) for k, v in self.params.items()},
+                "seed": str(self.seed), "success": str(self.success),
+                "finishing_time_s": _cell(self.finishing_time_s), "failure": self.failure,
+                "reason": self.reason}
+
+    @classmethod
+    def from_cells(cls, cells: Mapping[str | None, str | None], points: Sequence[Point]
+                   ) -> TrialRow | None:
+        """The row a trials.csv line holds (:meth:`cells`), a trial of the first of
+        ``points`` whose values it holds; None for a line cut short or of no point."""
+        if None in cells.values() or cells.get("success") not in ("True", "False"):
+            return None
+        point = next((p for p in points if cells["experiment"] == p.experiment and all(
+            cells.get(k) == _cell(v) for k, v in p.params.items())), None)
+        if point is None:
+            return None
+        t_f = cells["finishing_time_s"]
+        return cls.of(point, Outcome(int(str(cells["seed"])), cells["success"] == "True",
+                                     float(t_f) if t_f else None, str(cells["failure"]),
+                                     str(cells["reason"])))
+
+
+def _cell(value: object) -> str:
+    """A value as trials.csv holds it (None as an empty cell)."""
+    return "" if value is None else str(value)
+
+
+def batch_outcomes(config: WorldConfig, seeds: Sequence[int]) -> list[Outcome]:
     """Per seed: success, finishing time, failure and reason, from one batch-engine run."""
     sim = engine.run(config, seeds).sim
     outcomes = []
     for b, seed in enumerate(sim.seeds):
         verdict = sim.verdict(b)
         success = bool(sim.success[b])
-        outcomes.append({"seed": seed, "success": success,
-                         "t_f": round(sim.finish_step[b] * config.dt, 9) if success else None,
-                         "failure": verdict.failure, "reason": verdict.reason})
+        outcomes.append(Outcome(seed, success,
+                                round(sim.finish_step[b] * config.dt, 9) if success else None,
+                                verdict.failure, verdict.reason))
     return outcomes
 
 
-def batch_rows(point: Point, seeds: Sequence[int]) -> list[dict[str, Any]]:
+def batch_rows(point: Point, seeds: Sequence[int]) -> list[TrialRow]:
     """Trial rows of ``seeds`` at ``point``, from one batch-engine run."""
-    return [_row(point, **o) for o in batch_outcomes(point.config, seeds)]
+    return [TrialRow.of(point, o) for o in batch_outcomes(point.config, seeds)]
 
 
-def _row(point: Point, seed: int, success: bool, t_f: float | None, failure: str,
-         reason: str) -> dict[str, Any]:
-    """One trials.csv row."""
-    return {"experiment": point.experiment, **point.params, "seed": seed, "success": success,
-            "finishing_time_s": t_f, "failure": "" if success else failure, "reason": reason}
-
-
-def ros_rows(point: Point, seeds: Sequence[int], out: Path) -> list[dict[str, Any]]:
+def ros_rows(point: Point, seeds: Sequence[int], out: Path) -> list[TrialRow]:
     """Trial rows of ``seeds`` at ``point``, each a full multi-process deployment."""
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -69,8 +127,9 @@ def ros_rows(point: Point, seeds: Sequence[int], out: Path) -> list[dict[str, An
                 raise SweepError(f"deployment {run_dir} failed with status {done.returncode}; "
                                  f"see {run_dir / 'logs'}")
             record = result.load(run_dir)
-            rows.append(_row(point, seed, record.success, record.finishing_time_s,
-                             record.failure, record.reason))
+            rows.append(TrialRow.of(point, Outcome(seed, record.success,
+                                                   record.finishing_time_s, record.failure,
+                                                   record.reason)))
     return rows
 
 
@@ -115,7 +174,7 @@ class TrialLog:
     """trials.csv as the sweep goes: rows appended as each batch of trials finishes, flushed
     and fsync'd, so that an interrupted sweep keeps every finished trial."""
 
-    def __init__(self, path: Path, points: Sequence[Point], rows: Sequence[dict[str, Any]] = ()
+    def __init__(self, path: Path, points: Sequence[Point], rows: Sequence[TrialRow] = ()
                  ) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.file = open(path, "w", newline="", encoding="utf-8")  # noqa: SIM115
@@ -123,9 +182,9 @@ class TrialLog:
         self.writer.writeheader()
         self.append(rows)
 
-    def append(self, rows: Sequence[dict[str, Any]]) -> None:
+    def append(self, rows: Sequence[TrialRow]) -> None:
         for row in rows:
-            self.writer.writerow({k: _cell(v) for k, v in row.items()})
+            self.writer.writerow(row.cells())
         self.file.flush()
         os.fsync(self.file.fileno())
 
@@ -133,7 +192,7 @@ class TrialLog:
         self.file.close()
 
 
-def read_rows(path: Path, points: Sequence[Point]) -> list[dict[str, Any]]:
+def read_rows(path: Path, points: Sequence[Point]) -> list[TrialRow]:
     """The finished trials of a trials.csv (as written by :class:`TrialLog`), as rows of the
     matching points; a line cut short by an interruption, or of no point, is left out."""
     try:
@@ -141,37 +200,15 @@ def read_rows(path: Path, points: Sequence[Point]) -> list[dict[str, Any]]:
             lines = list(csv.DictReader(f))
     except OSError as err:
         raise SweepError(f"cannot read {str(path)!r}: {err}") from err
-    rows = []
-    for line in lines:
-        if None in line.values() or line.get("success") not in ("True", "False"):
-            continue
-        point = next((p for p in points if _of_point(line, p, _cell)), None)
-        if point is None:
-            continue
-        t_f = line["finishing_time_s"]
-        rows.append(_row(point, int(line["seed"]), line["success"] == "True",
-                         float(t_f) if t_f else None, line["failure"], line["reason"]))
-    return rows
-
-
-def _cell(value: Any) -> Any:
-    """A value as trials.csv holds it."""
-    return "" if value is None else str(value)
-
-
-def _of_point(row: dict[str, Any], point: Point, form: Callable[[Any], Any] = lambda v: v
-              ) -> bool:
-    """Whether ``row`` is a trial of ``point`` (its values compared in ``form``)."""
-    return row["experiment"] == point.experiment and all(
-        row.get(k) == form(v) for k, v in point.params.items())
+    return [row for line in lines if (row := TrialRow.from_cells(line, points)) is not None]
 
 
 def run_points(points: Sequence[Point], trials: int, seed: int, workers: int,
                engine_name: str, out: Path,
                progress: Callable[[int], None] | None = None,
-               done_rows: Sequence[dict[str, Any]] = (),
-               on_rows: Callable[[list[dict[str, Any]]], None] | None = None,
-               cluster: str | None = None) -> list[dict[str, Any]]:
+               done_rows: Sequence[TrialRow] = (),
+               on_rows: Callable[[list[TrialRow]], None] | None = None,
+               cluster: str | None = None) -> list[TrialRow]:
     """All trial rows, point by point in trial order: trial k of every point uses the seed
     ``trial_seeds(seed, trials)[k]`` (common seeds across points, independent sets across
     base seeds). Trials in ``done_rows`` (a resumed sweep's) are not run again; ``on_rows``
@@ -180,15 +217,15 @@ def run_points(points: Sequence[Point], trials: int, seed: int, workers: int,
     that Dask cluster instead of ``workers`` local processes, giving the same rows."""
     on_cluster = cluster_spec(cluster, engine_name)
     seeds = trial_seeds(seed, trials)
-    found: dict[tuple[int, int], dict[str, Any]] = {}  # (point, seed) -> row
+    found: dict[tuple[int, int], TrialRow] = {}  # (point, seed) -> row
     for row in done_rows:
         for j, point in enumerate(points):
-            if _of_point(row, point):
-                found[(j, row["seed"])] = row
+            if row.belongs_to(point):
+                found[(j, row.seed)] = row
 
-    def keep(rows: list[dict[str, Any]], point_index: list[int]) -> None:
+    def keep(rows: list[TrialRow], point_index: list[int]) -> None:
         for row, j in zip(rows, point_index):
-            found[(j, row["seed"])] = row
+            found[(j, row.seed)] = row
         if on_rows is not None and rows:
             on_rows(rows)
 
@@ -210,10 +247,11 @@ def run_points(points: Sequence[Point], trials: int, seed: int, workers: int,
                 for w in order}
         tasks = [(w, todo[w][k:k + CHUNK]) for w in order for k in range(0, len(todo[w]), CHUNK)]
 
-        def done(w: int, got: list[dict[str, Any]]) -> None:
-            rows, index = [], []
+        def done(w: int, got: list[Outcome]) -> None:
+            rows: list[TrialRow] = []
+            index: list[int] = []
             for i in sharing[w]:
-                rows += [_row(points[i], **o) for o in got]
+                rows += [TrialRow.of(points[i], o) for o in got]
                 index += [i] * len(got)
             keep(rows, index)
             if progress:
@@ -245,7 +283,7 @@ def _worker_signals() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
-def _batch_task(task: tuple[int, WorldConfig, list[int]]) -> tuple[int, list[dict[str, Any]]]:
+def _batch_task(task: tuple[int, WorldConfig, list[int]]) -> tuple[int, list[Outcome]]:
     t, config, seeds = task
     return t, batch_outcomes(config, seeds)
 
@@ -261,27 +299,30 @@ def cluster_spec(cluster: str | None, engine_name: str) -> dask_cluster.ClusterS
     return dask_cluster.parse(cluster)
 
 
-def write_outputs(points: Sequence[Point], rows: list[dict[str, Any]], out: Path,
-                  meta: dict[str, Any]) -> dict[str, Any]:
-    """Write trials.csv (in point and trial order, atomically) and summary.json; return the
-    summary."""
+def point_summary(point: Point, rows: Sequence[TrialRow]) -> PointSummary:
+    """The summary of ``point`` over its trial ``rows`` (an entry of summary.json's points)."""
+    return {"experiment": point.experiment, "params": point.params, **summarise(rows)}
+
+
+def write_outputs(points: Sequence[Point], rows: Sequence[TrialRow], out: Path,
+                  meta: Mapping[str, object]) -> list[PointSummary]:
+    """Write trials.csv (in point and trial order, atomically) and summary.json (``meta`` and
+    the points' summaries); return the points' summaries."""
     out.mkdir(parents=True, exist_ok=True)
     tmp = out / "trials.csv.tmp"
     log = TrialLog(tmp, points, rows)
     log.close()
     tmp.replace(out / "trials.csv")
-    summary = {**meta, "points": []}
-    for point in points:
-        mine = [r for r in rows if _of_point(r, point)]
-        summary["points"].append({"experiment": point.experiment, "params": point.params,
-                                  **summarise(mine)})
+    summaries = [point_summary(p, [r for r in rows if r.belongs_to(p)]) for p in points]
+    summary = {**meta, "points": summaries}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-    return summary
+    return summaries
 
 
 def default_workers() -> int:
     return max(1, len(os.sched_getaffinity(0)))
 
 
-__all__ = ["Progress", "WorldConfig", "batch_rows", "cluster_spec", "default_workers", "ros_rows",
-           "run_points", "write_outputs"]
+__all__ = ["Outcome", "Progress", "TrialRow", "WorldConfig", "batch_rows", "cluster_spec",
+           "default_workers", "point_summary", "read_rows", "ros_rows", "run_points",
+           "write_outputs"]
