@@ -13,6 +13,7 @@ from colcos_arena.trajectory import Trajectory
 from colcos_interfaces_py.screen import arena_to_screen
 from colcos_interfaces_py.world import load
 from colcos_view import plot, scene, video
+from colcos_view.errors import VideoError
 from colcos_view.run_source import RobotEvents, RunView, load_run
 from engine_runs import engine_run_dir
 
@@ -102,7 +103,7 @@ def test_a_minute_at_ten_times_and_30_fps_is_181_frames() -> None:
     (10.0, math.nan, "frame rate nan: expected a finite number > 0 (frames per s)"),
 ])
 def test_bad_rates_are_refused_by_value(speedup: float, fps: float, message: str) -> None:
-    with pytest.raises(video.VideoError) as err:
+    with pytest.raises(VideoError) as err:
         video.frame_times(0.0, 1.0, speedup, fps)
     assert str(err.value) == message
 

@@ -28,6 +28,7 @@ from pathlib import Path
 
 from colcos_view import video
 from colcos_view.bag_source import READ_ERRORS, add_source_arguments, load_source
+from colcos_view.errors import VideoError
 from colcos_view.run_figures import draw_heatmap, draw_sensor_traces, draw_trajectories
 
 BAG_FIGURES = "bag-plots"  # default output folder of --bag, inside the run directory
@@ -60,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         video.frame_times(0.0, 0.0, args.speedup, args.fps)
         video.video_size_check(args.video_width)
-    except video.VideoError as err:
+    except VideoError as err:
         parser.error(str(err))
     try:
         view, run = load_source(parser, args)
@@ -77,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             video.write_video(view, out / VIDEO, args.speedup, args.fps, args.video_width,
                               video.print_progress(f"colcos-plot: {out / VIDEO}"))
-        except video.VideoError as err:
+        except VideoError as err:
             print(f"colcos-plot: --video: {err}", file=sys.stderr)
             return 2
         written.append(out / VIDEO)

@@ -18,6 +18,7 @@ import numpy as np
 
 from colcos_interfaces_py import names
 from colcos_interfaces_py.screen import arena_to_screen
+from colcos_view.errors import VideoError
 from colcos_view.run_source import RunView, screen_key
 from colcos_view.scene import FREE_GOAL_RGB, STATE_RGB, Scene, scene_at
 
@@ -28,10 +29,6 @@ FOURCC = "mp4v"  # MPEG-4 part 2: written by opencv-python-headless's bundled FF
 # The scene's colours in OpenCV's order (BGR).
 STATE_BGR = {state: rgb[::-1] for state, rgb in STATE_RGB.items()}
 GOAL_BGR = FREE_GOAL_RGB[::-1]
-
-
-class VideoError(RuntimeError):
-    """A video cannot be written (bad speed-up or rate, no writer, empty trajectory)."""
 
 
 def frame_times(t0: float, t_end: float, speedup: float, fps: float) -> np.ndarray:
