@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from colcos_arena import result as result_file
 from colcos_arena import trajectory as trajectory_file
 from colcos_twin.camera import CAMERA_STALL_S
 from colcos_twin.measure import TRUTH_FILE
@@ -59,19 +60,22 @@ def compose(run: Path) -> dict[str, Any]:
         if not path.is_file():
             raise FileNotFoundError(f"{path}: missing (was the rehearsal run to the end?)")
     twin = json.loads(twin_path.read_text(encoding="utf-8"))
-    result = json.loads(result_path.read_text(encoding="utf-8"))
-    tracking = result.get("tracking", {})
+    try:
+        result = result_file.load(result_path)
+    except (KeyError, TypeError) as err:
+        raise ValueError(f"{result_path} is not a result.json of this schema "
+                         f"(docs/interfaces.md): missing or malformed {err}") from err
+    tracking = result.tracking
     radio = twin.get("radio", {})
     return {
-        "success": result.get("success"), "reason": result.get("reason"),
-        "finishing_time_s": result.get("finishing_time_s"),
-        "robots": len(result.get("robots", [])), "seed": result.get("seed"),
+        "success": result.success, "reason": result.reason,
+        "finishing_time_s": result.finishing_time_s,
+        "robots": len(result.robots), "seed": result.seed,
         "tracker_position_error_mm": twin["tracker_position_error_mm"],
         "tracker_heading_error_deg": twin["tracker_heading_error_deg"],
-        "lost_events": sum(r.get("times_lost", 0) for r in tracking.get("robots", [])),
-        "lost_at_end": tracking.get("lost", []),
-        "unresponsive": [r["name"] for r in result.get("robots", [])
-                         if not r.get("responsive", True)],
+        "lost_events": sum(r.times_lost for r in tracking.robots) if tracking else 0,
+        "lost_at_end": list(tracking.lost) if tracking else [],
+        "unresponsive": [r.name for r in result.robots if not r.responsive],
         "camera_frames": {**twin["camera_frames"],
                           "rate_hz": twin.get("camera_rate_hz"),
                           "skipped_while_rendering": twin.get("camera_frames_skipped", 0),
