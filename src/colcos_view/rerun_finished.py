@@ -19,10 +19,9 @@ import tempfile
 from pathlib import Path
 
 from colcos_interfaces_py.interrupt import sigterm_as_ctrl_c
-from colcos_view.arguments import tcp_port
 from colcos_view.bag_source import READ_ERRORS, add_source_arguments, load_source
 from colcos_view.rerun_log import INSTALL, log_run
-from colcos_view.rerun_server import GRPC_PORT, HOST, WEB_PORT, RerunServer, rerun_binary
+from colcos_view.rerun_server import RerunServer, add_server_arguments, rerun_binary
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -30,14 +29,9 @@ def _parser() -> argparse.ArgumentParser:
     add_source_arguments(p, "view this bag instead (the recorded screen, poses, one robot's "
                          "sensors and commands)",
                          "with --bag: whose sensors and commands to show (default 1)")
-    p.add_argument("--save", type=Path, metavar="FILE.rrd", help="write the recording to "
-                   "this file and exit (for Rerun's desktop viewer: rerun FILE.rrd)")
-    p.add_argument("--host", default=HOST, help=f"address the servers bind to (default {HOST}"
-                   "; another address makes the run visible to that network)")
-    p.add_argument("--port", type=tcp_port(1), default=WEB_PORT, help="the web viewer's HTTP port "
-                   f"(default {WEB_PORT})")
-    p.add_argument("--grpc-port", type=tcp_port(1), default=GRPC_PORT, help="the gRPC port the "
-                   f"viewer reads the recording from (default {GRPC_PORT})")
+    add_server_arguments(p, save_help="write the recording to this file and exit (for "
+                         "Rerun's desktop viewer: rerun FILE.rrd)", shown="run",
+                         grpc_help="the viewer reads the recording from")
     return p
 
 

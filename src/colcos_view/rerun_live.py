@@ -36,9 +36,9 @@ from colcos_interfaces_py.errors import ConfigError
 from colcos_interfaces_py.interrupt import sigterm_as_ctrl_c
 from colcos_runtime.rosmain import spin_node
 from colcos_view import graph, rerun_log
-from colcos_view.arguments import positive, tcp_port
+from colcos_view.arguments import positive
 from colcos_view.feed import SceneFeed, live_scene
-from colcos_view.rerun_server import GRPC_PORT, HOST, WEB_PORT, RerunServer, rerun_binary
+from colcos_view.rerun_server import RerunServer, add_server_arguments, rerun_binary
 from colcos_view.scene import LiveScene
 
 PROG = "colcos-view"
@@ -146,14 +146,9 @@ def parser() -> argparse.ArgumentParser:
                    help="log the scene at most this often (steady clock, default 10 Hz)")
     p.add_argument("--sensors", action="store_true", help="also every robot's four colour "
                    "sensors (blue and red levels) as time series")
-    p.add_argument("--save", type=Path, metavar="FILE.rrd", help="write the recording to "
-                   "this file instead of serving it (for Rerun's desktop viewer)")
-    p.add_argument("--host", default=HOST, help=f"address the servers bind to (default {HOST}"
-                   "; another address makes the deployment visible to that network)")
-    p.add_argument("--port", type=tcp_port(1), default=WEB_PORT, help="the web viewer's HTTP port "
-                   f"(default {WEB_PORT})")
-    p.add_argument("--grpc-port", type=tcp_port(1), default=GRPC_PORT, help="the gRPC port the "
-                   f"viewer and this process meet at (default {GRPC_PORT})")
+    add_server_arguments(p, save_help="write the recording to this file instead of serving "
+                         "it (for Rerun's desktop viewer)", shown="deployment",
+                         grpc_help="the viewer and this process meet at")
     return p
 
 

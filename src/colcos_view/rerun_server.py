@@ -8,6 +8,7 @@ process dies however it dies (``PR_SET_PDEATHSIG``).
 
 from __future__ import annotations
 
+import argparse
 import ctypes
 import importlib.util
 import signal
@@ -18,8 +19,23 @@ import urllib.parse
 from pathlib import Path
 from types import TracebackType
 
+from colcos_view.arguments import tcp_port
+
 HOST = "127.0.0.1"
 WEB_PORT, GRPC_PORT = 9090, 9876  # Rerun's own defaults
+
+
+def add_server_arguments(parser: argparse.ArgumentParser, *, save_help: str, shown: str,
+                         grpc_help: str) -> None:
+    """A Rerun server's flags: ``--save`` (a file instead), ``--host``, ``--port``,
+    ``--grpc-port``; ``shown`` names what the servers make visible."""
+    parser.add_argument("--save", type=Path, metavar="FILE.rrd", help=save_help)
+    parser.add_argument("--host", default=HOST, help=f"address the servers bind to (default "
+                        f"{HOST}; another address makes the {shown} visible to that network)")
+    parser.add_argument("--port", type=tcp_port(1), default=WEB_PORT,
+                        help=f"the web viewer's HTTP port (default {WEB_PORT})")
+    parser.add_argument("--grpc-port", type=tcp_port(1), default=GRPC_PORT,
+                        help=f"the gRPC port {grpc_help} (default {GRPC_PORT})")
 READY_TIMEOUT_S = 30.0
 STOP_TIMEOUT_S = 5.0
 _PR_SET_PDEATHSIG = 1  # prctl(2): the signal a child gets when its parent dies
