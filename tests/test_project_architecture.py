@@ -305,3 +305,31 @@ def test_a_circle_is_named_with_each_import_once() -> None:
         "a -> b -> c -> a (src/a.py:3, src/b.py:5, src/c.py:2)",
         "e -> e2 -> e (src/e.py:1, src/e2.py:8)"]
     assert import_circles({"a": {"b": "x:1"}, "b": {"c": "y:1"}, "c": {}}) == []
+
+
+NODE_MODULE_LINES = 300  # a node module is ROS wiring: its logic lives in plain modules
+
+
+def node_classes(source: str) -> list[str]:
+    """The classes in ``source`` that subclass rclpy's ``Node`` (by its imported name)."""
+    return [node.name for node in ast.walk(ast.parse(source)) if isinstance(node, ast.ClassDef)
+            and any(isinstance(b, ast.Name) and b.id == "Node" for b in node.bases)]
+
+
+def test_the_node_finder_sees_a_node_class_and_no_other() -> None:
+    assert node_classes("from rclpy.node import Node\nclass A(Node):\n    pass\n"
+                        "class B(dict):\n    pass\n") == ["A"]
+
+
+def test_no_node_module_is_over_300_lines() -> None:
+    long = []
+    nodes = 0
+    for path in source_files():
+        text = path.read_text(encoding="utf-8")
+        if node_classes(text):
+            nodes += 1
+            lines = len(text.splitlines())
+            if lines > NODE_MODULE_LINES:
+                long.append(f"{path.relative_to(ROOT)}: {lines} lines")
+    assert nodes >= 10  # the arena, robot, drivers, bag tools, twin and viewers
+    assert long == []

@@ -23,13 +23,11 @@ from __future__ import annotations
 import queue
 import time
 from collections import Counter
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import foxglove
 from foxglove.channels import CompressedImageChannel, FrameTransformsChannel, SceneUpdateChannel
-from foxglove.websocket import Capability, ChannelView, Client, ClientChannel
+from foxglove.websocket import Capability
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
 from rclpy.node import Node
@@ -44,6 +42,7 @@ from colcos_interfaces_py import codec, names
 from colcos_runtime import qos as rosqos
 from colcos_view import foxglove_scene, graph
 from colcos_view.feed import SceneFeed, live_scene
+from colcos_view.foxglove_events import BridgeOptions, ServerEvents
 
 DEPTH = 10
 # Channels advertised a tick (every 0.1 s): the server's per-client control queue is as
@@ -59,49 +58,6 @@ DERIVED = (names.SCENE_CHANNEL, names.TF_CHANNEL, names.SCREEN_JPEG_CHANNEL)
 DERIVED_REFRESH_S = 1.0
 
 
-@dataclass(frozen=True)
-class BridgeOptions:
-    """What ``colcos-foxglove`` was asked for (its flags)."""
-
-    host: str = "127.0.0.1"
-    port: int = 8765
-    backlog: int = 32  # messages queued per client before the oldest is dropped
-    allow_publish: bool = False
-    show_hidden: bool = False
-    world: Path | None = None
-    scene_rate_hz: float = 10.0
-    jpeg_width_px: int = 480
-    discovery_period_s: float = 0.5
-
-
-class _Listener(foxglove.websocket.ServerListener):
-    """Queues the server's events for the node's thread and wakes it."""
-
-    def __init__(self, events: queue.SimpleQueue[tuple[Any, ...]], wake: Any) -> None:
-        self.events = events
-        self.wake = wake
-
-    def _put(self, *event: Any) -> None:
-        self.events.put(event)
-        self.wake.trigger()
-
-    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
-        self._put("subscribe", channel.topic)
-
-    def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
-        self._put("unsubscribe", channel.topic)
-
-    def on_client_advertise(self, client: Client, channel: ClientChannel) -> None:
-        self._put("advertise", client.id, channel.id, channel.topic, channel.encoding,
-                  channel.schema_name)
-
-    def on_client_unadvertise(self, client: Client, client_channel_id: int) -> None:
-        self._put("unadvertise", client.id, client_channel_id)
-
-    def on_message_data(self, client: Client, client_channel_id: int, data: bytes) -> None:
-        self._put("data", client.id, client_channel_id, data)
-
-
 class FoxgloveBridge(Node):
     """The bridge (module docstring)."""
 
@@ -114,7 +70,7 @@ class FoxgloveBridge(Node):
                                             if options.allow_publish else [])
         self.server = foxglove.start_server(
             name="colcos", host=options.host, port=options.port, capabilities=capabilities,
-            server_listener=_Listener(self.events, self.wake), supported_encodings=["cdr"],
+            server_listener=ServerEvents(self.events, self.wake), supported_encodings=["cdr"],
             message_backlog_size=options.backlog)
         self.shown: dict[str, str] = {}  # topic: type
         self.channels: dict[str, foxglove.Channel] = {}

@@ -75,7 +75,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"colcos-foxglove: --world {args.world}: {err}", file=sys.stderr)
             return 2
     try:
-        from colcos_view.bridge import BridgeOptions, FoxgloveBridge
+        from colcos_view.bridge import FoxgloveBridge
+        from colcos_view.foxglove_events import BridgeOptions
     except ImportError as err:
         print(f"colcos-foxglove: {err}; {INSTALL}", file=sys.stderr)
         return 2
