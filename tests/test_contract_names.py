@@ -33,3 +33,11 @@ def test_a_robot_topic_splits_back_into_robot_and_leaf() -> None:
                                    "robot_3/wheel_cmd", "/robot_3"])
 def test_a_name_of_no_robot_topic_splits_into_none(topic: str) -> None:
     assert names.split_robot_topic(topic) is None
+
+
+@pytest.mark.parametrize("name, expected", [("robot_1", True), ("robot_12", True),
+                                            ("robot_0", False), ("/robot_1", False),
+                                            ("robot_01", False), ("robot_", False),
+                                            ("arena", False)])
+def test_a_robot_name_is_robot_and_its_number(name: str, expected: bool) -> None:
+    assert names.is_robot(name) is expected

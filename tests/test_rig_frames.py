@@ -129,6 +129,17 @@ def test_unknown_keys_and_assignments_are_refused():
         bridge.parse_assignment("robot_1:7")
 
 
+@pytest.mark.parametrize("text", ["robot_0=7", "/robot_1=7", "robot_1=", "=7", "robot_1=x",
+                                  "robot_1=-7", "robot_1=7=8", "robot_1=٧"])
+def test_an_assignment_needs_a_robot_name_and_a_decimal_id(text: str) -> None:
+    with pytest.raises(ConfigError, match=r"expected robot_<n>=<radio id>"):
+        bridge.parse_assignment(text)
+
+
+def test_an_assignment_names_the_robot_and_its_id() -> None:
+    assert bridge.parse_assignment(" robot_12=007 ") == ("robot_12", 7)
+
+
 def test_the_trial_gate_opens_only_while_the_trial_runs():
     gate = bridge.TrialGate(follow=True)
     assert not gate.open  # no status yet

@@ -78,6 +78,11 @@ def robot_name(index: int) -> str:
     return f"robot_{index}"
 
 
+def is_robot(name: str) -> bool:
+    """Whether ``name`` is a robot's name as :func:`robot_name` writes it (``robot_3``)."""
+    return _ROBOT_RE.match(name) is not None
+
+
 def robot_index(name: str) -> int:
     """Inverse of :func:`robot_name`; accepts ``robot_3`` or ``/robot_3``."""
     match = _ROBOT_RE.match(name.strip("/"))

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -23,7 +22,6 @@ from colcos_interfaces_py.spec import ADC_MAX, DEFAULT_SPEC, RobotSpec
 from colcos_rig import frames
 from colcos_rig.errors import ConfigError, FrameError
 
-_ID_ASSIGNMENT = re.compile(r"^(robot_[1-9][0-9]*)=([0-9]+)$")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -131,11 +129,11 @@ class BridgeConfig:
 
 def parse_assignment(text: str) -> tuple[str, int]:
     """``robot_3=17`` -> ("robot_3", 17)."""
-    match = _ID_ASSIGNMENT.match(text.strip())
-    if match is None:
+    name, sep, rid = text.strip().partition("=")
+    if not (sep and names.is_robot(name) and rid.isascii() and rid.isdigit()):
         raise ConfigError(f"robot assignment {text!r}: expected robot_<n>=<radio id>, "
                           "e.g. robot_1=7")
-    return match.group(1), int(match.group(2))
+    return name, int(rid)
 
 
 def load_config(data: Any, where: str = "bridge") -> BridgeConfig:
