@@ -41,6 +41,18 @@ if [ "$have_hash" != "$want" ] || [ -n "$colcos_missing" ]; then
     "$COLCOS_VENV/bin/python" -m pip install --quiet -e "$colcos_root${extras:+[$extras]}" &&
     echo "$want $extras" > "$stamp" || { echo "colcos: installation failed" >&2; return 1 2>/dev/null || exit 1; }
 fi
+# colcos's packages in the venv's ament index, for ros2 pkg and ros2 run
+# (colcos_runtime/ament_index.py): made again after an installation, when it is missing, and
+# when a module changed (the imports are the packages' dependencies).
+colcos_ament="$COLCOS_VENV/.colcos-ament-index"
+if ! cmp -s "$stamp" "$colcos_ament" ||
+   [ ! -d "$COLCOS_VENV/share/ament_index/resource_index/colcos" ] ||
+   [ -n "$(find "$colcos_root/src" -name '*.py' -newer "$colcos_ament" -print -quit)" ]; then
+    { "$COLCOS_VENV/bin/colcos-ament-index" >/dev/null && cp "$stamp" "$colcos_ament"; } || {
+        echo "colcos: registering colcos's packages in $COLCOS_VENV's ament index failed" >&2
+        return 1 2>/dev/null || exit 1; }
+fi
+unset colcos_ament
 unset have_hash have_extras colcos_missing colcos_extras extras extra
 export PATH="$COLCOS_VENV/bin:$PATH"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
