@@ -86,3 +86,27 @@ def test_bad_flags_are_refused_by_value(args: list[str], message: str) -> None:
                           text=True, timeout=60)
     assert done.returncode == 2
     assert message in done.stderr
+
+
+def test_every_panel_has_a_title_and_the_3d_view_shows_no_transform_lines() -> None:
+    panels = layout("robot_2")["configById"]
+    assert {k: v["foxglovePanelTitle"] for k, v in panels.items()} == {
+        "3D!colcos": "Arena", "Image!colcos": "Screen",
+        "Plot!colcos-wheels": "robot_2 wheel commands (rad/s)",
+        "Plot!colcos-proximity": "robot_2 front proximity (m; nothing in range: no point)",
+        "DiagnosticStatusPanel!colcos": "Arena status"}
+    view = panels["3D!colcos"]
+    assert view["topics"] == {names.SCENE_CHANNEL: {"visible": True},
+                              names.TF_CHANNEL: {"visible": False}}
+    assert view["transforms"] == {"frame:arena": {"visible": False}}
+    camera = view["cameraState"]
+    assert (camera["target"], camera["targetOffset"], camera["distance"], camera["phi"]) == (
+        [0.715, 0.4, 0.0], [0.0, 0.0, 0.0], 1.1, 0.0)  # above the default arena's centre
+
+
+def test_the_proximity_plot_shows_every_beam_and_the_range_they_fall_below() -> None:
+    plot = layout("robot_2")["configById"]["Plot!colcos-proximity"]
+    assert [(p["value"], p["label"]) for p in plot["paths"]] == [
+        ("/robot_2/proximity.ranges[0]", "-40 deg"), ("/robot_2/proximity.ranges[1]", "+0 deg"),
+        ("/robot_2/proximity.ranges[2]", "+40 deg"), ("/robot_2/proximity.range_max", "range")]
+    assert (plot["minYValue"], plot["maxYValue"]) == (0.0, 0.06)  # range 0.05 m

@@ -12,10 +12,11 @@ while nothing changes (see there). The scene follows the tracked poses and
 busy deployment feels): a robot shows ``stopped`` only once the arena counts it done.
 
 The server's callbacks come from its own threads: they queue what happened and trigger a
-guard condition, and the node's thread does the ROS work. With ``/clock`` on the graph,
-messages are logged at the latest sim time, else at the wall time; the server broadcasts
-that time (Foxglove's clock) 5 times a second. New topics are advertised ADVERTISE_BURST a
-tick (see there).
+guard condition, and the node's thread does the ROS work. Every message is logged at the
+clients' time (``foxglove_time``: sim time from ``/clock``, or the wall time on a graph
+without a ``/clock`` publisher; nothing before a time is known), which the server broadcasts
+(Foxglove's clock) 5 times a second. New topics are advertised ADVERTISE_BURST a tick (see
+there).
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ from colcos_runtime import qos as rosqos
 from colcos_view import foxglove_scene, graph
 from colcos_view.feed import SceneFeed, live_scene
 from colcos_view.foxglove_events import BridgeOptions, ServerEvents
+from colcos_view.foxglove_time import BridgeTime, TimeSource
 
 DEPTH = 10
 # Channels advertised a tick (every 0.1 s): the server's per-client control queue is as
@@ -78,7 +80,8 @@ class FoxgloveBridge(Node):
         self.watchers: Counter[str] = Counter()  # topic: client subscriptions
         self.client_pubs: dict[tuple[int, int], Publisher] = {}
         self.clock_sub: Subscription | None = None
-        self.sim_ns = 0  # the latest /clock time (0: no /clock seen)
+        self.time = BridgeTime()
+        self.held: dict[str, bytes] = {}  # topic: its latest message while no time is known
         self.scene_channel = SceneUpdateChannel(names.SCENE_CHANNEL)
         self.tf_channel = FrameTransformsChannel(names.TF_CHANNEL)
         self.jpeg_channel = CompressedImageChannel(names.SCREEN_JPEG_CHANNEL)
@@ -90,8 +93,7 @@ class FoxgloveBridge(Node):
         self.discovery_timer = self.create_timer(options.discovery_period_s, self.discover,
                                                  clock=steady)
         self.advertise_timer = self.create_timer(0.1, self._advertise_pending, clock=steady)
-        self.time_timer = self.create_timer(
-            TIME_PERIOD_S, lambda: self.server.broadcast_time(self._log_time()), clock=steady)
+        self.time_timer = self.create_timer(TIME_PERIOD_S, self._broadcast_time, clock=steady)
         self.scene_timer = self.create_timer(1.0 / options.scene_rate_hz, self._send_scene,
                                              clock=steady)
         self.get_logger().info(
@@ -117,6 +119,16 @@ class FoxgloveBridge(Node):
             if self.pending.pop(topic, None) is None:
                 self._unadvertise(topic)
         self.pending.update(found.appeared)
+        clock = {**self.shown, **self.pending}.get(names.CLOCK) == "rosgraph_msgs/msg/Clock"
+        decided = self.time.graph(time.monotonic(), topics=bool(self.shown or self.pending),
+                                  clock_publisher=clock)
+        if decided is not None:
+            self.get_logger().info(f"clients' time: {decided.value}")
+            self._release_held()
+        elif clock and self.time.source is TimeSource.WALL:
+            self.get_logger().warning(
+                "a /clock publisher appeared after the wall time was chosen: restart "
+                "colcos-foxglove to follow its sim time", throttle_duration_sec=3600.0)
         self._advertise_pending()
 
     def _advertise_pending(self) -> None:
@@ -162,22 +174,39 @@ class FoxgloveBridge(Node):
         offers = [i.qos_profile for i in self.get_publishers_info_by_topic(topic)]
 
         def forward(data: bytes) -> None:
-            channel.log(data, log_time=self._log_time())
+            log_time = self.time.now(time.time_ns())
+            if log_time is None:
+                self.held[topic] = data
+            else:
+                channel.log(data, log_time=log_time)
         self.subs[topic] = self.create_subscription(
             message_class(self.shown[topic]), topic, forward,
             rosqos.following(offers, DEPTH), raw=True)
 
     def _unsubscribe(self, topic: str) -> None:
+        self.held.pop(topic, None)
         sub = self.subs.pop(topic, None)
         if sub is not None:
             self.destroy_subscription(sub)
 
-    def _log_time(self) -> int:
-        return self.sim_ns if self.sim_ns else time.time_ns()
-
     def _on_clock(self, data: bytes) -> None:
-        tick = deserialize_message(data, ClockMsg).clock
-        self.sim_ns = codec.stamp_ns(tick)
+        if self.time.clock(codec.stamp_ns(deserialize_message(data, ClockMsg).clock)):
+            self._release_held()
+
+    def _release_held(self) -> None:
+        """The messages held while no time was known, logged at the first time."""
+        log_time = self.time.now(time.time_ns())
+        if log_time is None:
+            return
+        held, self.held = self.held, {}
+        for topic, data in held.items():
+            if topic in self.subs:
+                self.channels[topic].log(data, log_time=log_time)
+
+    def _broadcast_time(self) -> None:
+        now = self.time.now(time.time_ns())
+        if now is not None:
+            self.server.broadcast_time(now)
 
     def _follow(self) -> None:
         """The scene feed's subscriptions for the derived channels now watched."""
@@ -241,23 +270,25 @@ class FoxgloveBridge(Node):
         again (DERIVED_REFRESH_S)."""
         wall = time.monotonic()
         due = wall - self.derived_sent_at >= DERIVED_REFRESH_S
-        if not (self.feed.changed or due) or not any(self.watchers[c] for c in DERIVED):
+        log_time = self.time.now(time.time_ns())
+        if (not (self.feed.changed or due) or not any(self.watchers[c] for c in DERIVED)
+                or log_time is None):
             return
         self.feed.changed = False
         self.derived_sent_at = wall
         stamp = self.feed.stamp_ns
         now = self.feed.scene.scene()
         if self.watchers[names.SCENE_CHANNEL]:
-            self.scene_channel.log(foxglove_scene.scene_update(now, stamp), log_time=stamp)
+            self.scene_channel.log(foxglove_scene.scene_update(now, stamp), log_time=log_time)
         if self.watchers[names.TF_CHANNEL]:
-            self.tf_channel.log(foxglove_scene.transforms(now, stamp), log_time=stamp)
+            self.tf_channel.log(foxglove_scene.transforms(now, stamp), log_time=log_time)
         if self.watchers[names.SCREEN_JPEG_CHANNEL] and now.image is not None:
             if self.jpeg is None or self.jpeg[0] != self.feed.images:
                 self.jpeg = (self.feed.images, foxglove_scene.jpeg(
                     now.image, self.options.jpeg_width_px, stamp))
-                self.jpeg_channel.log(self.jpeg[1], log_time=stamp)
+                self.jpeg_channel.log(self.jpeg[1], log_time=log_time)
             elif due:  # the same screen again
-                self.jpeg_channel.log(self.jpeg[1], log_time=stamp)
+                self.jpeg_channel.log(self.jpeg[1], log_time=log_time)
 
     def close(self) -> None:
         self.server.stop()

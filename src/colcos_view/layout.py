@@ -2,7 +2,13 @@
 Lichtblick): the 3D scene and the screen beside one robot's plots and the arena's status.
 
 The layout's JSON is the app's own (``configById`` and a mosaic ``layout`` tree of split
-percentages); ``colcos-foxglove --layout FILE`` writes it for another robot.
+percentages); ``colcos-foxglove --layout FILE`` writes it for another robot. Each panel's title
+is its config's ``foxglovePanelTitle`` (the key the app reads). The 3D view looks down on the
+default arena from its centre; it shows the scene alone (drawn in the ``arena`` frame, it needs
+no transform): without ``/colcos/tf`` and with the root frame's axes hidden, no transform lines
+or axes. A proximity beam reads +inf when nothing is within range, which a plot leaves out,
+so beside the beams the plot shows the sensor's range (``range_max``) as the line they fall
+below when something comes near.
 """
 
 from __future__ import annotations
@@ -13,12 +19,16 @@ from typing import Any
 
 from colcos_interfaces_py import names
 from colcos_interfaces_py.spec import DEFAULT_SPEC
+from colcos_interfaces_py.world import ArenaConfig
 
 SCENE_3D = "3D!colcos"
 SCREEN = "Image!colcos"
 COMMANDS = "Plot!colcos-wheels"
 PROXIMITY = "Plot!colcos-proximity"
 STATUS = "DiagnosticStatusPanel!colcos"
+# The camera's distance above the arena's centre: the default arena (1.43 x 0.8 m) fills the
+# 3D panel (fovy 45 degrees: 0.83 x the distance in view vertically).
+CAMERA_DISTANCE_M = 1.1
 
 
 def _series(value: str, label: str) -> dict[str, Any]:
@@ -29,28 +39,38 @@ def layout(robot: str = "robot_1") -> dict[str, Any]:
     """The layout, its plots of ``robot``."""
     wheel = names.robot_topic(robot, names.WHEEL_CMD)
     proximity = names.robot_topic(robot, names.PROXIMITY)
+    arena = ArenaConfig()
+    reach = DEFAULT_SPEC.proximity_range_m
     return {
         "configById": {
             SCENE_3D: {
+                "foxglovePanelTitle": "Arena",
                 "followTf": names.ARENA_FRAME,
                 "scene": {"transforms": {"showLabel": False}},
+                "transforms": {f"frame:{names.ARENA_FRAME}": {"visible": False}},
                 "topics": {names.SCENE_CHANNEL: {"visible": True},
-                           names.TF_CHANNEL: {"visible": True}},
-                "cameraState": {"perspective": False, "distance": 2.0, "phi": 0.0,
-                                "thetaOffset": 0.0, "targetOffset": [0.715, 0.4, 0.0],
-                                "target": [0.0, 0.0, 0.0], "fovy": 45, "near": 0.01,
-                                "far": 100},
+                           names.TF_CHANNEL: {"visible": False}},
+                "cameraState": {"perspective": False, "distance": CAMERA_DISTANCE_M,
+                                "phi": 0.0, "thetaOffset": 0.0,
+                                "target": [arena.width_m / 2, arena.height_m / 2, 0.0],
+                                "targetOffset": [0.0, 0.0, 0.0], "targetOrientation":
+                                [0.0, 0.0, 0.0, 1.0], "fovy": 45, "near": 0.01, "far": 100},
             },
-            SCREEN: {"imageMode": {"imageTopic": names.SCREEN_JPEG_CHANNEL}},
-            COMMANDS: {"title": f"{robot} wheel commands (rad/s)", "paths": [
+            SCREEN: {"foxglovePanelTitle": "Screen",
+                     "imageMode": {"imageTopic": names.SCREEN_JPEG_CHANNEL}},
+            COMMANDS: {"foxglovePanelTitle": f"{robot} wheel commands (rad/s)", "paths": [
                 _series(f"{wheel}.velocity[{k}]", joint)
                 for k, joint in enumerate(names.WHEEL_JOINTS)],
                 "showLegend": True, "xAxisVal": "timestamp"},
-            PROXIMITY: {"title": f"{robot} front proximity (m)", "paths": [
-                _series(f"{proximity}.ranges[{k}]", f"{math.degrees(angle):+.0f} deg")
-                for k, angle in enumerate(DEFAULT_SPEC.proximity_angles_rad)],
+            PROXIMITY: {
+                "foxglovePanelTitle": f"{robot} front proximity (m; nothing in range: no point)",
+                "paths": [_series(f"{proximity}.ranges[{k}]", f"{math.degrees(angle):+.0f} deg")
+                          for k, angle in enumerate(DEFAULT_SPEC.proximity_angles_rad)]
+                + [_series(f"{proximity}.range_max", "range")],
+                "minYValue": 0.0, "maxYValue": round(reach * 1.2, 6),
                 "showLegend": True, "xAxisVal": "timestamp"},
-            STATUS: {"topicToRender": names.ARENA_STATUS, "selectedHardwareId": "sim",
+            STATUS: {"foxglovePanelTitle": "Arena status",
+                     "topicToRender": names.ARENA_STATUS, "selectedHardwareId": "sim",
                      "selectedName": "colcos arena"},
         },
         "globalVariables": {},

@@ -1,0 +1,41 @@
+"""The clients' time of colcos-foxglove (foxglove_time), at exact times, without ROS."""
+
+from __future__ import annotations
+
+from colcos_view.foxglove_time import WALL_AFTER_S, BridgeTime, TimeSource
+
+WALL = 1_780_000_000_000_000_000  # a wall time (2026), ns
+
+
+def test_a_clock_publisher_decides_sim_time_and_nothing_is_timed_before_the_first_clock():
+    t = BridgeTime()
+    assert t.graph(10.0, topics=False, clock_publisher=False) is None
+    assert t.now(WALL) is None
+    assert t.graph(11.0, topics=True, clock_publisher=True) is TimeSource.SIM
+    assert t.graph(100.0, topics=True, clock_publisher=True) is None  # decided once
+    assert t.now(WALL) is None  # sim time, no /clock message yet
+    assert t.clock(0) is True  # the first step's clock is 0: a time all the same
+    assert t.now(WALL) == 0
+    assert t.clock(50_000_000) is False
+    assert t.now(WALL + 5) == 50_000_000
+
+
+def test_wall_time_only_after_the_graph_had_topics_without_a_clock_publisher():
+    t = BridgeTime()
+    assert t.graph(0.0, topics=False, clock_publisher=False) is None
+    assert t.graph(100.0, topics=True, clock_publisher=False) is None  # topics from 100 s
+    assert t.graph(100.0 + WALL_AFTER_S - 0.001, topics=True, clock_publisher=False) is None
+    assert t.now(WALL) is None
+    assert t.graph(100.0 + WALL_AFTER_S, topics=True, clock_publisher=False) is TimeSource.WALL
+    assert t.now(WALL) == WALL
+    # Decided once: a /clock that comes later changes nothing.
+    assert t.graph(200.0, topics=True, clock_publisher=True) is None
+    assert (t.clock(7), t.now(WALL + 1), t.source) == (False, WALL + 1, TimeSource.WALL)
+
+
+def test_a_clock_publisher_within_the_wait_decides_sim_time():
+    t = BridgeTime(wall_after_s=2.0)
+    assert t.graph(0.0, topics=True, clock_publisher=False) is None  # a robot first
+    assert t.graph(1.999, topics=True, clock_publisher=True) is TimeSource.SIM  # the arena
+    assert t.graph(10.0, topics=True, clock_publisher=False) is None
+    assert (t.source, t.now(WALL)) == (TimeSource.SIM, None)
