@@ -188,7 +188,7 @@ def test_a_referee_end_writes_the_result_and_ends_with_0() -> None:
         interrupted=False, wall_s=0.5, real_time_factor=0.5, late_commands=0,
         resent_readings=0, rejected={"wheel_cmd stamp": 1}, phase="trial"), End(0)]
     assert arena.phase is Phase.ENDED
-    assert arena.trial.poses.trajectory().times.tolist() == [0.0, 0.25]
+    assert arena.trial.pose_log.trajectory().times.tolist() == [0.0, 0.25]
 
 
 @pytest.mark.parametrize(("first", "second"), [

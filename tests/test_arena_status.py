@@ -6,7 +6,9 @@ import math
 
 import numpy as np
 
+from colcos_arena import result
 from colcos_arena.node import rig, status
+from colcos_arena.node.single import SingleTrial, TrialState
 from colcos_arena.tracked import TrackedSimulation
 from colcos_arena.trial import Simulation
 from colcos_interfaces_py import world
@@ -25,6 +27,11 @@ def wire(refusal: Refusal | None) -> tuple[bool, str]:
 def simulation(**overrides: object) -> Simulation:
     config = world.load(None, {**WORLD, **overrides})
     return Simulation(config, [config.trial.seed], DEFAULT_SPEC)
+
+
+def now(sim: Simulation) -> TrialState:
+    """Trial 0 of ``sim`` as the status reads it."""
+    return TrialState.of(sim)
 
 
 def tracked() -> TrackedSimulation:
@@ -50,28 +57,28 @@ def test_real_time_factor() -> None:
 
 def test_status_values_of_a_waiting_trial() -> None:
     sim = simulation()
-    assert status.values(sim, running=False, real_time_factor=0.0, late_commands=0,
+    assert status.values(now(sim), running=False, real_time_factor=0.0, late_commands=0,
                          rejected=0) == {
         "state": "waiting", "sim_time_s": "0.000", "step": "0", "robots_done": "0/2",
         "goals_occupied": "0/2", "unresponsive": "0", "real_time_factor": "0.00",
         "late_commands": "0", "rejected_messages": "0", "done_robots": "",
         "assigned_goals": "", "unresponsive_robots": ""}
-    assert status.warns(sim) is False
+    assert status.warns(now(sim)) is False
 
 
 def test_status_values_of_a_running_trial_with_a_lost_robot_and_rig_keys() -> None:
     sim = simulation()
     sim.advance()
     sim.mark_unresponsive(0, 1)
-    values = status.values(sim, running=True, real_time_factor=12.345, late_commands=3,
+    values = status.values(now(sim), running=True, real_time_factor=12.345, late_commands=3,
                            rejected=7, lost=["robot_1"])
     assert values == {
         "state": "running", "sim_time_s": "0.200", "step": "1", "robots_done": "0/2",
         "goals_occupied": "0/2", "unresponsive": "1", "real_time_factor": "12.35",
         "late_commands": "3", "rejected_messages": "7", "done_robots": "",
         "assigned_goals": "", "unresponsive_robots": "robot_2", "lost": "robot_1"}
-    assert status.warns(sim) is True
-    assert status.values(sim, running=True, real_time_factor=0.0, late_commands=0,
+    assert status.warns(now(sim)) is True
+    assert status.values(now(sim), running=True, real_time_factor=0.0, late_commands=0,
                          rejected=0, lost=[])["lost"] == ""
 
 
@@ -81,7 +88,7 @@ def test_status_names_the_done_robots_and_the_goal_each_holds() -> None:
     sim.poses[0, 0, :2] = sim.goals[0].mean(axis=0) + [0.0, 0.3]
     assert wire(sim.release(0, 2)) == (True, "released")
     assert wire(sim.release(0, 0)) == (True, "released")
-    values = status.values(sim, running=True, real_time_factor=1.0, late_commands=0,
+    values = status.values(now(sim), running=True, real_time_factor=1.0, late_commands=0,
                            rejected=0)
     assert (values["robots_done"], values["goals_occupied"], values["done_robots"],
             values["assigned_goals"], values["unresponsive_robots"]) == (
@@ -89,7 +96,7 @@ def test_status_names_the_done_robots_and_the_goal_each_holds() -> None:
 
 
 def test_a_lost_tracked_pose_alone_warns() -> None:
-    assert status.warns(simulation(), ["robot_2"]) is True
+    assert status.warns(now(simulation()), ["robot_2"]) is True
 
 
 def test_status_values_of_a_finished_trial() -> None:
@@ -97,21 +104,21 @@ def test_status_values_of_a_finished_trial() -> None:
     sim.mark_unresponsive(0, 0)
     sim.mark_unresponsive(0, 1)
     sim.judge()
-    values = status.values(sim, running=True, real_time_factor=1.0, late_commands=0,
+    values = status.values(now(sim), running=True, real_time_factor=1.0, late_commands=0,
                            rejected=0)
     assert (values["state"], values["success"], values["reason"]) == (
         "finished", "false", "unresponsive: robot_1, robot_2; no robot on goal 0, 1")
     assert list(values)[-2:] == ["success", "reason"]
-    assert status.state(sim, running=False) == "waiting"
+    assert status.state(now(sim), running=False) == "waiting"
 
 
 def test_progress_line() -> None:
     sim = simulation()
     for _ in range(3):
         sim.advance()
-    assert status.progress_line(sim, 41.26) == (
+    assert status.progress_line(now(sim), 41.26) == (
         "t =     0.6 s  released 0/2  goals 0/2  real-time factor   41.3x")
-    assert status.progress_line(simulation(**{"repellent.enabled": False}), 0.0) == (
+    assert status.progress_line(now(simulation(**{"repellent.enabled": False})), 0.0) == (
         "t =     0.0 s  stopped 0/2  goals 0/2  real-time factor    0.0x")
 
 
@@ -145,7 +152,9 @@ def test_lost_and_tracked_again_lines() -> None:
 
 def _tracking(sim: TrackedSimulation) -> dict[str, object]:
     """The rig-mode block of result.json as written."""
-    return {"tracking": rig.tracking_record(sim, ROBOTS).to_json(sim.config.dt)}
+    return {"tracking": rig.tracking_record(sim.config.trial.pose_timeout_s, ROBOTS,
+                                            sim.pose_lost[0], sim.pose_lost_step[0],
+                                            sim.losses[0]).to_json(sim.config.dt)}
 
 
 def test_the_tracking_block_of_result_json() -> None:
@@ -192,3 +201,25 @@ def test_colcos_arena_records_an_interruption_before_it_ran(tmp_path) -> None:
     assert (record["success"], record["interrupted"], record["phase"], record["failure"],
             record["reason"], len(record["robots"]), record["finishing_time_s"]) == (
         False, True, "launch", "interrupted", "interrupted before the arena started", 3, None)
+
+
+def test_the_single_trial_is_trial_0_of_its_simulation() -> None:
+    trial = SingleTrial(world.load(None, WORLD), DEFAULT_SPEC)
+    raw, ranges = trial.sim.readings()
+    colour, proximity = trial.readings()
+    assert np.array_equal(colour, raw[0]) and np.array_equal(proximity, ranges[0])
+    assert trial.poses.shape == (2, 3) and np.array_equal(trial.poses, trial.sim.poses[0])
+    assert trial.image().shape == (1080, 1920, 3)
+    assert trial.tracking() is None and trial.lost_robots() is None
+    state = trial.state()
+    assert (state.robots, state.goals, state.step, state.finished, state.reason,
+            state.repellent) == (2, 2, 0, False, "", True)
+
+
+def test_a_rig_trial_reports_its_tracking_block() -> None:
+    config = world.load(None, {**WORLD, "trial.mode": "rig", "trial.timing": "realtime",
+                               "trial.pose_timeout_s": 1.0})
+    trial = SingleTrial(config, DEFAULT_SPEC)
+    assert trial.tracking() == result.Tracking(1.0, (), tuple(
+        result.TrackedRobot(r, False, None, 0) for r in ROBOTS))
+    assert trial.lost_robots() == []

@@ -138,7 +138,7 @@ class ArenaNode(Node):
                 case Log(level=level, line=line):
                     self._log(level, line)
                 case Publish(stamp=stamp):
-                    self.out.step(self.loop.trial.sim, stamp)
+                    self.out.step(self.loop.trial, stamp)
                 case Resend(robot=robot):
                     self.out.resend(robot)
                 case AskRecorder(counts=counts, stamp=stamp):

@@ -277,7 +277,8 @@ class Loop:
 
     def _status(self, now: float, force: bool = False) -> list[Effect]:
         return self.report.status(
-            self.trial.sim, running=self.started_at is not None, real_time_factor=self._rtf(now),
+            self.trial.state(), running=self.started_at is not None,
+            real_time_factor=self._rtf(now),
             lost=self.trial.lost_robots(), stamp=self.answers.stamp, force=force)
 
     def _end(self, now: float, *, interrupted: bool, stopped: str | None = None,

@@ -9,7 +9,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rosgraph_msgs.msg import Clock
 
 from colcos_arena.node.endpoints import Endpoints
-from colcos_arena.trial import Simulation
+from colcos_arena.node.single import SingleTrial
 from colcos_interfaces_py import codec
 from colcos_interfaces_py.spec import RobotSpec
 
@@ -33,26 +33,27 @@ class StepPublisher:
         # This step's (colour, proximity) per robot.
         self.sent: list[Any] = [None] * len(endpoints.robots)
 
-    def step(self, sim: Simulation, stamp: int) -> None:
+    def step(self, trial: SingleTrial, stamp: int) -> None:
         """/clock, the image if it changed, then every robot's readings and pose at ``stamp``
         (ns)."""
         out = self.endpoints
         if self.clock:
             out.send(out.clock_pub, Clock(clock=codec.time_msg(stamp)))
-        if self.image_version != sim.field_version:
-            self.image_version = sim.field_version
-            out.send(out.image_pub, codec.encode_rgb_image(sim.image(0), stamp))
+        if self.image_version != trial.sim.field_version:
+            self.image_version = trial.sim.field_version
+            out.send(out.image_pub, codec.encode_rgb_image(trial.image(), stamp))
         if not self.readings:
             return
         # Unresponsive robots get readings too (not waited for): a restarted process that
-        # answers one rejoins (ArenaNode._on_wheel_cmd).
-        raw, ranges = sim.readings()
+        # answers one rejoins (Loop.command).
+        raw, ranges = trial.readings()
+        poses = trial.poses
         for i, robot in enumerate(out.robots):
             if out.pose_pubs[i].get_subscription_count():  # volatile: no one gets it
-                x, y, heading = sim.poses[0, i]
+                x, y, heading = poses[i]
                 out.send(out.pose_pubs[i], codec.encode_pose(x, y, heading, stamp))
-            self.sent[i] = (codec.encode_colour_sensors(raw[0, i], stamp, robot),
-                            codec.encode_proximity(ranges[0, i], stamp, robot, self.spec))
+            self.sent[i] = (codec.encode_colour_sensors(raw[i], stamp, robot),
+                            codec.encode_proximity(ranges[i], stamp, robot, self.spec))
             out.send(out.colour_pubs[i], self.sent[i][0])
             out.send(out.prox_pubs[i], self.sent[i][1])
 

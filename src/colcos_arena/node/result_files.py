@@ -6,7 +6,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from colcos_arena import result, trajectory
-from colcos_arena.node import rig
 from colcos_arena.node.effects import WriteResult
 from colcos_arena.node.single import SingleTrial
 
@@ -27,7 +26,7 @@ def write(trial: SingleTrial, out_dir: Path, values: WriteResult) -> list[str]:
                                       round(values.real_time_factor, 3),
                                       values.late_commands, values.resent_readings,
                                       dict(sorted(values.rejected.items()))),
-        tracking=None if trial.rig is None else rig.tracking_record(trial.rig, trial.robots))
+        tracking=trial.tracking())
     path = result.write(record, out_dir)
-    trajectory.write(trial.poses.trajectory(), out_dir)
+    trajectory.write(trial.pose_log.trajectory(), out_dir)
     return [*result.summary_lines(record), f"wrote {path}"]

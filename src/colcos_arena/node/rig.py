@@ -8,7 +8,6 @@ from collections.abc import Sequence
 import numpy as np
 
 from colcos_arena import result
-from colcos_arena.tracked import TrackedSimulation
 from colcos_interfaces_py import names
 
 
@@ -55,12 +54,13 @@ def changes(robots: Sequence[str], was_lost: np.ndarray, lost: np.ndarray,
     return warnings, infos
 
 
-def tracking_record(sim: TrackedSimulation, robots: Sequence[str]) -> result.Tracking:
-    """result.json's rig-mode block: which robots' tracked poses were lost, and when."""
+def tracking_record(pose_timeout_s: float, robots: Sequence[str], lost: np.ndarray,
+                    lost_step: np.ndarray, losses: np.ndarray) -> result.Tracking:
+    """result.json's rig-mode block: which robots' tracked poses are ``lost`` ``[N]``, since
+    which step (``lost_step``, -1: not lost) and how often (``losses``)."""
     return result.Tracking(
-        sim.config.trial.pose_timeout_s, tuple(lost_robots(robots, sim.pose_lost[0])),
-        tuple(result.TrackedRobot(r, bool(sim.pose_lost[0, i]),
-                                  int(sim.pose_lost_step[0, i])
-                                  if sim.pose_lost_step[0, i] >= 0 else None,
-                                  int(sim.losses[0, i]))
+        pose_timeout_s, tuple(lost_robots(robots, lost)),
+        tuple(result.TrackedRobot(r, bool(lost[i]),
+                                  int(lost_step[i]) if lost_step[i] >= 0 else None,
+                                  int(losses[i]))
               for i, r in enumerate(robots)))

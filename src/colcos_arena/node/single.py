@@ -5,10 +5,11 @@ mode, the tracked poses."""
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
-from colcos_arena import trajectory
+from colcos_arena import result, trajectory
 from colcos_arena.node import rig
 from colcos_arena.tracked import TrackedSimulation
 from colcos_arena.trial import Simulation
@@ -16,6 +17,35 @@ from colcos_interfaces_py import names
 from colcos_interfaces_py.release import Refusal
 from colcos_interfaces_py.spec import RobotSpec
 from colcos_interfaces_py.world import ArenaMode, WorldConfig
+
+
+@dataclass(frozen=True)
+class TrialState:
+    """Trial 0 of a batch at one step: what ``/arena/status`` and the progress line say."""
+
+    time_s: float
+    step: int
+    goals: int
+    done: np.ndarray  # [N] released (or stopped, in the ablation)
+    assigned: np.ndarray  # [N] the goal each robot holds, -1 for none
+    responsive: np.ndarray  # [N]
+    finished: bool
+    success: bool
+    reason: str  # the referee's, once finished; "" before
+    repellent: bool  # the world has the repellent (robots release)
+
+    @classmethod
+    def of(cls, sim: Simulation) -> TrialState:
+        """Trial 0 of ``sim`` now."""
+        finished = bool(sim.finished[0])
+        return cls(sim.time_s, sim.step, sim.goals.shape[1], sim.done[0].copy(),
+                   sim.assigned()[0], sim.responsive[0].copy(), finished,
+                   bool(sim.success[0]), sim.verdict(0).reason if finished else "",
+                   sim.config.repellent.enabled)
+
+    @property
+    def robots(self) -> int:
+        return int(self.done.size)
 
 
 class SingleTrial:
@@ -32,8 +62,34 @@ class SingleTrial:
         n = config.robots.count
         self.robots = [names.robot_name(i + 1) for i in range(n)]
         self.commands = np.zeros((n, 2))  # each robot's latest command (rad/s)
-        self.poses = trajectory.PoseLog()
+        self.pose_log = trajectory.PoseLog()
         self.tracked = rig.TrackedPoses(n)
+
+    def state(self) -> TrialState:
+        """The trial now, as the status says it."""
+        return TrialState.of(self.sim)
+
+    @property
+    def poses(self) -> np.ndarray:
+        """``[N, 3]`` every robot's pose (x, y m; heading rad)."""
+        return np.asarray(self.sim.poses[0])
+
+    def image(self) -> np.ndarray:
+        """The screen's image ``[H, W, 3]``."""
+        return self.sim.image(0)
+
+    def readings(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every robot's (colour counts ``[N, 4, 4]``, proximity ranges ``[N, B]``)."""
+        raw, ranges = self.sim.readings()
+        return raw[0], ranges[0]
+
+    def tracking(self) -> result.Tracking | None:
+        """Rig mode: result.json's block of the robots' tracked poses; None outside."""
+        if self.rig is None:
+            return None
+        return rig.tracking_record(self.sim.config.trial.pose_timeout_s, self.robots,
+                                   self.pose_lost, self.rig.pose_lost_step[0],
+                                   self.rig.losses[0])
 
     @property
     def responsive(self) -> np.ndarray:
@@ -101,4 +157,4 @@ class SingleTrial:
         return changes
 
     def log_poses(self) -> None:
-        self.poses.add(self.sim.time_s, self.sim.poses[0], self.sim.released[0])
+        self.pose_log.add(self.sim.time_s, self.poses, self.sim.released[0])

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from colcos_arena.node.effects import Effect, Level, Log, SendStatus
-from colcos_arena.trial import Simulation
+from colcos_arena.node.single import TrialState
 from colcos_interfaces_py import names, status_format
 from colcos_interfaces_py.world import WorldConfig
 
@@ -46,18 +46,18 @@ class Reporter:
         self.rejected[kind] = self.rejected.get(kind, 0) + 1
         return [Log(Level.WARNING, f"rejected {what}")] if first else []
 
-    def status(self, sim: Simulation, *, running: bool, real_time_factor: float,
+    def status(self, trial: TrialState, *, running: bool, real_time_factor: float,
                lost: Sequence[str] | None, stamp: int, force: bool = False) -> list[Effect]:
         """The status (and the progress line) if due at the trial's sim time, or ``force``d;
         ``lost``: as :func:`values`."""
-        if not self.status_due.due(sim.time_s, force):
+        if not self.status_due.due(trial.time_s, force):
             return []
         out: list[Effect] = [SendStatus(values(
-            sim, running=running, real_time_factor=real_time_factor,
+            trial, running=running, real_time_factor=real_time_factor,
             late_commands=self.late_commands, rejected=sum(self.rejected.values()), lost=lost),
-            warns(sim, lost or ()), stamp)]
-        if self.progress_due.due(sim.time_s, force):
-            out.append(Log(Level.INFO, progress_line(sim, real_time_factor)))
+            warns(trial, lost or ()), stamp)]
+        if self.progress_due.due(trial.time_s, force):
+            out.append(Log(Level.INFO, progress_line(trial, real_time_factor)))
         return out
 
 
@@ -79,42 +79,42 @@ def real_time_factor(sim_time_s: float, wall_s: float) -> float:
     return sim_time_s / wall_s if wall_s > 0 else 0.0
 
 
-def state(sim: Simulation, running: bool) -> str:
+def state(trial: TrialState, running: bool) -> str:
     """``waiting`` before the start, ``running``, then ``finished``."""
     if not running:
         return names.STATE_WAITING
-    return names.STATE_FINISHED if sim.finished[0] else names.STATE_RUNNING
+    return names.STATE_FINISHED if trial.finished else names.STATE_RUNNING
 
 
-def values(sim: Simulation, *, running: bool, real_time_factor: float, late_commands: int,
+def values(trial: TrialState, *, running: bool, real_time_factor: float, late_commands: int,
            rejected: int, lost: Sequence[str] | None = None) -> dict[str, str]:
-    """The status key-values of trial 0; ``lost``: rig mode's robots without a tracked pose
+    """The status key-values of the trial; ``lost``: rig mode's robots without a tracked pose
     (None outside rig mode: no ``lost`` key).
 
     Besides the counts, which robots are done (released, or stopped in the ablation), the
     goal each of them holds (``robot_2:0``: robot_2 on goal 0, as result.json numbers goals)
     and which are unresponsive, so that a live view can draw each robot's state."""
-    n = sim.poses.shape[1]
-    assigned = sim.assigned()[0]
-    done = np.flatnonzero(sim.done[0])
+    assigned = trial.assigned
+    done = np.flatnonzero(trial.done)
     out = {
-        names.STATUS_STATE: state(sim, running), names.STATUS_SIM_TIME: f"{sim.time_s:.3f}",
-        "step": str(sim.step), "robots_done": f"{int(sim.done[0].sum())}/{n}",
-        "goals_occupied": f"{int((sim.assigned()[0] >= 0).sum())}/{sim.goals.shape[1]}",
-        "unresponsive": str(int((~sim.responsive[0]).sum())),
+        names.STATUS_STATE: state(trial, running),
+        names.STATUS_SIM_TIME: f"{trial.time_s:.3f}",
+        "step": str(trial.step), "robots_done": f"{done.size}/{trial.robots}",
+        "goals_occupied": f"{int((assigned >= 0).sum())}/{trial.goals}",
+        "unresponsive": str(int((~trial.responsive).sum())),
         "real_time_factor": f"{real_time_factor:.2f}", "late_commands": str(late_commands),
         "rejected_messages": str(rejected),
         names.STATUS_DONE_ROBOTS: _names(done),
         names.STATUS_ASSIGNED_GOALS: status_format.format_goal_assignments(
             (names.robot_name(int(i) + 1), int(assigned[i])) for i in done
             if assigned[i] >= 0),
-        names.STATUS_UNRESPONSIVE_ROBOTS: _names(np.flatnonzero(~sim.responsive[0])),
+        names.STATUS_UNRESPONSIVE_ROBOTS: _names(np.flatnonzero(~trial.responsive)),
     }
     if lost is not None:
         out[names.STATUS_LOST] = status_format.format_robots(lost)
-    if sim.finished[0]:
-        out["success"] = str(bool(sim.success[0])).lower()
-        out["reason"] = sim.verdict(0).reason
+    if trial.finished:
+        out["success"] = str(trial.success).lower()
+        out["reason"] = trial.reason
     return out
 
 
@@ -122,15 +122,14 @@ def _names(indices: np.ndarray) -> str:
     return status_format.format_robots(names.robot_name(int(i) + 1) for i in indices)
 
 
-def warns(sim: Simulation, lost: Sequence[str] = ()) -> bool:
+def warns(trial: TrialState, lost: Sequence[str] = ()) -> bool:
     """The status is a warning while a robot is unresponsive or its tracked pose is lost."""
-    return bool((~sim.responsive[0]).any() or lost)
+    return bool((~trial.responsive).any() or lost)
 
 
-def progress_line(sim: Simulation, real_time_factor: float) -> str:
-    """The log's progress line of trial 0."""
-    n = sim.poses.shape[1]
-    word = "released" if sim.config.repellent.enabled else "stopped"
-    return (f"t = {sim.time_s:7.1f} s  {word} {int(sim.done[0].sum())}/{n}  "
-            f"goals {int((sim.assigned()[0] >= 0).sum())}/{sim.goals.shape[1]}  "
+def progress_line(trial: TrialState, real_time_factor: float) -> str:
+    """The log's progress line."""
+    word = "released" if trial.repellent else "stopped"
+    return (f"t = {trial.time_s:7.1f} s  {word} {int(trial.done.sum())}/{trial.robots}  "
+            f"goals {int((trial.assigned >= 0).sum())}/{trial.goals}  "
             f"real-time factor {real_time_factor:6.1f}x")
