@@ -11,3 +11,7 @@ class ViewError(InterfaceError):
 
 class VideoError(ViewError):
     """A video cannot be written (bad speed-up or rate, no writer, empty trajectory)."""
+
+
+class MissingDependencyError(ViewError):
+    """An optional dependency of a viewer (pyproject.toml's extra ``view``) is not installed."""

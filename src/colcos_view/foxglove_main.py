@@ -16,14 +16,15 @@ from rclpy.utilities import remove_ros_args
 from colcos_interfaces_py import names, world
 from colcos_interfaces_py.errors import InterfaceError
 from colcos_runtime.rosmain import spin_node
+from colcos_view import optional
 from colcos_view.arguments import positive, tcp_port
+from colcos_view.errors import MissingDependencyError
 from colcos_view.layout import layout_json
-
-INSTALL = "pip install 'colcos[view]' (the Foxglove SDK)"
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="colcos-foxglove", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="colcos-foxglove", description=__doc__.splitlines()[0],
+                                epilog=optional.epilog(optional.FOXGLOVE))
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default "
                    "127.0.0.1: this machine only; 0.0.0.0 opens it to the network)")
     p.add_argument("--port", type=tcp_port(0), default=8765, help="TCP port (default 8765)")
@@ -45,6 +46,8 @@ def parser() -> argparse.ArgumentParser:
                    "(as docs/foxglove/colcos.json) to FILE and exit")
     p.add_argument("--layout-robot", default="robot_1", help="the robot the layout's plots "
                    "show (default robot_1)")
+    p.add_argument("--check", action="store_true", help="check the options and that the "
+                   "Foxglove SDK is installed, and exit (0: it would start)")
     return p
 
 
@@ -75,11 +78,15 @@ def main(argv: list[str] | None = None) -> int:
             print(f"colcos-foxglove: --world {args.world}: {err}", file=sys.stderr)
             return 2
     try:
-        from colcos_view.bridge import FoxgloveBridge
-        from colcos_view.foxglove_events import BridgeOptions
-    except ImportError as err:
-        print(f"colcos-foxglove: {err}; {INSTALL}", file=sys.stderr)
-        return 2
+        optional.require("foxglove", optional.FOXGLOVE)
+    except MissingDependencyError as err:
+        print(f"colcos-foxglove: {err}", file=sys.stderr)
+        return optional.MISSING_STATUS
+    if args.check:
+        return 0
+    from colcos_view.bridge import FoxgloveBridge
+    from colcos_view.foxglove_events import BridgeOptions
+
     options = BridgeOptions(host=args.host, port=args.port, backlog=args.backlog,
                             allow_publish=args.allow_publish, show_hidden=args.show_hidden,
                             world=args.world, scene_rate_hz=args.scene_rate,

@@ -20,12 +20,15 @@ from pathlib import Path
 
 from colcos_interfaces_py.interrupt import sigterm_as_ctrl_c
 from colcos_view.bag_source import READ_ERRORS, add_source_arguments, load_source
-from colcos_view.rerun_log import INSTALL, log_run
+from colcos_view import optional
+from colcos_view.errors import MissingDependencyError
+from colcos_view.rerun_log import log_run, rerun_sdk
 from colcos_view.rerun_server import RerunServer, add_server_arguments, rerun_binary
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="colcos-view", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="colcos-view", description=__doc__.splitlines()[0],
+                                epilog=optional.epilog(optional.RERUN))
     add_source_arguments(p, "view this bag instead (the recorded screen, poses, one robot's "
                          "sensors and commands)",
                          "with --bag: whose sensors and commands to show (default 1)")
@@ -55,6 +58,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
     try:
+        rerun_sdk()
+    except MissingDependencyError as err:
+        print(f"colcos-view: {err}", file=sys.stderr)
+        return optional.MISSING_STATUS
+    try:
         view, run = load_source(parser, args)
     except READ_ERRORS as err:
         print(f"colcos-view: {err}", file=sys.stderr)
@@ -62,19 +70,15 @@ def main(argv: list[str] | None = None) -> int:
     trace = None if run is None else run.trace
     with tempfile.TemporaryDirectory(prefix="colcos-view-") as tmp:
         rrd = args.save or Path(tmp) / "run.rrd"
-        try:
-            rows = log_run(view, rrd, trace)
-        except ImportError as err:
-            print(f"colcos-view: {err}", file=sys.stderr)
-            return 2
+        rows = log_run(view, rrd, trace)
         print(f"colcos-view: logged {rows} rows of {view.title} to {rrd}", file=sys.stderr)
         if args.save is not None:
             print(f"wrote {rrd}")
             return 0
         binary = rerun_binary()
         if binary is None:
-            print(f"colcos-view: no rerun executable (rerun_cli): {INSTALL}", file=sys.stderr)
-            return 2
+            print(f"colcos-view: {optional.missing(optional.RERUN_VIEWER)}", file=sys.stderr)
+            return optional.MISSING_STATUS
         return serve(rrd, args.host, args.port, args.grpc_port, binary)
 
 

@@ -35,8 +35,9 @@ from colcos_interfaces_py import names, world
 from colcos_interfaces_py.errors import ConfigError
 from colcos_interfaces_py.interrupt import sigterm_as_ctrl_c
 from colcos_runtime.rosmain import spin_node
-from colcos_view import graph, rerun_log
+from colcos_view import graph, optional, rerun_log
 from colcos_view.arguments import positive
+from colcos_view.errors import MissingDependencyError
 from colcos_view.feed import SceneFeed, live_scene
 from colcos_view.rerun_server import RerunServer, add_server_arguments, rerun_binary
 from colcos_view.scene import LiveScene
@@ -135,7 +136,8 @@ def _durations(stamps_ns: np.ndarray) -> np.ndarray:
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description="watch a running deployment in "
                                 "Rerun's viewer, as it runs",
-                                usage=f"{PROG} --live [options] [--ros-args ...]")
+                                usage=f"{PROG} --live [options] [--ros-args ...]",
+                                epilog=optional.epilog(optional.RERUN))
     p.add_argument("--live", action="store_true", required=True,
                    help="watch the running deployment (the ROS graph of this ROS_DOMAIN_ID)")
     p.add_argument("run_dir", nargs="?", type=Path, help=argparse.SUPPRESS)
@@ -173,9 +175,13 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--live and {' and '.join(given)}: give one or the other (--live watches "
                 "a running deployment, a run directory or --bag shows a finished run)")
     try:
-        scene, robots = _live_scene(args.world)
         rr = rerun_log.rerun_sdk()
-    except (ConfigError, ImportError) as err:
+    except MissingDependencyError as err:
+        print(f"{PROG}: {err}", file=sys.stderr)
+        return optional.MISSING_STATUS
+    try:
+        scene, robots = _live_scene(args.world)
+    except ConfigError as err:
         print(f"{PROG}: {err}", file=sys.stderr)
         return 2
     options = LiveOptions(rate_hz=args.rate, sensors=args.sensors)
@@ -210,8 +216,8 @@ def main(argv: list[str] | None = None) -> int:
         return code
     binary = rerun_binary()
     if binary is None:
-        print(f"{PROG}: no rerun executable (rerun_cli): {rerun_log.INSTALL}", file=sys.stderr)
-        return 2
+        print(f"{PROG}: {optional.missing(optional.RERUN_VIEWER)}", file=sys.stderr)
+        return optional.MISSING_STATUS
     with tempfile.TemporaryDirectory(prefix="colcos-view-live-") as tmp:
         server: RerunServer | None = None
         try:

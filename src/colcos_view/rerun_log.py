@@ -30,6 +30,7 @@ from colcos_interfaces_py import names
 from colcos_interfaces_py.screen import arena_to_screen
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_robot import controller
+from colcos_view import optional
 from colcos_view.run_source import RunView, screen_key
 from colcos_view.scene import FREE_GOAL_RGB, HELD_GOAL_RGB, STATE_RGB, Scene, scene_at
 
@@ -42,17 +43,13 @@ JPEG_QUALITY = 90
 # Robot radii from a marker's centre to its label's anchor, which the viewer draws the label's
 # box below: a robot's name below it, a goal's name above it, neither box on a marker.
 ROBOT_LABEL_BELOW, GOAL_LABEL_ABOVE = 2.5, 5.0
-INSTALL = "pip install 'colcos[view]' (Rerun's SDK and viewer)"
 SERIES_PARTS = ("sensors", "wheels")  # a robot's time series (/series/robot_i/<part>)
 
 
 def rerun_sdk() -> Any:
-    """The ``rerun`` module (ImportError with how to install it if it is missing)."""
-    try:
-        import rerun
-    except ImportError as err:
-        raise ImportError(f"colcos-view needs rerun-sdk: {INSTALL}") from err
-    return rerun
+    """The ``rerun`` module (MissingDependencyError with how to install it if it is
+    missing)."""
+    return optional.require("rerun", optional.RERUN)
 
 
 def blueprint(robots: Sequence[int] = (), parts: Sequence[str] = SERIES_PARTS) -> Any:
@@ -178,5 +175,5 @@ def _log_trace(rec: Any, rr: Any, trace: SensorTrace) -> None:
     log_commands(rec, rr, trace.robot, trace.command_times, trace.commands)
 
 
-__all__: Sequence[str] = ("INSTALL", "blueprint", "log_commands", "log_counts", "log_levels",
+__all__: Sequence[str] = ("blueprint", "log_commands", "log_counts", "log_levels",
                           "log_run", "log_scene", "rerun_sdk")
