@@ -28,6 +28,7 @@ import os
 import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from email.message import Message
 from pathlib import Path, PurePosixPath
 from xml.sax.saxutils import escape, quoteattr
 
@@ -38,6 +39,8 @@ PACKAGES = INDEX / "packages"
 OWNED = INDEX / "colcos"  # a resource type of colcos's own: what it wrote for a package
 NO_LICENCE = "TODO: declare a license in pyproject.toml"
 NO_MAINTAINER = ("TODO: declare maintainers in pyproject.toml", "maintainers@colcos.invalid")
+# A distribution's metadata: what importlib.metadata reads, or the e-mail message it parses.
+Metadata = importlib.metadata.PackageMetadata | Message
 
 
 @dataclass(frozen=True)
@@ -166,7 +169,7 @@ def packages(exes: Mapping[str, tuple[Executable, ...]], colcos: Iterable[str],
     return tuple(done[n] for n in sorted(done))
 
 
-def project(metadata: importlib.metadata.PackageMetadata) -> Project:
+def project(metadata: Metadata) -> Project:
     """Version, licence and maintainer from the distribution's metadata; a field that
     pyproject.toml leaves out gets a placeholder and is named in ``undeclared``."""
     licence = _field(metadata, "License-Expression") or _field(metadata, "License")
@@ -178,7 +181,7 @@ def project(metadata: importlib.metadata.PackageMetadata) -> Project:
     return Project(str(metadata["Version"]), licence or NO_LICENCE, name, email, undeclared)
 
 
-def _field(metadata: importlib.metadata.PackageMetadata, key: str) -> str | None:
+def _field(metadata: Metadata, key: str) -> str | None:
     values = metadata.get_all(key) or []
     return str(values[0]) if values else None
 
