@@ -8,7 +8,8 @@ usage: scripts/deploy.sh [options]
 
 Starts one arena process and N robot processes (one OS process each), waits for the
 arena to finish the trial, prints the summary and exits with the arena's exit status
-(0 whether the deployment succeeded or not; non-zero for a crash or bad configuration).
+(0 whether the deployment succeeded or not; non-zero for a crash or bad configuration;
+3 when --foxglove's Foxglove SDK is not installed and cannot be, before anything starts).
 
 options:
   --robots N          number of robots (default: the config's, 6 for the paper's world)
@@ -28,7 +29,9 @@ options:
                       with --no-plot (colcos-plot then writes the figures too)
   --record            record the whole trial into DIR/bag (rosbag2, MCAP; colcos-bag info)
   --foxglove          serve the deployment to Foxglove (colcos-foxglove on ws://127.0.0.1:PORT;
-                      layout docs/foxglove/colcos.json); with lockstep, add --pace 1 to watch it
+                      layout docs/foxglove/colcos.json); with lockstep, add --pace 1 to watch it;
+                      needs colcos's extra 'view' (the Foxglove SDK), which scripts/setup.sh
+                      installs into its venv first if it is missing
   --foxglove-port P   its port (default 8765)
   --discovery-server  find each other through colcos-discovery-server on 127.0.0.1 (unicast,
                       loopback only) instead of the LOCALHOST range's peer list, which
@@ -108,6 +111,25 @@ if [ -n "$pace" ] && [ "$timing" != lockstep ]; then
     echo "deploy.sh: --pace '$pace': expected lockstep timing; the trial's timing is" \
          "$timing, which runs at real time already" >&2
     rm -f "$world"; exit 2
+fi
+# --foxglove needs the Foxglove SDK, colcos's optional extra 'view': colcos-foxglove --check
+# exits with 3 (colcos_view.optional.MISSING_STATUS) without it. In scripts/setup.sh's venv
+# it is installed here, with the network and before any ROS process starts; otherwise (or if
+# that fails) the check's own line says which command installs it.
+if $foxglove; then
+    foxglove_check=(colcos-foxglove --check --port "$foxglove_port")
+    foxglove_said="$("${foxglove_check[@]}" 2>&1)"
+    foxglove_status=$?
+    if [ "$foxglove_status" -eq 3 ] && [ -x "$COLCOS_VENV/bin/colcos-arena" ]; then
+        echo "deploy: --foxglove needs the Foxglove SDK (colcos's extra 'view': about 790 MB," \
+             "270 MB to download); scripts/setup.sh installs what is missing"
+        COLCOS_EXTRAS=view source "$(dirname "$0")/setup.sh"
+        "${foxglove_check[@]}"
+        foxglove_status=$?
+    elif [ "$foxglove_status" -ne 0 ]; then
+        echo "$foxglove_said" >&2
+    fi
+    [ "$foxglove_status" -eq 0 ] || { rm -f "$world"; exit "$foxglove_status"; }
 fi
 : "${out:=runs/$(date +%Y%m%d-%H%M%S)-seed${seed}}"
 
