@@ -246,6 +246,16 @@ def test_a_package_another_installation_registered_is_refused(
     assert list(tree(tmp_path)) == ["share/ament_index/resource_index/packages/colcos_robot"]
 
 
+def test_entries_whose_record_was_lost_are_known_by_their_package_xml(
+        tmp_path: Path, plan: tuple[tuple[Package, ...], Project]) -> None:
+    ament_index.install(tmp_path, *plan)
+    records = tmp_path / "share" / "ament_index" / "resource_index" / "colcos"
+    for record in records.iterdir():
+        record.unlink()
+    assert ament_index.install(tmp_path, *plan) == ament_index.Changes(
+        tuple(f"share/ament_index/resource_index/colcos/{p}" for p in PACKAGES), ())
+
+
 def test_the_command_line_reports_what_it_did(
         tmp_path: Path, capsys: pytest.CaptureFixture[str],
         plan: tuple[tuple[Package, ...], Project]) -> None:

@@ -37,6 +37,7 @@ SCRIPT_PREFIX = "colcos-"
 INDEX = PurePosixPath("share", "ament_index", "resource_index")
 PACKAGES = INDEX / "packages"
 OWNED = INDEX / "colcos"  # a resource type of colcos's own: what it wrote for a package
+WRITTEN_BY = "written by colcos-ament-index from pyproject.toml and the package's imports"
 NO_LICENCE = "TODO: declare a license in pyproject.toml"
 NO_MAINTAINER = ("TODO: declare maintainers in pyproject.toml", "maintainers@colcos.invalid")
 # A distribution's metadata: what importlib.metadata reads, or the e-mail message it parses.
@@ -204,6 +205,7 @@ def package_xml(package: Package, facts: Project) -> str:
         '<?xml-model href="http://download.ros.org/schema/package_format3.xsd"'
         ' schematypens="http://www.w3.org/2001/XMLSchema"?>',
         '<package format="3">',
+        f"  <!-- {WRITTEN_BY} -->",
         f"  <name>{escape(package.name)}</name>",
         f"  <version>{escape(facts.version)}</version>",
         f"  <description>{escape(package.description)}</description>",
@@ -250,6 +252,14 @@ def _owned(prefix: Path) -> dict[str, list[str]]:
             for p in sorted(where.iterdir()) if p.is_file()}
 
 
+def _ours(prefix: Path, package: str) -> bool:
+    """Whether ``package`` is unregistered in ``prefix`` or registered by colcos (its
+    package.xml says so, should the record of what colcos wrote be lost)."""
+    xml = prefix / "share" / package / "package.xml"
+    return not (prefix / PACKAGES / package).exists() or (
+        xml.is_file() and f"<!-- {WRITTEN_BY} -->" in xml.read_text(encoding="utf-8"))
+
+
 def _mine(package: str, path: str) -> bool:
     """Whether ``path`` is one colcos may write or remove for ``package``."""
     parts = PurePosixPath(path).parts
@@ -268,7 +278,7 @@ def install(prefix: Path, wanted: Sequence[Package], facts: Project,
     written: list[str] = []
     removed: list[str] = []
     for package in wanted:
-        if package.name not in before and (prefix / PACKAGES / package.name).exists():
+        if package.name not in before and not _ours(prefix, package.name):
             raise FileExistsError(f"{prefix / PACKAGES / package.name}: package "
                                   f"{package.name!r} is registered by another installation")
     for package in wanted:
