@@ -201,7 +201,7 @@ def test_setup_reinstalls_when_pyproject_changed(venv: Path) -> None:
 def test_setup_would_create_a_missing_venv(tmp_path: Path) -> None:
     venv = tmp_path / "absent"
     out = _setup(venv, "view").splitlines()
-    assert out[0].startswith(f"colcos: would create {venv} with python3")
+    assert out[0].startswith(f"colcos: would create {venv} with ")  # then PYTHON or python3.11
     assert "\n".join(out[1:]) + "\n" == _would(venv, f"{ROOT}[view]")
     assert not venv.exists()
 
