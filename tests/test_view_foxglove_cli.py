@@ -77,6 +77,8 @@ def test_a_bad_world_file_is_refused_naming_the_key(tmp_path) -> None:
     (["--backlog", "0"], "argument --backlog: '0': expected an integer > 0"),
     (["--scene-rate", "nan"], "argument --scene-rate: 'nan': expected a rate > 0 (per second)"),
     (["--jpeg-width", "-4"], "argument --jpeg-width: '-4': expected a width > 0 (pixels)"),
+    (["--time", "clock"], "argument --time: invalid choice: 'clock' (choose from 'auto', "
+     "'sim', 'wall')"),
     (["--world", "/nonexistent/world.yaml"],
      "colcos-foxglove: --world /nonexistent/world.yaml: no such file (expected a world YAML, "
      "e.g. RUN_DIR/world.yaml)"),

@@ -39,3 +39,18 @@ def test_a_clock_publisher_within_the_wait_decides_sim_time():
     assert t.graph(1.999, topics=True, clock_publisher=True) is TimeSource.SIM  # the arena
     assert t.graph(10.0, topics=True, clock_publisher=False) is None
     assert (t.source, t.now(WALL)) == (TimeSource.SIM, None)
+
+
+def test_a_given_sim_time_waits_for_its_clock_however_long_the_graph_has_topics():
+    t = BridgeTime(source=TimeSource.SIM)
+    assert t.graph(0.0, topics=True, clock_publisher=False) is None  # robots, no arena yet
+    assert t.graph(60.0, topics=True, clock_publisher=False) is None
+    assert (t.source, t.now(WALL)) == (TimeSource.SIM, None)
+    assert t.clock(0) is True and t.now(WALL) == 0
+
+
+def test_a_given_wall_time_is_the_time_from_the_start_and_ignores_a_clock():
+    t = BridgeTime(source=TimeSource.WALL)
+    assert t.now(WALL) == WALL
+    assert t.graph(0.0, topics=True, clock_publisher=True) is None
+    assert (t.clock(7), t.now(WALL + 1)) == (False, WALL + 1)

@@ -80,7 +80,9 @@ class FoxgloveBridge(Node):
         self.watchers: Counter[str] = Counter()  # topic: client subscriptions
         self.client_pubs: dict[tuple[int, int], Publisher] = {}
         self.clock_sub: Subscription | None = None
-        self.time = BridgeTime()
+        self.time = BridgeTime(source=options.time)
+        if options.time is not None:
+            self.get_logger().info(f"clients' time: {options.time.value} (--time)")
         self.held: dict[str, bytes] = {}  # topic: its latest message while no time is known
         self.scene_channel = SceneUpdateChannel(names.SCENE_CHANNEL)
         self.tf_channel = FrameTransformsChannel(names.TF_CHANNEL)

@@ -12,6 +12,8 @@ from typing import Any
 import foxglove
 from foxglove.websocket import ChannelView, Client, ClientChannel
 
+from colcos_view.foxglove_time import TimeSource
+
 
 @dataclass(frozen=True)
 class BridgeOptions:
@@ -26,6 +28,7 @@ class BridgeOptions:
     scene_rate_hz: float = 10.0
     jpeg_width_px: int = 480
     discovery_period_s: float = 0.5
+    time: TimeSource | None = None  # the clients' time source; None: from the graph
 
 
 class ServerEvents(foxglove.websocket.ServerListener):

@@ -19,7 +19,10 @@ from colcos_runtime.rosmain import spin_node
 from colcos_view import optional
 from colcos_view.arguments import positive, tcp_port
 from colcos_view.errors import MissingDependencyError
+from colcos_view.foxglove_time import WALL_AFTER_S, TimeSource
 from colcos_view.layout import layout_json
+
+TIMES = {"auto": None, "sim": TimeSource.SIM, "wall": TimeSource.WALL}
 
 
 def parser() -> argparse.ArgumentParser:
@@ -46,6 +49,10 @@ def parser() -> argparse.ArgumentParser:
                    "(as docs/foxglove/colcos.json) to FILE and exit")
     p.add_argument("--layout-robot", default="robot_1", help="the robot the layout's plots "
                    "show (default robot_1)")
+    p.add_argument("--time", choices=TIMES, default="auto", help="the clients' time: sim "
+                   "(from /clock, nothing before its first message), wall, or auto (default:"
+                   f" sim once a /clock publisher is on the graph, wall after {WALL_AFTER_S:g}"
+                   " s of topics without one)")
     p.add_argument("--check", action="store_true", help="check the options and that the "
                    "Foxglove SDK is installed, and exit (0: it would start)")
     return p
@@ -90,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
     options = BridgeOptions(host=args.host, port=args.port, backlog=args.backlog,
                             allow_publish=args.allow_publish, show_hidden=args.show_hidden,
                             world=args.world, scene_rate_hz=args.scene_rate,
-                            jpeg_width_px=args.jpeg_width)
+                            jpeg_width_px=args.jpeg_width, time=TIMES[args.time])
     return spin_node("colcos-foxglove", lambda: FoxgloveBridge(options), argv,
                      fatal=(OSError, RuntimeError, ValueError), close=FoxgloveBridge.close)
 

@@ -37,9 +37,12 @@ class TimeSource(Enum):
 class BridgeTime:
     """The clients' time source and current time (module docstring)."""
 
-    def __init__(self, wall_after_s: float = WALL_AFTER_S) -> None:
+    def __init__(self, wall_after_s: float = WALL_AFTER_S,
+                 source: TimeSource | None = None) -> None:
+        """``source``: given by who knows the graph (``colcos-foxglove --time``, as deploy.sh
+        passes it from the trial's timing); None: decided from the graph."""
         self.wall_after_s = wall_after_s
-        self.source: TimeSource | None = None
+        self.source: TimeSource | None = source
         self.sim_ns: int | None = None  # the latest /clock time (sim time)
         self.topics_since: float | None = None  # when the graph first had a topic (s)
 
