@@ -224,12 +224,10 @@ if $foxglove; then
     # Through a discovery server it must see every topic (a super client, as the recorder).
     super_client=()
     [ -n "${ROS_DISCOVERY_SERVER:-}" ] && super_client=(ROS_SUPER_CLIENT=TRUE)
-    # The clients' time: lockstep publishes /clock (sim time), real time does not (wall time);
-    # said here, so that robots up before the arena (--record) cannot make it look clockless.
-    clients_time=sim
-    [ "$timing" = realtime ] && clients_time=wall
+    # With --world the bridge takes the clients' time from the trial's timing (lockstep: sim
+    # time), not from the graph, where the robots (up first with --record) have no /clock.
     env "${super_client[@]}" colcos-foxglove --port "$foxglove_port" --world "$out/world.yaml" \
-        --time "$clients_time" > "$out/logs/foxglove.log" 2>&1 &
+        > "$out/logs/foxglove.log" 2>&1 &
     pids+=("$!")
     wait_started "${pids[-1]}" "$out/logs/foxglove.log" "Foxglove WebSocket server on" \
         "colcos-foxglove"

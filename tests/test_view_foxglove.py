@@ -269,9 +269,9 @@ def test_deploy_foxglove_serves_a_paced_run_and_stops_the_bridge(procs, tmp_path
     assert "SUCCESS" in rest
     bridges = [p for p in descendants(deploy.pid) if p != deploy.pid]
     assert bridges == []  # deploy.sh stopped colcos-foxglove with the others
-    # deploy.sh tells the bridge the trial's time (lockstep: sim time), not left to the graph
+    # The bridge takes the clients' time from the world deploy.sh gives it (lockstep: sim).
     log = (tmp_path / "run" / "logs" / "foxglove.log").read_text(encoding="utf-8")
-    assert "clients' time: sim time from /clock (--time)" in log
+    assert "clients' time: sim time from /clock\n" in log
 
 
 def test_deploy_refuses_a_bad_foxglove_port(procs, tmp_path):

@@ -92,18 +92,22 @@ def test_bad_flags_are_refused_by_value(args: list[str], message: str) -> None:
 
 def test_every_panel_has_a_title_and_the_3d_view_shows_no_transform_lines() -> None:
     panels = layout("robot_2")["configById"]
-    assert {k: v["foxglovePanelTitle"] for k, v in panels.items()} == {
+    titles = {
         "3D!colcos": "Arena", "Image!colcos": "Screen",
         "Plot!colcos-wheels": "robot_2 wheel commands (rad/s)",
         "Plot!colcos-proximity": "robot_2 front proximity (m; nothing in range: no point)",
         "DiagnosticStatusPanel!colcos": "Arena status"}
+    for key in ("foxglovePanelTitle", "lichtblickPanelTitle"):  # Foxglove's, Lichtblick's
+        assert {k: v[key] for k, v in panels.items()} == titles
     view = panels["3D!colcos"]
     assert view["topics"] == {names.SCENE_CHANNEL: {"visible": True},
                               names.TF_CHANNEL: {"visible": False}}
     assert view["transforms"] == {"frame:arena": {"visible": False}}
+    assert view["scene"] == {"transforms": {"showLabel": False, "axisScale": 0.001}}
     camera = view["cameraState"]
+    # Above the default arena's centre: the offset from the arena frame's origin, a corner.
     assert (camera["target"], camera["targetOffset"], camera["distance"], camera["phi"]) == (
-        [0.715, 0.4, 0.0], [0.0, 0.0, 0.0], 1.1, 0.0)  # above the default arena's centre
+        [0.0, 0.0, 0.0], [0.715, 0.4, 0.0], 1.1, 0.0)
 
 
 def test_the_proximity_plot_shows_every_beam_and_the_range_they_fall_below() -> None:

@@ -153,8 +153,11 @@ def test_foxglove_npm_client_connected_before_the_arena(procs, tmp_path):
     client = JsClient(node, url, "foxglove.sdk.v1", list(DECODED))
     try:
         assert client.poll(lambda: bool(client.ops("serverInfo")), 20.0), client.records
+        # At a quarter of real time the trial's 1.8 s of sim time take 7.2 s: time for the
+        # bridge to find the robots' topics (every 0.5 s) and the client to subscribe to
+        # their commands while the trial runs (at full speed it can be over in 0.5 s).
         arena = procs.start("arena", [str(BIN / "colcos-arena"), "--config", str(world),
-                                      "--out", str(tmp_path / "run")])
+                                      "--out", str(tmp_path / "run"), "--pace", "0.25"])
         advertised = lambda: {c["topic"]: c for c in client.ops("advertise")}  # noqa: E731
         assert client.poll(lambda: set(CONTRACT_TOPICS) <= set(advertised()), 30.0)
         time.sleep(1.0)  # the bridge's subscriptions match the arena's publishers

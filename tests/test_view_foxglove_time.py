@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from colcos_interfaces_py.world import Timing
+from colcos_view.foxglove_main import clients_time
 from colcos_view.foxglove_time import WALL_AFTER_S, BridgeTime, TimeSource
 
 WALL = 1_780_000_000_000_000_000  # a wall time (2026), ns
@@ -54,3 +56,10 @@ def test_a_given_wall_time_is_the_time_from_the_start_and_ignores_a_clock():
     assert t.now(WALL) == WALL
     assert t.graph(0.0, topics=True, clock_publisher=True) is None
     assert (t.clock(7), t.now(WALL + 1)) == (False, WALL + 1)
+
+
+def test_auto_is_the_worlds_timing_and_a_given_time_wins() -> None:
+    assert [clients_time("auto", t) for t in (Timing.LOCKSTEP, Timing.REALTIME, None)] == [
+        TimeSource.SIM, TimeSource.WALL, None]
+    assert [clients_time("sim", t) for t in (Timing.REALTIME, None)] == [TimeSource.SIM] * 2
+    assert [clients_time("wall", t) for t in (Timing.LOCKSTEP, None)] == [TimeSource.WALL] * 2

@@ -82,7 +82,7 @@ class FoxgloveBridge(Node):
         self.clock_sub: Subscription | None = None
         self.time = BridgeTime(source=options.time)
         if options.time is not None:
-            self.get_logger().info(f"clients' time: {options.time.value} (--time)")
+            self.get_logger().info(f"clients' time: {options.time.value}")
         self.held: dict[str, bytes] = {}  # topic: its latest message while no time is known
         self.scene_channel = SceneUpdateChannel(names.SCENE_CHANNEL)
         self.tf_channel = FrameTransformsChannel(names.TF_CHANNEL)

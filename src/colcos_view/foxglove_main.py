@@ -15,6 +15,7 @@ from rclpy.utilities import remove_ros_args
 
 from colcos_interfaces_py import names, world
 from colcos_interfaces_py.errors import InterfaceError
+from colcos_interfaces_py.world import Timing
 from colcos_runtime.rosmain import spin_node
 from colcos_view import optional
 from colcos_view.arguments import positive, tcp_port
@@ -51,11 +52,22 @@ def parser() -> argparse.ArgumentParser:
                    "show (default robot_1)")
     p.add_argument("--time", choices=TIMES, default="auto", help="the clients' time: sim "
                    "(from /clock, nothing before its first message), wall, or auto (default:"
-                   f" sim once a /clock publisher is on the graph, wall after {WALL_AFTER_S:g}"
+                   " the --world's timing, lockstep sim and realtime wall; without --world, "
+                   f"sim once a /clock publisher is on the graph, wall after {WALL_AFTER_S:g}"
                    " s of topics without one)")
     p.add_argument("--check", action="store_true", help="check the options and that the "
                    "Foxglove SDK is installed, and exit (0: it would start)")
     return p
+
+
+def clients_time(choice: str, timing: Timing | None) -> TimeSource | None:
+    """The clients' time source for ``--time choice`` and the ``--world``'s ``timing`` (None:
+    no world): auto is the world's (lockstep publishes /clock, real time does not), else
+    None, left to the graph."""
+    given = TIMES[choice]
+    if given is not None or timing is None:
+        return given
+    return TimeSource.SIM if timing is Timing.LOCKSTEP else TimeSource.WALL
 
 
 def _write_layout(path: Path, robot: str) -> int:
@@ -78,9 +90,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"colcos-foxglove: --world {args.world}: no such file (expected a world "
               "YAML, e.g. RUN_DIR/world.yaml)", file=sys.stderr)
         return 2
+    timing = None
     if args.world is not None:
         try:
-            world.load(args.world)
+            timing = world.load(args.world).trial.timing
         except InterfaceError as err:
             print(f"colcos-foxglove: --world {args.world}: {err}", file=sys.stderr)
             return 2
@@ -97,7 +110,8 @@ def main(argv: list[str] | None = None) -> int:
     options = BridgeOptions(host=args.host, port=args.port, backlog=args.backlog,
                             allow_publish=args.allow_publish, show_hidden=args.show_hidden,
                             world=args.world, scene_rate_hz=args.scene_rate,
-                            jpeg_width_px=args.jpeg_width, time=TIMES[args.time])
+                            jpeg_width_px=args.jpeg_width,
+                            time=clients_time(args.time, timing))
     return spin_node("colcos-foxglove", lambda: FoxgloveBridge(options), argv,
                      fatal=(OSError, RuntimeError, ValueError), close=FoxgloveBridge.close)
 

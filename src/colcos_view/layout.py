@@ -3,12 +3,15 @@ Lichtblick): the 3D scene and the screen beside one robot's plots and the arena'
 
 The layout's JSON is the app's own (``configById`` and a mosaic ``layout`` tree of split
 percentages); ``colcos-foxglove --layout FILE`` writes it for another robot. Each panel's title
-is its config's ``foxglovePanelTitle`` (the key the app reads). The 3D view looks down on the
-default arena from its centre; it shows the scene alone (drawn in the ``arena`` frame, it needs
-no transform): without ``/colcos/tf`` and with the root frame's axes hidden, no transform lines
-or axes. A proximity beam reads +inf when nothing is within range, which a plot leaves out,
-so beside the beams the plot shows the sensor's range (``range_max``) as the line they fall
-below when something comes near.
+is in its config under both apps' keys (Foxglove reads ``foxglovePanelTitle``, Lichtblick
+``lichtblickPanelTitle``). The 3D view looks down on the default arena's centre (the camera's
+``targetOffset`` from the ``arena`` frame's origin, a corner; ``target`` is a field both apps
+ignore); it shows the scene alone (drawn in the ``arena`` frame, it needs no transform):
+``/colcos/tf`` unticked, the root frame hidden, and every frame's axes drawn at a thousandth of
+their size, since the app draws the axes of each frame it hears of (the robots' base_link,
+whatever their number) until each is hidden by name. A proximity beam reads +inf when nothing
+is within range, which a plot leaves out, so beside the beams the plot shows the sensor's range
+(``range_max``) as the line they fall below when something comes near.
 """
 
 from __future__ import annotations
@@ -29,6 +32,13 @@ STATUS = "DiagnosticStatusPanel!colcos"
 # The camera's distance above the arena's centre: the default arena (1.43 x 0.8 m) fills the
 # 3D panel (fovy 45 degrees: 0.83 x the distance in view vertically).
 CAMERA_DISTANCE_M = 1.1
+AXIS_SCALE = 0.001  # the frames' axes, too small to see (the app draws one per frame)
+TITLE_KEYS = ("foxglovePanelTitle", "lichtblickPanelTitle")
+
+
+def _titled(title: str, config: dict[str, Any]) -> dict[str, Any]:
+    """A panel's ``config`` with its ``title`` under both apps' keys."""
+    return {**{key: title for key in TITLE_KEYS}, **config}
 
 
 def _series(value: str, label: str) -> dict[str, Any]:
@@ -43,35 +53,32 @@ def layout(robot: str = "robot_1") -> dict[str, Any]:
     reach = DEFAULT_SPEC.proximity_range_m
     return {
         "configById": {
-            SCENE_3D: {
-                "foxglovePanelTitle": "Arena",
+            SCENE_3D: _titled("Arena", {
                 "followTf": names.ARENA_FRAME,
-                "scene": {"transforms": {"showLabel": False}},
+                "scene": {"transforms": {"showLabel": False, "axisScale": AXIS_SCALE}},
                 "transforms": {f"frame:{names.ARENA_FRAME}": {"visible": False}},
                 "topics": {names.SCENE_CHANNEL: {"visible": True},
                            names.TF_CHANNEL: {"visible": False}},
                 "cameraState": {"perspective": False, "distance": CAMERA_DISTANCE_M,
-                                "phi": 0.0, "thetaOffset": 0.0,
-                                "target": [arena.width_m / 2, arena.height_m / 2, 0.0],
-                                "targetOffset": [0.0, 0.0, 0.0], "targetOrientation":
-                                [0.0, 0.0, 0.0, 1.0], "fovy": 45, "near": 0.01, "far": 100},
-            },
-            SCREEN: {"foxglovePanelTitle": "Screen",
-                     "imageMode": {"imageTopic": names.SCREEN_JPEG_CHANNEL}},
-            COMMANDS: {"foxglovePanelTitle": f"{robot} wheel commands (rad/s)", "paths": [
+                                "phi": 0.0, "thetaOffset": 0.0, "target": [0.0, 0.0, 0.0],
+                                "targetOffset": [arena.width_m / 2, arena.height_m / 2, 0.0],
+                                "targetOrientation": [0.0, 0.0, 0.0, 1.0], "fovy": 45,
+                                "near": 0.01, "far": 100},
+            }),
+            SCREEN: _titled("Screen", {"imageMode": {"imageTopic": names.SCREEN_JPEG_CHANNEL}}),
+            COMMANDS: _titled(f"{robot} wheel commands (rad/s)", {"paths": [
                 _series(f"{wheel}.velocity[{k}]", joint)
                 for k, joint in enumerate(names.WHEEL_JOINTS)],
-                "showLegend": True, "xAxisVal": "timestamp"},
-            PROXIMITY: {
-                "foxglovePanelTitle": f"{robot} front proximity (m; nothing in range: no point)",
+                "showLegend": True, "xAxisVal": "timestamp"}),
+            PROXIMITY: _titled(f"{robot} front proximity (m; nothing in range: no point)", {
                 "paths": [_series(f"{proximity}.ranges[{k}]", f"{math.degrees(angle):+.0f} deg")
                           for k, angle in enumerate(DEFAULT_SPEC.proximity_angles_rad)]
                 + [_series(f"{proximity}.range_max", "range")],
                 "minYValue": 0.0, "maxYValue": round(reach * 1.2, 6),
-                "showLegend": True, "xAxisVal": "timestamp"},
-            STATUS: {"foxglovePanelTitle": "Arena status",
-                     "topicToRender": names.ARENA_STATUS, "selectedHardwareId": "sim",
-                     "selectedName": "colcos arena"},
+                "showLegend": True, "xAxisVal": "timestamp"}),
+            STATUS: _titled("Arena status", {
+                "topicToRender": names.ARENA_STATUS, "selectedHardwareId": "sim",
+                "selectedName": "colcos arena"}),
         },
         "globalVariables": {},
         "userNodes": {},
