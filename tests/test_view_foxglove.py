@@ -74,8 +74,11 @@ def client_beside_a_deployment(procs, tmp_path):
     world = tmp_path / "world.yaml"
     world.write_text(yaml.safe_dump(QUICK_WORLD), encoding="utf-8")
     out = tmp_path / "run"
+    # Waits for its robots; at real time the trial's 1.8 s of sim time give the server's
+    # clock (5 broadcasts a second) several /clock times to follow (at full speed, on a
+    # loaded machine, the bridge can take the first /clock and no other before the end).
     arena = procs.start("arena", [str(BIN / "colcos-arena"), "--config", str(world),
-                                  "--out", str(out)])  # waits for its robots
+                                  "--out", str(out), "--pace", "1"])
     bridge, url = start_bridge(procs, "--world", str(world))
     probe = PoseProbe(int(procs.env["ROS_DOMAIN_ID"]))
     client = FoxgloveClient(url)
@@ -101,6 +104,10 @@ def test_the_bridge_forwards_the_graph_and_the_scene(client_beside_a_deployment)
     assert not any("/_" in t for t in client.channels)  # hidden topics stay hidden
     for derived in (names.SCENE_CHANNEL, names.TF_CHANNEL, names.SCREEN_JPEG_CHANNEL):
         assert derived in client.channels
+    # The probe compares poses stamp for stamp: it must have found the arena's publisher too.
+    deadline = time.monotonic() + 20.0
+    while probe.node.count_publishers(POSE_TOPIC) != 1 and time.monotonic() < deadline:
+        time.sleep(0.05)
     assert probe.node.count_publishers(POSE_TOPIC) == 1
     client.subscribe(POSE_TOPIC)
     client.subscribe(names.SCENE_CHANNEL)
