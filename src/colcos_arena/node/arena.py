@@ -67,6 +67,7 @@ class ArenaNode(Node):
             self, self.loop.robots, rig=rig, on_wheel_cmd=self._on_wheel_cmd,
             on_tracked_pose=self._on_tracked_pose, on_release=self._on_release,
             on_step_recorded=self._on_step_recorded if self.loop.gated else None)
+        self.cmd_topics = [sub.topic_name for sub in self.endpoints.cmd_subs]
         if self.loop.gated:
             self.loop.join_recorder(self.endpoints.step_topics())
             self.endpoints.on_send = self.loop.counted
@@ -102,7 +103,8 @@ class ArenaNode(Node):
         self._do(self.loop.wake(time.monotonic()))
 
     def _on_wheel_cmd(self, i: int, msg: JointState) -> None:
-        self.loop.counted(self.endpoints.cmd_subs[i].topic_name)
+        if self.loop.gated:  # the step barrier counts what the recorder must have
+            self.loop.counted(self.cmd_topics[i])
         now = time.monotonic()
         try:
             stamp, left, right = codec.decode_wheel_cmd(msg)

@@ -276,10 +276,12 @@ class Loop:
         return status.real_time_factor(self.trial.sim.time_s, wall)
 
     def _status(self, now: float, force: bool = False) -> list[Effect]:
+        if not self.report.due(self.trial.sim.time_s, force):  # state gathered when due only
+            return []
         return self.report.status(
-            self.trial.state(), running=self.started_at is not None,
-            real_time_factor=self._rtf(now),
-            lost=self.trial.lost_robots(), stamp=self.answers.stamp, force=force)
+            self.trial.state(), running=self.started_at is not None, force=force,
+            real_time_factor=self._rtf(now), lost=self.trial.lost_robots(),
+            stamp=self.answers.stamp)
 
     def _end(self, now: float, *, interrupted: bool, stopped: str | None = None,
              code: int = 0) -> list[Effect]:

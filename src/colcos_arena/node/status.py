@@ -46,12 +46,15 @@ class Reporter:
         self.rejected[kind] = self.rejected.get(kind, 0) + 1
         return [Log(Level.WARNING, f"rejected {what}")] if first else []
 
+    def due(self, time_s: float, force: bool = False) -> bool:
+        """Whether the status is due at sim time ``time_s`` (or ``force``d); asked before the
+        trial's state is gathered for :meth:`status`, which is not every step."""
+        return self.status_due.due(time_s, force)
+
     def status(self, trial: TrialState, *, running: bool, real_time_factor: float,
                lost: Sequence[str] | None, stamp: int, force: bool = False) -> list[Effect]:
-        """The status (and the progress line) if due at the trial's sim time, or ``force``d;
-        ``lost``: as :func:`values`."""
-        if not self.status_due.due(trial.time_s, force):
-            return []
+        """The status, once :meth:`due`, and the progress line if that is due too (or
+        ``force``d); ``lost``: as :func:`values`."""
         out: list[Effect] = [SendStatus(values(
             trial, running=running, real_time_factor=real_time_factor,
             late_commands=self.late_commands, rejected=sum(self.rejected.values()), lost=lost),
