@@ -38,6 +38,6 @@ def test_a_name_of_no_robot_topic_splits_into_none(topic: str) -> None:
 @pytest.mark.parametrize("name, expected", [("robot_1", True), ("robot_12", True),
                                             ("robot_0", False), ("/robot_1", False),
                                             ("robot_01", False), ("robot_", False),
-                                            ("arena", False)])
+                                            ("robot_1\n", False), ("arena", False)])
 def test_a_robot_name_is_robot_and_its_number(name: str, expected: bool) -> None:
     assert names.is_robot(name) is expected

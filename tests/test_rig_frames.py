@@ -130,7 +130,8 @@ def test_unknown_keys_and_assignments_are_refused():
 
 
 @pytest.mark.parametrize("text", ["robot_0=7", "/robot_1=7", "robot_1=", "=7", "robot_1=x",
-                                  "robot_1=-7", "robot_1=7=8", "robot_1=٧"])
+                                  "robot_1=-7", "robot_1=7=8", "robot_1=٧",
+                                  "robot_1\n=7"])
 def test_an_assignment_needs_a_robot_name_and_a_decimal_id(text: str) -> None:
     with pytest.raises(ConfigError, match=r"expected robot_<n>=<radio id>"):
         bridge.parse_assignment(text)

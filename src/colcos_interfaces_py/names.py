@@ -80,7 +80,7 @@ def robot_name(index: int) -> str:
 
 def is_robot(name: str) -> bool:
     """Whether ``name`` is a robot's name as :func:`robot_name` writes it (``robot_3``)."""
-    return _ROBOT_RE.match(name) is not None
+    return _ROBOT_RE.fullmatch(name) is not None  # fullmatch: no trailing newline either
 
 
 def robot_index(name: str) -> int:

@@ -33,15 +33,8 @@ def _entries(text: str) -> list[str]:
     return [entry.strip() for entry in text.split(",") if entry.strip()]
 
 
-def _is_robot(name: str) -> bool:
-    try:
-        return names.robot_name(names.robot_index(name)) == name
-    except ValueError:
-        return False
-
-
 def _robot(name: str) -> str:
-    if not _is_robot(name):
+    if not names.is_robot(name):
         raise ValueError(f"robot name {name!r} is not of the form robot_<n> with n >= 1")
     return name
 
@@ -57,9 +50,11 @@ def format_robots(robots: Iterable[str]) -> str:
 
 def parse_robots(text: str) -> Parsed[str]:
     """The robot names of a robot list; an entry that is no robot's name is refused."""
-    entries = _entries(text)
-    return Parsed(tuple(e for e in entries if _is_robot(e)),
-                  tuple(e for e in entries if not _is_robot(e)))
+    robots: list[str] = []
+    refused: list[str] = []
+    for entry in _entries(text):
+        (robots if names.is_robot(entry) else refused).append(entry)
+    return Parsed(tuple(robots), tuple(refused))
 
 
 def format_goal_assignments(assigned: Iterable[tuple[str, int]]) -> str:
@@ -83,7 +78,7 @@ def parse_goal_assignments(text: str) -> Parsed[tuple[str, int]]:
     refused: list[str] = []
     for entry in _entries(text):
         match = _ASSIGNMENT.match(entry)
-        if match is not None and _is_robot(match.group(1)):
+        if match is not None and names.is_robot(match.group(1)):
             taken.append((match.group(1), int(match.group(2))))
         else:
             refused.append(entry)
