@@ -58,6 +58,6 @@ def test_a_result_of_another_schema_is_refused_naming_the_field(
     (run / "result.json").write_text(json.dumps(data), encoding="utf-8")
     assert report.report_main([str(run), "--no-plot"]) == 2
     assert capsys.readouterr().err == (
-        f"colcos-twin report: {run / 'result.json'} is not a result.json of this schema "
+        f"colcos-twin report: {str(run / 'result.json')!r} is not a result.json of this schema "
         "(docs/interfaces.md): missing or malformed 'seed'\n")
     assert not (run / report.REHEARSAL_FILE).exists()

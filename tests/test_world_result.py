@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from colcos_arena import result
+from colcos_arena.errors import ResultError
 from colcos_arena.trial import Simulation
 from colcos_experiments import engine
 from colcos_interfaces_py.world import load
@@ -76,3 +77,28 @@ def test_a_record_of_another_schema_is_refused_naming_the_field() -> None:
         result.TrialRecord.from_json(data)
     with pytest.raises(ValueError, match="phase 'later'"):
         result.trial_record(_sim(), 0, phase="later")
+
+
+@pytest.mark.parametrize("change, field", [
+    (lambda d: d.pop("seed"), "'seed'"),
+    (lambda d: d["arena"].update(width_m=-1.0), "arena.width_m"),  # a ConfigError inside
+    (lambda d: d.update(timing="sometimes"), "'sometimes' is not a valid Timing"),
+])
+def test_load_refuses_another_schema_as_a_result_error_naming_the_file_and_field(
+        tmp_path, change, field) -> None:
+    data = _record().to_json()
+    change(data)
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps(data), encoding="utf-8")
+    with pytest.raises(ResultError) as err:
+        result.load(tmp_path)
+    assert str(err.value).startswith(f"{str(path)!r} is not a result.json of this schema "
+                                     "(docs/interfaces.md): missing or malformed ")
+    assert field in str(err.value)
+    assert isinstance(err.value, ValueError)
+
+
+def test_load_refuses_json_that_is_no_object(tmp_path) -> None:
+    (tmp_path / "result.json").write_text("[1, 2]", encoding="utf-8")
+    with pytest.raises(ResultError, match=r"holds list: expected an object"):
+        result.load(tmp_path)

@@ -13,4 +13,8 @@ class PlacementError(ArenaError):
     """The seeded placement rules cannot be met in the arena."""
 
 
-__all__ = ["ArenaError", "ConfigError", "PlacementError"]
+class ResultError(ArenaError, ValueError):
+    """A result.json that is not a record of this schema (a field missing or malformed)."""
+
+
+__all__ = ["ArenaError", "ConfigError", "PlacementError", "ResultError"]

@@ -13,7 +13,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, cast, get_args
 
+from colcos_arena.errors import ResultError
 from colcos_arena.trial import Simulation
+from colcos_interfaces_py.errors import ConfigError
 from colcos_interfaces_py.names import robot_name
 from colcos_interfaces_py.settings import from_mapping, to_plain
 from colcos_interfaces_py.world import (
@@ -353,15 +355,19 @@ def load(path: Path) -> TrialRecord:
 
     Raises:
         OSError, json.JSONDecodeError: the file cannot be read as JSON.
-        KeyError, TypeError, ValueError: it is not a record of this schema.
+        ResultError: it is not a record of this schema (naming the file and the field).
     """
     path = Path(path)
     if path.is_dir():
         path = path / "result.json"
     data = json.loads(path.read_text(encoding="utf-8"))
-    if not isinstance(data, Mapping):
-        raise TypeError(f"{str(path)!r} holds {type(data).__name__}: expected an object")
-    return TrialRecord.from_json(cast(Mapping[str, Any], data))
+    try:
+        if not isinstance(data, Mapping):
+            raise TypeError(f"{str(path)!r} holds {type(data).__name__}: expected an object")
+        return TrialRecord.from_json(cast(Mapping[str, Any], data))
+    except (KeyError, TypeError, ValueError, ConfigError) as err:
+        raise ResultError(f"{str(path)!r} is not a result.json of this schema "
+                          f"(docs/interfaces.md): missing or malformed {err}") from err
 
 
 def reproducible_part(record: Mapping[str, Any]) -> dict[str, Any]:

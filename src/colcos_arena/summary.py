@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from colcos_arena import result
+from colcos_arena.errors import ResultError
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -20,9 +21,8 @@ def main(argv: list[str] | None = None) -> int:
     except (OSError, json.JSONDecodeError) as err:
         print(f"colcos-summary: cannot read {str(path)!r}: {err}", file=sys.stderr)
         return 1
-    except (KeyError, TypeError, ValueError) as err:
-        print(f"colcos-summary: {str(path)!r} is not a result.json of this schema "
-              f"(docs/interfaces.md): missing or malformed {err}", file=sys.stderr)
+    except ResultError as err:
+        print(f"colcos-summary: {err}", file=sys.stderr)
         return 1
     print("\n".join(result.summary_lines(record, str(path.parent))))
     return 0

@@ -60,11 +60,7 @@ def compose(run: Path) -> dict[str, Any]:
         if not path.is_file():
             raise FileNotFoundError(f"{path}: missing (was the rehearsal run to the end?)")
     twin = json.loads(twin_path.read_text(encoding="utf-8"))
-    try:
-        result = result_file.load(result_path)
-    except (KeyError, TypeError) as err:
-        raise ValueError(f"{result_path} is not a result.json of this schema "
-                         f"(docs/interfaces.md): missing or malformed {err}") from err
+    result = result_file.load(result_path)  # ResultError, a ValueError, names the field
     tracking = result.tracking
     radio = twin.get("radio", {})
     return {

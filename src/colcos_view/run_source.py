@@ -101,17 +101,15 @@ def read_record(run_dir: Path, hint: str = "") -> TrialRecord:
 
     Raises:
         FileNotFoundError: no result.json (``hint`` says what to give instead).
-        ValueError: it is not a result.json record (the error names the field).
+        ValueError: it is not a result.json record (a ResultError naming the field) or not
+            JSON.
     """
     result_path = run_dir / "result.json"
     if not result_path.is_file():
         raise FileNotFoundError(f"{run_dir}: no result.json ({hint or 'not a run directory?'})")
     try:
-        return result_file.load(result_path)
-    except KeyError as err:
-        raise ValueError(f"{result_path}: no {err.args[0]!r} (written by an older colcos?)"
-                         ) from err
-    except (TypeError, json.JSONDecodeError) as err:
+        return result_file.load(result_path)  # ResultError, a ValueError, names the field
+    except json.JSONDecodeError as err:
         raise ValueError(f"{result_path}: {err}") from err
 
 
