@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import time
 
 import cv2
 import numpy as np
+import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
@@ -58,3 +60,25 @@ def test_snapshot_with_an_unknown_reliability_names_it(procs, tmp_path):
     assert (done.returncode, done.stderr) == (
         2, "colcos-tracker snapshot: parameter image_reliability 'often': expected 'reliable' "
            "or 'best_effort'\n")
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_snapshot_stopped_while_waiting_exits_130(procs, tmp_path, signum):
+    context = Context()
+    rclpy.init(context=context, domain_id=int(procs.env["ROS_DOMAIN_ID"]))
+    try:
+        node = Node("snapshot_watcher", context=context)
+        snap = subprocess.Popen([str(BIN / "colcos-tracker"), "snapshot",
+                                 str(tmp_path / "f.png"), "--timeout", "60", "--ros-args", "-p",
+                                 "image_topic:=/cam/y"], env=procs.env,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 30
+        while node.count_subscribers("/cam/y") < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert node.count_subscribers("/cam/y") == 1  # waiting for its frame
+        snap.send_signal(signum)
+        out, err = snap.communicate(timeout=30)
+    finally:
+        rclpy.shutdown(context=context)
+    assert (snap.returncode, out) == (130, "")
+    assert not (tmp_path / "f.png").exists()

@@ -11,11 +11,12 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.executors import Executor
 from rclpy.node import Node
 from sensor_msgs.msg import Image
 
 from colcos_interfaces_py.errors import InterfaceError
+from colcos_interfaces_py.interrupt import INTERRUPTED
 from colcos_runtime import rosmain
 from colcos_rig.camera_image import camera_frame, declare_camera
 
@@ -61,19 +62,16 @@ def snapshot_main(argv: list[str], own: list[str]) -> int:
         return 2
     return rosmain.spin_node(
         "colcos-tracker snapshot", lambda: SnapshotNode(args.skip), argv,
-        fatal=(InterfaceError,),
+        fatal=(InterfaceError,), interrupted=lambda _node: INTERRUPTED,
         spin=lambda node, executor: save_frame(node, executor, args.frame, args.timeout))
 
 
 def save_frame(node: SnapshotNode, executor: Executor, path: Path, timeout: float) -> int:
     """Spin until the node has its frame (at most ``timeout`` s), write it; the exit code:
-    0 written, 1 no frame, 2 not writable, 130 interrupted."""
+    0 written, 1 no frame, 2 not writable (a signal: ``spin_node``'s ``interrupted``, 130)."""
     deadline = time.monotonic() + timeout
-    try:
-        while node.frame is None and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 130
+    while node.frame is None and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.1)
     if node.frame is None:
         print(f"colcos-tracker snapshot: no frame on {node.topic} in {timeout} s",
               file=sys.stderr)

@@ -22,10 +22,9 @@ from colcos_interfaces_py import names
 from colcos_interfaces_py import world as world_config
 from colcos_interfaces_py.world import WorldConfig
 from colcos_interfaces_py.errors import ConfigError, InterfaceError
+from colcos_interfaces_py.interrupt import INTERRUPTED
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_runtime import rosmain
-
-_INTERRUPTED = 130
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:
@@ -117,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
             record_interruption(config, out, "start-up")
         else:
             node.interrupt()
-        return _INTERRUPTED
+        return INTERRUPTED
 
     return rosmain.spin_node(
         "colcos-arena", lambda: ArenaNode(
