@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 
 from colcos_bag import errors
 from colcos_bag.report import format_info, format_recovery
+from colcos_runtime.commands import own_args
 
 if TYPE_CHECKING:
     from rclpy.executors import Executor
@@ -178,10 +179,8 @@ def _recover(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from rclpy.utilities import remove_ros_args
-
     argv = list(sys.argv if argv is None else argv)
-    args = _parser().parse_args(remove_ros_args(argv)[1:])
+    args = _parser().parse_args(own_args(argv))
     try:
         if args.command == "record":
             return _record(args, argv)

@@ -23,13 +23,13 @@ from rclpy.clock_type import ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import Image
 from std_srvs.srv import SetBool, Trigger
 
 from colcos_interfaces_py import codec, names
 from colcos_runtime import qos
 from colcos_interfaces_py.errors import ConfigError, InterfaceError, MessageFormatError
+from colcos_runtime.commands import own_args
 from colcos_runtime.rosmain import spin_node
 from colcos_rig.rig_config import RigConfig, read_rig_config
 from colcos_rig.screen_out import Screen, compose
@@ -162,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="colcos-display", description=__doc__.splitlines()[0])
     parser.add_argument("--config", type=Path, help="rig YAML (arena pixels, calibration "
                         "marker layout); the tracker's calibration must use the same one")
-    args = parser.parse_args(remove_ros_args(argv)[1:])
+    args = parser.parse_args(own_args(argv))
     try:
         config = read_rig_config(args.config)
     except InterfaceError as err:

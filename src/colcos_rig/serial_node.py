@@ -21,12 +21,12 @@ import serial
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
-from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import Image, JointState, LaserScan
 
 from colcos_interfaces_py import codec, names
 from colcos_runtime import qos
 from colcos_interfaces_py.errors import InterfaceError, MessageFormatError
+from colcos_runtime.commands import own_args
 from colcos_runtime.rosmain import spin_node
 from colcos_rig.bridge import Bridge, BridgeConfig, TrialGate, load_config, parse_assignment
 from colcos_rig.errors import ConfigError, FrameError, RigError
@@ -210,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-follow-trial", action="store_true",
                         help="pass readings and commands from the start, not only while the "
                         "arena's trial runs (follow_trial: false)")
-    args = parser.parse_args(remove_ros_args(argv)[1:])
+    args = parser.parse_args(own_args(argv))
     try:
         config = build_config(args)
     except InterfaceError as err:

@@ -18,7 +18,6 @@ import rclpy
 from rclpy.node import Node
 from rclpy.subscription import Subscription
 from rclpy.task import Future
-from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import Image, JointState, LaserScan
 from std_srvs.srv import Trigger
 
@@ -34,6 +33,7 @@ from colcos_robot import controller
 from colcos_robot.controller import Memory
 from colcos_robot.readings import ReadingPairer
 from colcos_runtime import qos
+from colcos_runtime.commands import own_args
 from colcos_runtime.parameters import (
     Knob,
     declare_knobs,
@@ -211,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
                         "the robot runs its controller section at its control rate")
     parser.add_argument("--no-repellent", action="store_true",
                         help="never release repellent (single-pheromone ablation)")
-    args = parser.parse_args(remove_ros_args(argv)[1:])
+    args = parser.parse_args(own_args(argv))
     try:
         world = world_config.load(args.config)
         if args.no_repellent:

@@ -11,11 +11,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from rclpy.utilities import remove_ros_args
 
 from colcos_interfaces_py import names, world
 from colcos_interfaces_py.errors import InterfaceError
 from colcos_interfaces_py.world import Timing
+from colcos_runtime.commands import own_args
 from colcos_runtime.rosmain import spin_node
 from colcos_view import optional
 from colcos_view.arguments import positive, tcp_port
@@ -83,7 +83,7 @@ def _write_layout(path: Path, robot: str) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv if argv is None else argv)
-    args = parser().parse_args(remove_ros_args(argv)[1:])
+    args = parser().parse_args(own_args(argv))
     if args.layout is not None:
         return _write_layout(args.layout, args.layout_robot)
     if args.world is not None and not args.world.is_file():

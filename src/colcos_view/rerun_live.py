@@ -29,11 +29,11 @@ import numpy as np
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
 from rclpy.node import Node
-from rclpy.utilities import remove_ros_args
 
 from colcos_interfaces_py import names, world
 from colcos_interfaces_py.errors import ConfigError
 from colcos_interfaces_py.interrupt import sigterm_as_ctrl_c
+from colcos_runtime.commands import own_args
 from colcos_runtime.rosmain import spin_node
 from colcos_view import graph, optional, rerun_log
 from colcos_view.arguments import positive
@@ -168,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     """``colcos-view --live``; ``argv`` as ``sys.argv`` (the program first)."""
     argv = list(sys.argv if argv is None else argv)
     p = parser()
-    args = p.parse_args(remove_ros_args(argv)[1:])
+    args = p.parse_args(own_args(argv))
     given = [f"the run directory {args.run_dir}"] if args.run_dir is not None else []
     given += [f"--bag {args.bag}"] if args.bag is not None else []
     if given:

@@ -12,7 +12,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from rclpy.utilities import remove_ros_args
 
 from colcos_arena import placement, result
 from colcos_arena.node import pacing
@@ -25,6 +24,7 @@ from colcos_interfaces_py.errors import ConfigError, InterfaceError
 from colcos_interfaces_py.interrupt import INTERRUPTED
 from colcos_interfaces_py.spec import DEFAULT_SPEC
 from colcos_runtime import rosmain
+from colcos_runtime.commands import own_args
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:
@@ -85,7 +85,7 @@ def record_interruption(config: WorldConfig, out: Path, phase: str) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv if argv is None else argv)
-    args = _parse(remove_ros_args(argv)[1:])
+    args = _parse(own_args(argv))
     try:
         config = world_config.load(args.config, _overrides(args.set))
         placement.initial_poses(config, DEFAULT_SPEC)  # the goals and start poses fit
