@@ -223,3 +223,36 @@ def test_deploy_foxglove_without_the_sdk_prints_the_line_before_anything_starts(
         assert (done.returncode, done.stdout) == (3, says if venv is None else "")
         assert done.stderr.splitlines()[-1] == FOXGLOVE_LINE
         assert not out.exists()  # nothing started, no run directory
+
+
+VIEWER_BLOCKER = '''import importlib.machinery
+import sys
+
+
+class NoViewer:
+    """The rerun-sdk wheel without its viewer executable (rerun_cli has no file)."""
+
+    @staticmethod
+    def find_spec(name, path=None, target=None):
+        return importlib.machinery.ModuleSpec(name, None) if name == "rerun_cli" else None
+
+
+sys.meta_path.insert(0, NoViewer())
+'''
+
+
+def test_colcos_view_without_the_viewer_says_so_before_reading_the_run(tmp_path: Path) -> None:
+    blocker = tmp_path / "blocker"
+    blocker.mkdir()
+    (blocker / "sitecustomize.py").write_text(VIEWER_BLOCKER, encoding="utf-8")
+    env = {**os.environ, "PYTHONPATH": str(blocker)}
+    missing = tmp_path / "no-run"
+    done = _run([str(BIN / "colcos-view"), str(missing)], env)
+    assert (done.returncode, done.stdout, done.stderr) == (
+        3, "", f"colcos-view: Rerun's viewer (the rerun command of rerun-sdk) is not installed:"
+        f" {INSTALL}\n")
+    # --save needs no viewer: the run is read (here: there is none).
+    saved = _run([str(BIN / "colcos-view"), str(missing), "--save", str(tmp_path / "r.rrd")],
+                 env)
+    assert (saved.returncode, saved.stderr) == (
+        2, f"colcos-view: {missing}: no result.json (not a run directory?)\n")

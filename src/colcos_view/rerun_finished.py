@@ -59,6 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         rerun_sdk()
+        binary = None if args.save is not None else rerun_binary()  # serving needs it
     except MissingDependencyError as err:
         print(f"colcos-view: {err}", file=sys.stderr)
         return optional.MISSING_STATUS
@@ -72,13 +73,9 @@ def main(argv: list[str] | None = None) -> int:
         rrd = args.save or Path(tmp) / "run.rrd"
         rows = log_run(view, rrd, trace)
         print(f"colcos-view: logged {rows} rows of {view.title} to {rrd}", file=sys.stderr)
-        if args.save is not None:
+        if binary is None:  # --save
             print(f"wrote {rrd}")
             return 0
-        binary = rerun_binary()
-        if binary is None:
-            print(f"colcos-view: {optional.missing(optional.RERUN_VIEWER)}", file=sys.stderr)
-            return optional.MISSING_STATUS
         return serve(rrd, args.host, args.port, args.grpc_port, binary)
 
 

@@ -176,6 +176,7 @@ def main(argv: list[str] | None = None) -> int:
                 "a running deployment, a run directory or --bag shows a finished run)")
     try:
         rr = rerun_log.rerun_sdk()
+        binary = None if args.save is not None else rerun_binary()  # serving needs it
     except MissingDependencyError as err:
         print(f"{PROG}: {err}", file=sys.stderr)
         return optional.MISSING_STATUS
@@ -203,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{PROG}: logged {built[0].scenes_logged} scenes", file=sys.stderr)
         return code
 
-    if args.save is not None:
+    if binary is None:  # --save
         rec = rr.RecordingStream(rerun_log.APPLICATION)
         try:
             rec.save(str(args.save), default_blueprint=layout)
@@ -214,10 +215,6 @@ def main(argv: list[str] | None = None) -> int:
         if code == 0:
             print(f"wrote {args.save}")
         return code
-    binary = rerun_binary()
-    if binary is None:
-        print(f"{PROG}: {optional.missing(optional.RERUN_VIEWER)}", file=sys.stderr)
-        return optional.MISSING_STATUS
     with tempfile.TemporaryDirectory(prefix="colcos-view-live-") as tmp:
         server: RerunServer | None = None
         try:

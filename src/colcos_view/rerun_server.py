@@ -19,7 +19,9 @@ import urllib.parse
 from pathlib import Path
 from types import TracebackType
 
+from colcos_view import optional
 from colcos_view.arguments import tcp_port
+from colcos_view.errors import MissingDependencyError
 
 HOST = "127.0.0.1"
 WEB_PORT, GRPC_PORT = 9090, 9876  # Rerun's own defaults
@@ -56,14 +58,19 @@ def viewer_url(host: str, web_port: int, grpc_port: int) -> str:
     return f"http://{_shown(host)}:{web_port}/?url={source}"
 
 
-def rerun_binary() -> Path | None:
+def rerun_binary() -> Path:
     """The rerun executable of the rerun-sdk wheel (``rerun_cli/rerun``), not the ``rerun``
-    script, which runs it as a child that outlives the script when the script is killed."""
+    script, which runs it as a child that outlives the script when the script is killed.
+
+    Raises:
+        MissingDependencyError: it is not installed (the error says how to install it).
+    """
     spec = importlib.util.find_spec("rerun_cli")
-    if spec is None or spec.origin is None:
-        return None
-    binary = Path(spec.origin).parent / "rerun"
-    return binary if binary.is_file() else None
+    binary = None if spec is None or spec.origin is None else (
+        Path(spec.origin).parent / "rerun")
+    if binary is None or not binary.is_file():
+        raise MissingDependencyError(optional.missing(optional.RERUN_VIEWER))
+    return binary
 
 
 def serve_command(rrd: Path | None, host: str, web_port: int, grpc_port: int,
